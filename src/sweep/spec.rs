@@ -149,14 +149,7 @@ pub fn param_key(name: &str) -> Option<&'static ParamKey> {
     PARAM_KEYS.iter().find(|k| k.name == name)
 }
 
-/// How an axis was written (kept so plots can use log axes).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Spacing {
-    List,
-    Linspace,
-    Logspace,
-}
+pub use crate::dataset::Spacing;
 
 /// The values along one axis, in user units.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,0 +1,262 @@
+//! The one labelled-array type between the results store and its readers.
+//!
+//! A [`Dataset`] is what a sweep (or a reduction of it) *is*, independent of
+//! how it is stored: named dimensions with coordinate values, units and
+//! spacing; named floating-point variables over all of those dimensions; and
+//! a status array (MODEL.md §6 codes) over the same dimensions. Only
+//! `sweep::store` knows the on-disk format; `reduce`, `plot`, `reproduce` and
+//! `explore` take and give `Dataset`s.
+//!
+//! Layout: row-major (C order), dimensions in `dims` order, the last fastest,
+//! exactly as a sweep spec lists its axes.
+
+use indexmap::IndexMap;
+use ndarray::{ArrayD, IxDyn};
+use serde::{Deserialize, Serialize};
+
+/// How an axis was written in the spec (kept so plots can use log axes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Spacing {
+    List,
+    Linspace,
+    Logspace,
+}
+
+/// The coordinate values along one dimension, in user units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Coord {
+    /// Numbers in the dimension's `units` (Hz, degree, uN m rad-1, …).
+    Number(Vec<f64>),
+    /// Names (the hinge axis: "linear", "stop", "rigid").
+    Label(Vec<String>),
+}
+
+impl Coord {
+    pub fn len(&self) -> usize {
+        match self {
+            Coord::Number(v) => v.len(),
+            Coord::Label(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The values as numbers, or None for a label axis.
+    pub fn numbers(&self) -> Option<&[f64]> {
+        match self {
+            Coord::Number(v) => Some(v),
+            Coord::Label(_) => None,
+        }
+    }
+
+    /// Value `i` as text, for messages, labels and CSV.
+    pub fn text(&self, i: usize) -> String {
+        match self {
+            Coord::Number(v) => format!("{}", v[i]),
+            Coord::Label(v) => v[i].clone(),
+        }
+    }
+}
+
+/// One dimension: the swept parameter's spec key, its unit and values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Dim {
+    /// The spec key (`freq`, `k0`, `kappa`, `stop`, `hinge`, …).
+    pub name: String,
+    /// UDUNITS spelling of the user-facing unit (`Hz`, `degree`,
+    /// `uN m rad-1`, `1` for dimensionless, `` for labels).
+    pub units: String,
+    /// In words, for plots and attributes ("drive frequency").
+    pub long_name: String,
+    pub spacing: Spacing,
+    pub coord: Coord,
+}
+
+impl Dim {
+    pub fn len(&self) -> usize {
+        self.coord.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.coord.is_empty()
+    }
+}
+
+/// One floating-point variable over all of the dataset's dimensions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variable {
+    /// UDUNITS spelling (`mN`, `uN m`, `rad`, `mW`, `1`).
+    pub units: String,
+    /// In words ("yaw torque of the wing pair").
+    pub long_name: String,
+    pub data: ArrayD<f64>,
+}
+
+/// A labelled n-dimensional result: a sweep, its rigid twins, or a reduction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dataset {
+    pub dims: Vec<Dim>,
+    /// Variables in storage order (MODEL.md §6 order for a sweep).
+    pub vars: IndexMap<String, Variable>,
+    /// Status code per cell ([`crate::summary::Status`] codes; a cell that
+    /// was never computed holds [`STATUS_NOT_RUN`]). Cells whose status is
+    /// not ok are masked by every reader.
+    pub status: ArrayD<u8>,
+    /// Free-form metadata (spec, program version, backend, timings, counts).
+    pub attrs: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Status code of a cell that no run has written (the store's fill value).
+pub const STATUS_NOT_RUN: u8 = 255;
+
+/// A variable or dimension that does not fit the dataset.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("array {name} has shape {got:?}, the dataset's dimensions are {want:?}")]
+    Shape {
+        name: String,
+        got: Vec<usize>,
+        want: Vec<usize>,
+    },
+    #[error("no dimension named {name} (dimensions: {known})")]
+    UnknownDim { name: String, known: String },
+    #[error("no variable named {name} (variables: {known})")]
+    UnknownVar { name: String, known: String },
+}
+
+impl Dataset {
+    /// An empty dataset over `dims`: no variables, every cell not run.
+    pub fn new(dims: Vec<Dim>) -> Dataset {
+        let shape: Vec<usize> = dims.iter().map(Dim::len).collect();
+        Dataset {
+            dims,
+            vars: IndexMap::new(),
+            status: ArrayD::from_elem(IxDyn(&shape), STATUS_NOT_RUN),
+            attrs: serde_json::Map::new(),
+        }
+    }
+
+    /// Lengths of the dimensions, in order.
+    pub fn shape(&self) -> Vec<usize> {
+        self.dims.iter().map(Dim::len).collect()
+    }
+
+    /// Number of cells (product of the shape).
+    pub fn len(&self) -> usize {
+        self.status.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.status.is_empty()
+    }
+
+    /// Position of dimension `name`.
+    pub fn dim_index(&self, name: &str) -> Result<usize, DatasetError> {
+        self.dims
+            .iter()
+            .position(|d| d.name == name)
+            .ok_or_else(|| DatasetError::UnknownDim {
+                name: name.to_string(),
+                known: self.dim_names().join(", "),
+            })
+    }
+
+    pub fn dim_names(&self) -> Vec<&str> {
+        self.dims.iter().map(|d| d.name.as_str()).collect()
+    }
+
+    /// Variable `name`.
+    pub fn var(&self, name: &str) -> Result<&Variable, DatasetError> {
+        self.vars.get(name).ok_or_else(|| DatasetError::UnknownVar {
+            name: name.to_string(),
+            known: self.vars.keys().cloned().collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// Add (or replace) a variable, checking its shape.
+    pub fn insert(&mut self, name: &str, var: Variable) -> Result<(), DatasetError> {
+        let want = self.shape();
+        if var.data.shape() != want.as_slice() {
+            return Err(DatasetError::Shape {
+                name: name.to_string(),
+                got: var.data.shape().to_vec(),
+                want,
+            });
+        }
+        self.vars.insert(name.to_string(), var);
+        Ok(())
+    }
+
+    /// Replace the status array, checking its shape.
+    pub fn set_status(&mut self, status: ArrayD<u8>) -> Result<(), DatasetError> {
+        let want = self.shape();
+        if status.shape() != want.as_slice() {
+            return Err(DatasetError::Shape {
+                name: "status".to_string(),
+                got: status.shape().to_vec(),
+                want,
+            });
+        }
+        self.status = status;
+        Ok(())
+    }
+
+    /// True where the cell's simulation ended `ok`.
+    pub fn ok_mask(&self) -> ArrayD<bool> {
+        self.status.mapv(|s| s == crate::summary::Status::Ok as u8)
+    }
+
+    /// How many cells hold each status code, in code order.
+    pub fn status_counts(&self) -> std::collections::BTreeMap<u8, u64> {
+        let mut counts = std::collections::BTreeMap::new();
+        for &s in &self.status {
+            *counts.entry(s).or_insert(0) += 1;
+        }
+        counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dim(name: &str, n: usize) -> Dim {
+        Dim {
+            name: name.into(),
+            units: "1".into(),
+            long_name: name.into(),
+            spacing: Spacing::Linspace,
+            coord: Coord::Number((0..n).map(|i| i as f64).collect()),
+        }
+    }
+
+    #[test]
+    fn shapes_are_checked_and_names_found() {
+        let mut ds = Dataset::new(vec![dim("freq", 3), dim("k0", 2)]);
+        assert_eq!(ds.shape(), vec![3, 2]);
+        assert_eq!(ds.len(), 6);
+        assert_eq!(ds.dim_index("k0").unwrap(), 1);
+        assert!(ds.dim_index("kappa").is_err());
+        let good = Variable {
+            units: "1".into(),
+            long_name: "x".into(),
+            data: ArrayD::zeros(IxDyn(&[3, 2])),
+        };
+        ds.insert("x", good).unwrap();
+        let bad = Variable {
+            units: "1".into(),
+            long_name: "y".into(),
+            data: ArrayD::zeros(IxDyn(&[2, 3])),
+        };
+        assert!(matches!(
+            ds.insert("y", bad),
+            Err(DatasetError::Shape { .. })
+        ));
+        assert_eq!(ds.status_counts().get(&STATUS_NOT_RUN), Some(&6));
+        assert!(ds.ok_mask().iter().all(|&m| !m));
+    }
+}
