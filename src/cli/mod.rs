@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod devices;
+pub mod param_flags;
 pub mod plot;
 pub mod quasi;
 pub mod reduce;

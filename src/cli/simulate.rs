@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
+use super::param_flags::{NumericFlags, ParamFlags};
 use crate::engine::BackendChoice;
 use crate::model::dynamics::WingConstants;
 use crate::params::{AeroModel, HingeKind, Numerics, Params};
@@ -12,70 +13,21 @@ use crate::reference::rk4::{integrate, Sample, StepGrid};
 use crate::reference::Precision;
 use crate::summary::Summary;
 
-/// The wing's parameters as flags, in user units (Hz, degrees). Defaults are
-/// MODEL.md §1's.
+/// The wing's parameters as flags, in user units (Hz, degrees): one flag
+/// per row of the parameter table (`crate::params::PARAMS`, `NUMERICS`),
+/// plus the hinge law and the coefficient fits.
 #[derive(Debug, Clone, clap::Args)]
 pub struct WingArgs {
-    /// Drive frequency f (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 120.0)]
-    pub freq: f64,
-    /// Split-cycle parameter κ in (0, 1): the first half-stroke lasts κ·T.
-    #[arg(long, value_name = "K", default_value_t = 0.5)]
-    pub kappa: f64,
     /// Hinge law [default: linear, or stop when --stop is given].
     #[arg(long, value_enum)]
     pub hinge: Option<HingeArg>,
-    /// Stop angle ψ₀ of the two-slope hinge (degrees); implies --hinge stop [default: 40].
-    #[arg(long, value_name = "DEG")]
-    pub stop: Option<f64>,
-    /// Stiffness ratio above the stop, k₂/k₀ (≥ 1).
-    #[arg(long, value_name = "R", default_value_t = 20.0)]
-    pub stop_ratio: f64,
-    /// Smoothing width of the stop (degrees).
-    #[arg(long, value_name = "DEG", default_value_t = 1.0)]
-    pub stop_width: f64,
-    /// Base hinge stiffness k₀ (µN·m/rad).
-    #[arg(long, value_name = "UNM_PER_RAD", default_value_t = 1.5)]
-    pub k0: f64,
-    /// Actuator torque amplitude M_max (µN·m).
-    #[arg(long, value_name = "UNM", default_value_t = 18.0)]
-    pub mmax: f64,
-    /// Actuator-transmission stiffness k_t (µN·m/rad).
-    #[arg(long, value_name = "UNM_PER_RAD", default_value_t = 36.0)]
-    pub kt: f64,
-    /// Rotational damping coefficient C_rd (≥ 0).
-    #[arg(long, value_name = "C", default_value_t = 2.0)]
-    pub crd: f64,
-    /// Lateral offset of the wing root from the body axis d (mm).
-    #[arg(long, value_name = "MM", default_value_t = 0.0)]
-    pub root_offset: f64,
-    /// Wing area A_w (mm²).
-    #[arg(long, value_name = "MM2", default_value_t = 54.0)]
-    pub area: f64,
-    /// Wing length R (mm).
-    #[arg(long, value_name = "MM", default_value_t = 15.0)]
-    pub span: f64,
-    /// Wing inertia about the stroke axis I_s (mg·mm²).
-    #[arg(long, value_name = "MG_MM2", default_value_t = 13.73)]
-    pub inertia_stroke: f64,
-    /// Wing inertia about the pitch axis I_p (mg·mm²).
-    #[arg(long, value_name = "MG_MM2", default_value_t = 0.889)]
-    pub inertia_pitch: f64,
-    /// Product of inertia I_c (mg·mm²).
-    #[arg(long, value_name = "MG_MM2", default_value_t = 0.069)]
-    pub inertia_cross: f64,
     /// Aerodynamic coefficient fits (dickinson1999: CPU backend only).
     #[arg(long, value_enum, default_value_t = AeroArg::Paper)]
     pub aero: AeroArg,
-    /// RK4 steps per drive cycle (≥ 8).
-    #[arg(long, value_name = "N", default_value_t = 256)]
-    pub steps: u32,
-    /// Transient cycles discarded before averaging.
-    #[arg(long, value_name = "N", default_value_t = 12)]
-    pub transient: u32,
-    /// Cycles averaged (≥ 1).
-    #[arg(long, value_name = "N", default_value_t = 4)]
-    pub average: u32,
+    #[command(flatten)]
+    pub params: ParamFlags,
+    #[command(flatten)]
+    pub numerics: NumericFlags,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -94,42 +46,19 @@ pub enum AeroArg {
 impl WingArgs {
     /// Convert to internal units and validate (errors name the flag's field).
     pub fn to_params(&self) -> Result<(Params, Numerics), crate::params::ParamError> {
-        let hinge = match (self.hinge, self.stop) {
+        let mut p = self.params.to_params()?;
+        p.hinge = match (self.hinge, self.params.given("stop")) {
             (Some(HingeArg::Linear), _) => HingeKind::Linear,
             (Some(HingeArg::Stop), _) | (None, Some(_)) => HingeKind::Stop,
             (Some(HingeArg::Rigid), _) => HingeKind::Rigid,
             (None, None) => HingeKind::Linear,
         };
-        let p = Params {
-            freq: self.freq * 1e-3,
-            kappa: self.kappa,
-            mmax: self.mmax,
-            kt: self.kt,
-            k0: self.k0,
-            hinge,
-            stop: self.stop.unwrap_or(40.0).to_radians(),
-            stop_ratio: self.stop_ratio,
-            stop_width: self.stop_width.to_radians(),
-            inertia_stroke: self.inertia_stroke,
-            inertia_pitch: self.inertia_pitch,
-            inertia_cross: self.inertia_cross,
-            span: self.span,
-            area: self.area,
-            root_offset: self.root_offset,
-            crd: self.crd,
-            aero: match self.aero {
-                AeroArg::Paper => AeroModel::Paper,
-                AeroArg::Dickinson1999 => AeroModel::Dickinson1999,
-            },
+        p.aero = match self.aero {
+            AeroArg::Paper => AeroModel::Paper,
+            AeroArg::Dickinson1999 => AeroModel::Dickinson1999,
         };
-        let num = Numerics {
-            steps: self.steps,
-            transient: self.transient,
-            average: self.average,
-            ..Numerics::default()
-        };
+        let num = self.numerics.to_numerics()?;
         p.validate()?;
-        num.validate()?;
         Ok((p, num))
     }
 }
