@@ -182,11 +182,12 @@ impl fmt::Display for Range {
     }
 }
 
-/// A number for messages: plain for ordinary magnitudes, `1e308` style
-/// beyond them, so a huge value stays short.
+/// A number for messages: plain for ordinary magnitudes and whole numbers
+/// below 10¹⁶, `1e308` style beyond them, so a huge value stays short.
 pub fn fmt_number(v: f64) -> String {
     let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e5).contains(&a) {
+    let whole = v.fract() == 0.0 && a < 1e16;
+    if a != 0.0 && a.is_finite() && !whole && !(1e-4..1e5).contains(&a) {
         format!("{v:e}")
     } else {
         format!("{v}")
@@ -239,11 +240,16 @@ impl ParamDef {
         }
     }
 
-    /// The error for `user` (in the user unit) outside the range.
+    /// The error for `user` (in the user unit) outside the range; the value
+    /// is shown with its unit ("200°", "-20 Hz").
     pub fn error(&self, user: f64) -> ParamError {
         ParamError {
             field: self.name,
-            value: fmt_number(user),
+            value: match self.unit_text {
+                "" => fmt_number(user),
+                "°" => format!("{}°", fmt_number(user)),
+                u => format!("{} {u}", fmt_number(user)),
+            },
             allowed: self.allowed(),
         }
     }

@@ -200,7 +200,7 @@ mod tests {
         let t = T::try_parse_from(["t", "--freq", "-inf"]).unwrap();
         let e = t.p.to_params().unwrap_err();
         assert_eq!(e.field, "freq");
-        assert_eq!(e.value, "-inf");
+        assert_eq!(e.value, "-inf Hz");
         assert!(e.allowed.contains("[0.1, 10000] Hz"), "{}", e.allowed);
     }
 }

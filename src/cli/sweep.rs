@@ -39,9 +39,9 @@ pub struct Args {
 
 /// Read and check a spec file: bad specs are input errors (exit status 2).
 pub fn load_spec(path: &std::path::Path) -> anyhow::Result<spec::Spec> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| input_error(format!("{}: {e}", path.display())))?;
-    let spec = spec::parse(&text).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
+    let bytes = std::fs::read(path).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
+    let spec =
+        spec::parse_bytes(&bytes).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
     sweep::grid::Grid::new(&spec)
         .validate_all()
         .map_err(|e| input_error(format!("{}: {e}", path.display())))?;

@@ -67,8 +67,13 @@ pub fn with_suffix(base: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Units as people write them: "uN*m" → "µN·m", "mm^2" → "mm²", "deg" → "°".
+/// Units as people write them: the parameter table's UDUNITS spellings
+/// ("uN m rad-1" → "µN·m/rad", "degree" → "°"), and "uN*m" → "µN·m",
+/// "mm^2" → "mm²", "deg" → "°".
 pub fn pretty_unit(u: &str) -> String {
+    if let Some(d) = crate::params::PARAMS.iter().find(|d| d.unit == u) {
+        return d.unit_text.to_string();
+    }
     u.replace("uN*m", "µN·m")
         .replace("mg*mm^2", "mg·mm²")
         .replace("mm^2", "mm²")

@@ -8,6 +8,14 @@
 //! order they have in the file; that order is the order of the array
 //! dimensions (row-major, the last axis varies fastest).
 //!
+//! The keys, their units and their ranges are the parameter table's
+//! ([`crate::params::PARAMS`], [`crate::params::NUMERICS`]) plus `hinge`,
+//! `backend` and `authority_ratio`. Any byte sequence is either a spec or a
+//! [`SpecError`] (never a panic): a byte-order mark, invalid UTF-8, duplicate
+//! keys at any depth, nesting deeper than 128 levels and grids larger than
+//! [`crate::sweep::grid::MAX_CELLS`] are refused, and messages quote at most
+//! [`EXCERPT`] characters of what was written.
+//!
 //! ```json
 //! {
 //!   "freq": {"linspace": [50, 300, 416]},
@@ -19,135 +27,25 @@
 //! }
 //! ```
 
+use std::fmt;
+
 use indexmap::IndexMap;
+use serde::de::{self, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde_json::Value;
 
 use crate::engine::BackendChoice;
-use crate::params::{HingeKind, Numerics, Params};
+use crate::params::{
+    fmt_number, numeric_def, param_def, HingeKind, Numerics, ParamDef, Params, NUMERICS, PARAMS,
+};
 
-/// A parameter that a spec may fix or sweep.
-#[derive(Clone, Copy, Debug)]
-pub struct ParamKey {
-    /// The key as written in specs (and as `simulate` spells the flag).
-    pub name: &'static str,
-    /// The user-facing unit (ASCII, as in `Summary::FIELDS`).
-    pub unit: &'static str,
-    /// Converts a user value to internal units and stores it.
-    pub set: fn(&mut Params, f64),
-    /// True when a rigid wing's result does not depend on the parameter
-    /// (MODEL.md §3: the rigid model is 1-DOF, ψ ≡ 0).
-    pub hinge_only: bool,
-}
+/// Keys that are not rows of the parameter table.
+const OTHER_KEYS: &[&str] = &["hinge", "backend", "authority_ratio"];
 
-/// Every numeric parameter key, in a fixed order.
-pub const PARAM_KEYS: &[ParamKey] = &[
-    ParamKey {
-        name: "freq",
-        unit: "Hz",
-        set: |p, v| p.freq = v * 1e-3,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "kappa",
-        unit: "1",
-        set: |p, v| p.kappa = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "stop",
-        unit: "deg",
-        set: |p, v| p.stop = v.to_radians(),
-        hinge_only: true,
-    },
-    ParamKey {
-        name: "stop_ratio",
-        unit: "1",
-        set: |p, v| p.stop_ratio = v,
-        hinge_only: true,
-    },
-    ParamKey {
-        name: "stop_width",
-        unit: "deg",
-        set: |p, v| p.stop_width = v.to_radians(),
-        hinge_only: true,
-    },
-    ParamKey {
-        name: "k0",
-        unit: "uN*m/rad",
-        set: |p, v| p.k0 = v,
-        hinge_only: true,
-    },
-    ParamKey {
-        name: "mmax",
-        unit: "uN*m",
-        set: |p, v| p.mmax = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "kt",
-        unit: "uN*m/rad",
-        set: |p, v| p.kt = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "crd",
-        unit: "1",
-        set: |p, v| p.crd = v,
-        hinge_only: true,
-    },
-    ParamKey {
-        name: "root_offset",
-        unit: "mm",
-        set: |p, v| p.root_offset = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "area",
-        unit: "mm^2",
-        set: |p, v| p.area = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "span",
-        unit: "mm",
-        set: |p, v| p.span = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "inertia_stroke",
-        unit: "mg*mm^2",
-        set: |p, v| p.inertia_stroke = v,
-        hinge_only: false,
-    },
-    ParamKey {
-        name: "inertia_pitch",
-        unit: "mg*mm^2",
-        set: |p, v| p.inertia_pitch = v,
-        hinge_only: true,
-    },
-    ParamKey {
-        name: "inertia_cross",
-        unit: "mg*mm^2",
-        set: |p, v| p.inertia_cross = v,
-        hinge_only: true,
-    },
-];
+/// The most values one axis may have (10⁷: 80 MB of coordinates).
+pub const MAX_AXIS_LEN: u64 = 10_000_000;
 
-/// Keys that are not physical parameters.
-const OTHER_KEYS: &[&str] = &[
-    "hinge",
-    "steps",
-    "transient",
-    "average",
-    "periodic_tol",
-    "backend",
-    "authority_ratio",
-];
-
-/// The key table entry for `name`.
-pub fn param_key(name: &str) -> Option<&'static ParamKey> {
-    PARAM_KEYS.iter().find(|k| k.name == name)
-}
+/// The most characters of the input a message quotes.
+pub const EXCERPT: usize = 40;
 
 pub use crate::dataset::Spacing;
 
@@ -179,21 +77,35 @@ impl Axis {
         self.len() == 0
     }
 
-    /// The user-facing unit ("1" for dimensionless, "" for the hinge).
+    /// The parameter-table row of a numeric axis (None for the hinge).
+    pub fn def(&self) -> Option<&'static ParamDef> {
+        param_def(&self.key)
+    }
+
+    /// The user-facing unit in UDUNITS spelling, as stored in `units`
+    /// attributes (`Hz`, `degree`, `uN m rad-1`; "1" for dimensionless,
+    /// "" for the hinge names).
     pub fn unit(&self) -> &'static str {
-        param_key(&self.key).map_or("", |k| k.unit)
+        self.def().map_or("", |d| d.unit)
+    }
+
+    /// The unit for people (`Hz`, `°`, `µN·m/rad`; "" when dimensionless).
+    pub fn unit_text(&self) -> &'static str {
+        self.def().map_or("", |d| d.unit_text)
     }
 
     /// True when rigid-wing results do not depend on this axis.
     pub fn hinge_only(&self) -> bool {
-        self.key == "hinge" || param_key(&self.key).is_some_and(|k| k.hinge_only)
+        self.def().is_none_or(|d| !d.rigid)
     }
 
     /// Store value `i` of this axis into `p`.
     pub fn apply(&self, i: usize, p: &mut Params) {
-        match &self.values {
-            AxisValues::Number(v) => (param_key(&self.key).expect("known key").set)(p, v[i]),
-            AxisValues::Hinge(v) => p.hinge = v[i],
+        match (&self.values, self.def()) {
+            (AxisValues::Number(v), Some(d)) => d.set_user(p, v[i]),
+            (AxisValues::Hinge(v), _) => p.hinge = v[i],
+            // A numeric axis with no table row cannot come out of `parse`.
+            (AxisValues::Number(_), None) => {}
         }
     }
 
@@ -231,98 +143,342 @@ pub struct Spec {
     pub source: IndexMap<String, Value>,
 }
 
-/// A spec that cannot be run. Every message names the offending key.
+/// A spec that cannot be run. Every message names the offending key (or
+/// where in the text the problem is) and quotes at most [`EXCERPT`]
+/// characters of the input.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
-    #[error("not valid JSON: {0}")]
-    Json(String),
-    #[error("the spec must be a JSON object of parameter names")]
-    NotObject,
+    #[error("not valid JSON{at}: {msg}")]
+    Json {
+        /// " in `freq` (at freq[1]), line 1 column 20 (near `1e999]}`)" or "".
+        at: String,
+        msg: String,
+    },
+    #[error("starts with a UTF-8 byte-order mark; save the spec as plain UTF-8 without one")]
+    Bom,
+    #[error("not UTF-8 text: invalid byte at offset {offset} (after `{before}`)")]
+    Utf8 { offset: usize, before: String },
+    #[error("the spec must be a JSON object of parameter names, not {found}")]
+    NotObject { found: &'static str },
     #[error("unknown key `{key}` (known: {known})")]
     UnknownKey { key: String, known: String },
     #[error("`{key}`: {msg}")]
     Key { key: String, msg: String },
-    #[error("`{key}` = {value} at grid point {at}: must be {allowed}")]
+    #[error("`{key}` = {value} at {at}: must be {allowed}")]
     OutOfRange {
         key: String,
         value: String,
         allowed: String,
         at: String,
     },
+    #[error("the grid has {cells} cells ({shape}); at most {max} are allowed (flat indices must stay exact in f64, JSON and numpy)")]
+    TooLarge {
+        /// The product, or "more than 2^64" when it overflows.
+        cells: String,
+        shape: String,
+        max: u64,
+    },
 }
 
 fn key_err(key: &str, msg: impl Into<String>) -> SpecError {
     SpecError::Key {
-        key: key.to_string(),
+        key: excerpt(key),
         msg: msg.into(),
     }
 }
 
-/// Parse a spec from JSON text. Checks keys and axis shapes, not ranges:
-/// call [`crate::sweep::grid::Grid::validate_all`] for those.
-pub fn parse(text: &str) -> Result<Spec, SpecError> {
-    let map: IndexMap<String, Value> = match serde_json::from_str::<Value>(text) {
-        Ok(Value::Object(_)) => {
-            serde_json::from_str(text).map_err(|e| SpecError::Json(e.to_string()))?
+/// At most [`EXCERPT`] characters of `s`, control characters escaped,
+/// with "…" when cut.
+pub fn excerpt(s: &str) -> String {
+    let mut out = String::new();
+    for c in s.chars().take(EXCERPT) {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
         }
-        Ok(_) => return Err(SpecError::NotObject),
-        Err(e) => return Err(json_error(text, &e)),
-    };
-    from_map(&map)
+    }
+    if s.chars().nth(EXCERPT).is_some() {
+        out.push('…');
+    }
+    out
 }
 
-/// A JSON syntax error, attributed to the last key before it when there is
-/// one (so `"freq": [1e999]` names `freq`).
-fn json_error(text: &str, e: &serde_json::Error) -> SpecError {
-    let offset: usize = text
-        .split_inclusive('\n')
-        .take(e.line().saturating_sub(1))
-        .map(str::len)
-        .sum::<usize>()
-        + e.column();
-    let before = &text[..offset.min(text.len())];
-    let key = PARAM_KEYS
-        .iter()
-        .map(|k| k.name)
-        .chain(OTHER_KEYS.iter().copied())
-        .filter_map(|k| before.rfind(&format!("\"{k}\"")).map(|at| (at, k)))
-        .max();
-    match key {
-        Some((_, k)) => key_err(
-            k,
-            format!("not valid JSON (non-finite or malformed value?): {e}"),
-        ),
-        None => SpecError::Json(e.to_string()),
+/// A JSON value for a message: at most [`EXCERPT`] characters of it.
+fn show(v: &Value) -> String {
+    match v {
+        Value::Array(a) if a.len() > 8 => format!("a list of {} values", a.len()),
+        Value::Object(o) if o.len() > 4 => format!("an object of {} keys", o.len()),
+        _ => excerpt(&v.to_string()),
+    }
+}
+
+/// Parse a spec from the bytes of a file: refuses a byte-order mark and
+/// invalid UTF-8 (naming the offset), then [`parse`].
+pub fn parse_bytes(bytes: &[u8]) -> Result<Spec, SpecError> {
+    if bytes.starts_with(&[0xEF, 0xBB, 0xBF]) {
+        return Err(SpecError::Bom);
+    }
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let offset = e.valid_up_to();
+        let before = std::str::from_utf8(&bytes[offset.saturating_sub(EXCERPT)..offset])
+            .unwrap_or("")
+            .to_string();
+        SpecError::Utf8 {
+            offset,
+            before: excerpt(&before),
+        }
+    })?;
+    parse(text)
+}
+
+/// Parse a spec from JSON text. Checks keys, axis shapes, every value's
+/// range (each axis value once) and the grid's size; the cross-field rules
+/// over the whole grid are [`crate::sweep::grid::Grid::validate_all`]'s.
+pub fn parse(text: &str) -> Result<Spec, SpecError> {
+    if text.starts_with('\u{feff}') {
+        return Err(SpecError::Bom);
+    }
+    let mut de = serde_json::Deserializer::from_str(text);
+    let mut track = serde_path_to_error::Track::new();
+    let parsed = TopLevel.deserialize(serde_path_to_error::Deserializer::new(&mut de, &mut track));
+    let map = match parsed.and_then(|m| de.end().map(|()| m)) {
+        Ok(m) => m,
+        Err(e) => return Err(json_error(text, &track.path().to_string(), e)),
+    };
+    let map = match map {
+        Ok(map) => map,
+        Err(found) => return Err(SpecError::NotObject { found }),
+    };
+    let spec = from_map(map)?;
+    crate::sweep::grid::check_size(&spec.axes)?;
+    Ok(spec)
+}
+
+/// A JSON error with where it happened: the path (`freq[1]`), line and
+/// column, and a short excerpt of the text there.
+fn json_error(text: &str, path: &str, inner: serde_json::Error) -> SpecError {
+    let mut at = String::new();
+    if path != "." && !path.is_empty() {
+        // "freq[1]" → in `freq` (at freq[1]): the key first, as other errors name it.
+        let key = path.split(['[', '.']).next().unwrap_or(path);
+        at.push_str(&format!(" in `{}`", excerpt(key)));
+        if key != path {
+            at.push_str(&format!(" (at {})", excerpt(path)));
+        }
+    }
+    if inner.line() > 0 {
+        let offset: usize = text
+            .split_inclusive('\n')
+            .take(inner.line() - 1)
+            .map(str::len)
+            .sum::<usize>()
+            + inner.column().saturating_sub(1);
+        let mut start = offset.min(text.len());
+        while !text.is_char_boundary(start) {
+            start -= 1;
+        }
+        let mut before = start.saturating_sub(EXCERPT / 2);
+        while !text.is_char_boundary(before) {
+            before -= 1;
+        }
+        let window: String = text[before..].chars().take(EXCERPT).collect();
+        at.push_str(&format!(
+            ", line {} column {} (near `{}`)",
+            inner.line(),
+            inner.column(),
+            excerpt(&window)
+        ));
+    }
+    // serde_json's message ends in its own " at line L column C".
+    let msg = inner.to_string();
+    let msg = match msg.rfind(" at line ") {
+        Some(i) => msg[..i].to_string(),
+        None => msg,
+    };
+    SpecError::Json { at, msg }
+}
+
+/// The top-level object, key order kept, or the kind of JSON found instead.
+struct TopLevel;
+
+impl<'de> DeserializeSeed<'de> for TopLevel {
+    type Value = Result<IndexMap<String, Value>, &'static str>;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for TopLevel {
+    type Value = Result<IndexMap<String, Value>, &'static str>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a JSON object")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut m: A) -> Result<Self::Value, A::Error> {
+        let mut out = IndexMap::new();
+        while let Some(key) = m.next_key::<String>()? {
+            if out.contains_key(&key) {
+                return Err(de::Error::custom(format!(
+                    "duplicate key `{}` (each key may appear once)",
+                    excerpt(&key)
+                )));
+            }
+            let v = m.next_value_seed(Strict)?;
+            out.insert(key, v);
+        }
+        Ok(Ok(out))
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut s: A) -> Result<Self::Value, A::Error> {
+        while s.next_element_seed(Strict)?.is_some() {}
+        Ok(Err("a list"))
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Self::Value, E> {
+        Ok(Err("a boolean"))
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Self::Value, E> {
+        Ok(Err("a number"))
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Self::Value, E> {
+        Ok(Err("a number"))
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Self::Value, E> {
+        Ok(Err("a number"))
+    }
+    fn visit_str<E>(self, _: &str) -> Result<Self::Value, E> {
+        Ok(Err("a string"))
+    }
+    fn visit_unit<E>(self) -> Result<Self::Value, E> {
+        Ok(Err("null"))
+    }
+}
+
+/// Any JSON value, refusing duplicate keys in every object at any depth.
+struct Strict;
+
+impl<'de> DeserializeSeed<'de> for Strict {
+    type Value = Value;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for Strict {
+    type Value = Value;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a JSON value")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut m: A) -> Result<Value, A::Error> {
+        let mut out = serde_json::Map::new();
+        while let Some(key) = m.next_key::<String>()? {
+            if out.contains_key(&key) {
+                return Err(de::Error::custom(format!(
+                    "duplicate key `{}` (each key may appear once)",
+                    excerpt(&key)
+                )));
+            }
+            let v = m.next_value_seed(Strict)?;
+            out.insert(key, v);
+        }
+        Ok(Value::Object(out))
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut s: A) -> Result<Value, A::Error> {
+        let mut out = Vec::new();
+        while let Some(v) = s.next_element_seed(Strict)? {
+            out.push(v);
+        }
+        Ok(Value::Array(out))
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+        Ok(Value::Bool(v))
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+        Ok(Value::from(v))
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+        Ok(Value::from(v))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Value, E> {
+        serde_json::Number::from_f64(v)
+            .map(Value::Number)
+            .ok_or_else(|| E::custom(format!("{v} is not a finite number")))
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+        Ok(Value::String(v.to_string()))
+    }
+    fn visit_string<E>(self, v: String) -> Result<Value, E> {
+        Ok(Value::String(v))
+    }
+    fn visit_unit<E>(self) -> Result<Value, E> {
+        Ok(Value::Null)
     }
 }
 
 fn known_keys() -> String {
-    PARAM_KEYS
+    PARAMS
         .iter()
-        .map(|k| k.name)
+        .map(|d| d.name)
+        .chain(NUMERICS.iter().map(|d| d.name))
         .chain(OTHER_KEYS.iter().copied())
         .collect::<Vec<_>>()
         .join(", ")
 }
 
-fn from_map(map: &IndexMap<String, Value>) -> Result<Spec, SpecError> {
+/// True for every key a spec may hold.
+pub fn is_key(name: &str) -> bool {
+    param_def(name).is_some() || numeric_def(name).is_some() || OTHER_KEYS.contains(&name)
+}
+
+fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
     let mut base = Params::default();
     let mut numerics = Numerics::default();
     let mut axes = Vec::new();
     let mut backend = None;
     let mut authority_ratio = false;
     let mut hinge_given = false;
-    for (key, value) in map {
+    for (key, value) in &map {
         let key = key.as_str();
-        if let Some(pk) = param_key(key) {
+        if let Some(d) = param_def(key) {
             match number_or_axis(key, value)? {
-                Either::Scalar(v) => (pk.set)(&mut base, v),
-                Either::Axis(spacing, values) => axes.push(Axis {
-                    key: key.to_string(),
-                    spacing,
-                    values: AxisValues::Number(values),
-                }),
+                Either::Scalar(v) => {
+                    d.check(v).map_err(|e| out_of_range(e, "its fixed value"))?;
+                    d.set_user(&mut base, v);
+                }
+                Either::Axis(spacing, values) => {
+                    for (i, &v) in values.iter().enumerate() {
+                        d.check(v).map_err(|e| {
+                            out_of_range(e, &format!("axis value {} of {}", i + 1, values.len()))
+                        })?;
+                    }
+                    axes.push(Axis {
+                        key: key.to_string(),
+                        spacing,
+                        values: AxisValues::Number(values),
+                    })
+                }
             }
+            continue;
+        }
+        if let Some(d) = numeric_def(key) {
+            let v = match value {
+                Value::Number(_) => finite(key, value)?,
+                _ => {
+                    return Err(key_err(
+                        key,
+                        format!(
+                            "{} is not a number (numerics are scalars: they cannot be swept)",
+                            show(value)
+                        ),
+                    ))
+                }
+            };
+            d.check(v).map_err(|e| out_of_range(e, "its fixed value"))?;
+            (d.set)(&mut numerics, v);
             continue;
         }
         match key {
@@ -332,7 +488,7 @@ fn from_map(map: &IndexMap<String, Value>) -> Result<Spec, SpecError> {
                     v.as_str().and_then(HingeKind::parse).ok_or_else(|| {
                         key_err(
                             key,
-                            format!("{v} is not one of \"linear\", \"stop\", \"rigid\""),
+                            format!("{} is not one of \"linear\", \"stop\", \"rigid\"", show(v)),
                         )
                     })
                 };
@@ -351,24 +507,6 @@ fn from_map(map: &IndexMap<String, Value>) -> Result<Spec, SpecError> {
                     v => base.hinge = parse_one(v)?,
                 }
             }
-            "steps" | "transient" | "average" => {
-                let n = value
-                    .as_u64()
-                    .filter(|&n| n <= u32::MAX as u64)
-                    .ok_or_else(|| {
-                        key_err(key, format!("{value} is not a non-negative integer (a scalar: numerics cannot be swept)"))
-                    })? as u32;
-                match key {
-                    "steps" => numerics.steps = n,
-                    "transient" => numerics.transient = n,
-                    _ => numerics.average = n,
-                }
-            }
-            "periodic_tol" => {
-                numerics.periodic_tol = value
-                    .as_f64()
-                    .ok_or_else(|| key_err(key, format!("{value} is not a number")))?
-            }
             "backend" => {
                 backend = Some(match value.as_str() {
                     Some("auto") => BackendChoice::Auto,
@@ -377,7 +515,7 @@ fn from_map(map: &IndexMap<String, Value>) -> Result<Spec, SpecError> {
                     _ => {
                         return Err(key_err(
                             key,
-                            format!("{value} is not one of \"auto\", \"gpu\", \"cpu\""),
+                            format!("{} is not one of \"auto\", \"gpu\", \"cpu\"", show(value)),
                         ))
                     }
                 })
@@ -385,11 +523,11 @@ fn from_map(map: &IndexMap<String, Value>) -> Result<Spec, SpecError> {
             "authority_ratio" => {
                 authority_ratio = value
                     .as_bool()
-                    .ok_or_else(|| key_err(key, format!("{value} is not true or false")))?
+                    .ok_or_else(|| key_err(key, format!("{} is not true or false", show(value))))?
             }
             _ => {
                 return Err(SpecError::UnknownKey {
-                    key: key.to_string(),
+                    key: excerpt(key),
                     known: known_keys(),
                 })
             }
@@ -400,15 +538,24 @@ fn from_map(map: &IndexMap<String, Value>) -> Result<Spec, SpecError> {
     }
     numerics
         .validate()
-        .map_err(|e| key_err(e.field, format!("{} must be {}", e.value, e.allowed)))?;
+        .map_err(|e| out_of_range(e, "the numerics"))?;
     Ok(Spec {
         axes,
         base,
         numerics,
         backend,
         authority_ratio,
-        source: map.clone(),
+        source: map,
     })
+}
+
+fn out_of_range(e: crate::params::ParamError, at: &str) -> SpecError {
+    SpecError::OutOfRange {
+        key: e.field.to_string(),
+        value: e.value,
+        allowed: e.allowed,
+        at: at.to_string(),
+    }
 }
 
 enum Either {
@@ -419,7 +566,7 @@ enum Either {
 fn finite(key: &str, v: &Value) -> Result<f64, SpecError> {
     match v.as_f64() {
         Some(x) if x.is_finite() => Ok(x),
-        _ => Err(key_err(key, format!("{v} is not a finite number"))),
+        _ => Err(key_err(key, format!("{} is not a finite number", show(v)))),
     }
 }
 
@@ -429,6 +576,12 @@ fn number_or_axis(key: &str, value: &Value) -> Result<Either, SpecError> {
         Value::Array(list) => {
             if list.is_empty() {
                 return Err(key_err(key, "empty axis"));
+            }
+            if list.len() as u64 > MAX_AXIS_LEN {
+                return Err(key_err(
+                    key,
+                    format!("an axis of {} values; at most {MAX_AXIS_LEN}", list.len()),
+                ));
             }
             let v = list
                 .iter()
@@ -444,7 +597,10 @@ fn number_or_axis(key: &str, value: &Value) -> Result<Either, SpecError> {
                 other => {
                     return Err(key_err(
                         key,
-                        format!("unknown axis form `{other}` (use a list, linspace or logspace)"),
+                        format!(
+                            "unknown axis form `{}` (use a list, linspace or logspace)",
+                            excerpt(other)
+                        ),
                     ))
                 }
             };
@@ -453,14 +609,20 @@ fn number_or_axis(key: &str, value: &Value) -> Result<Either, SpecError> {
             })?;
             let a = finite(key, &args[0])?;
             let b = finite(key, &args[1])?;
-            let n = args[2]
-                .as_u64()
-                .ok_or_else(|| key_err(key, format!("{kind} count {} is not an integer", args[2])))?;
+            let n = args[2].as_u64().ok_or_else(|| {
+                key_err(
+                    key,
+                    format!("{kind} count {} is not a whole number ≥ 1", show(&args[2])),
+                )
+            })?;
             if n == 0 {
                 return Err(key_err(key, "empty axis (count 0)"));
             }
-            if n > 100_000_000 {
-                return Err(key_err(key, format!("{kind} count {n} is too large")));
+            if n > MAX_AXIS_LEN {
+                return Err(key_err(
+                    key,
+                    format!("{kind} count {n} is too large (at most {MAX_AXIS_LEN})"),
+                ));
             }
             let n = n as usize;
             let values = match spacing {
@@ -468,7 +630,11 @@ fn number_or_axis(key: &str, value: &Value) -> Result<Either, SpecError> {
                     if !(a > 0.0 && b > 0.0) {
                         return Err(key_err(
                             key,
-                            format!("logspace endpoints must be > 0 (they are values, not exponents): got {a}, {b}"),
+                            format!(
+                                "logspace endpoints must be > 0 (they are values, not exponents): got {}, {}",
+                                fmt_number(a),
+                                fmt_number(b)
+                            ),
                         ));
                     }
                     spaced(a.ln(), b.ln(), n).into_iter().map(f64::exp).collect()
@@ -485,12 +651,17 @@ fn number_or_axis(key: &str, value: &Value) -> Result<Either, SpecError> {
         }
         _ => Err(key_err(
             key,
-            format!("{value} is not a number, a list, {{\"linspace\": [a, b, n]}} or {{\"logspace\": [a, b, n]}}"),
+            format!(
+                "{} is not a number, a list, {{\"linspace\": [a, b, n]}} or {{\"logspace\": [a, b, n]}}",
+                show(value)
+            ),
         )),
     }
 }
 
-/// n evenly spaced points from a to b inclusive.
+/// n evenly spaced points from a to b inclusive. (For endpoints near
+/// ±f64::MAX, b − a overflows and the values come out infinite: the range
+/// check then refuses them.)
 fn spaced(a: f64, b: f64, n: usize) -> Vec<f64> {
     if n == 1 {
         return vec![a];
@@ -548,9 +719,74 @@ mod tests {
             (r#"{"hinge": ["soft"]}"#, "hinge"),
             (r#"{"steps": [64, 128]}"#, "steps"),
             (r#"{"kappa": 0.5, "freq": [100, 1e999]}"#, "freq"),
+            (r#"{"kappa": 0.5, "kappa": 0.6}"#, "duplicate key `kappa`"),
+            (
+                r#"{"k0": {"logspace": [1, 2, 3], "logspace": [1, 2, 4]}}"#,
+                "duplicate key `logspace`",
+            ),
+            (r#"{"freq": 1e308}"#, "`freq` = 1e308"),
+            (r#"{"mmax": 0}"#, "`mmax` = 0"),
+            (r#"{"transient": 4294967295}"#, "`transient` = 4294967295"),
+            (
+                r#"{"steps": 12345678901234567890123}"#,
+                "`steps` = 1.2345678901234568e22",
+            ),
+            (r#"{"average": 2.5}"#, "`average` = 2.5"),
+            (
+                r#"{"steps": 1000000, "transient": 1000000}"#,
+                "`steps` = 1000000",
+            ),
         ] {
             let e = parse(text).unwrap_err().to_string();
             assert!(e.contains(key), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn hostile_bytes_are_errors_with_bounded_messages() {
+        let long_key = format!(r#"{{"{}": 1}}"#, "k".repeat(100_000));
+        let deep = "[".repeat(100_000);
+        let long_value = format!(r#"{{"hinge": "{}"}}"#, "x".repeat(100_000));
+        for bytes in [
+            "\u{feff}{\"freq\": 100}".as_bytes(),
+            b"\xef\xbb\xbf{\"freq\": 100}",
+            b"{\"freq\": [100, \xff]}",
+            "{\"freq\": é}".as_bytes(),
+            "{\"fréq\": 1, é".as_bytes(),
+            b"[1, 2]",
+            b"",
+            b"{\"freq\": 100} trailing",
+            long_key.as_bytes(),
+            long_value.as_bytes(),
+            deep.as_bytes(),
+        ] {
+            let e = parse_bytes(bytes).unwrap_err().to_string();
+            assert!(e.chars().count() < 400, "{} chars: {e}", e.len());
+        }
+        assert!(matches!(
+            parse_bytes(b"\xef\xbb\xbf{}"),
+            Err(SpecError::Bom)
+        ));
+        let e = parse_bytes(b"{\"freq\": [100, \xff]}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("offset 15"), "{e}");
+        let e = parse(&long_key).unwrap_err().to_string();
+        assert!(e.contains(&format!("`{}…`", "k".repeat(EXCERPT))), "{e}");
+    }
+
+    #[test]
+    fn every_table_row_is_a_key_with_its_unit() {
+        for d in crate::params::PARAMS {
+            let s = parse(&format!(r#"{{"{}": [{}]}}"#, d.name, d.default)).unwrap();
+            assert_eq!(s.axes[0].unit(), d.unit);
+            assert_eq!(s.axes[0].hinge_only(), !d.rigid);
+            let mut p = Params::default();
+            s.axes[0].apply(0, &mut p);
+            assert_eq!(p, Params::default(), "{}", d.name);
+        }
+        for d in crate::params::NUMERICS {
+            assert!(is_key(d.name));
         }
     }
 }
