@@ -566,8 +566,8 @@ numerics_table! {
     },
     periodic_tol: f64 {
         symbol: "ε_p", value_name: "TOL", integer: false, default: 1e-3,
-        range: Range::left_open(0.0, 1.0),
-        doc: "Periodicity threshold above which a run is not_periodic",
+        range: Range::left_open(0.0, 1.0e30),
+        doc: "Periodicity threshold above which a run is not_periodic (≥ 1: accept every finite run; ≤ 1e30 stays finite in f32)",
     },
 }
 
