@@ -13,7 +13,9 @@
 //! how often the sweep was interrupted; every cell is integrated alone.
 
 pub mod grid;
+pub mod identity;
 pub mod manifest;
+pub mod shard;
 pub mod spec;
 pub mod store;
 

@@ -1,0 +1,741 @@
+//! The results store: a directory that is a Zarr v3 hierarchy, the only
+//! place that knows the on-disk format. Everything else takes and gives
+//! [`Dataset`]s.
+//!
+//! Layout of one group (the sweep at the root, `rigid/`, `reduced/`,
+//! `reduced/operating_point/`):
+//!
+//! * one `float64` array per variable, `dimension_names` = the dataset's
+//!   dimensions in order, fill value NaN, attributes `units` (UDUNITS) and
+//!   `long_name`;
+//! * one 1-D coordinate array per dimension, named like it: `float64` values
+//!   in user units with `units`, `long_name`, `spacing`; a label dimension
+//!   (the hinge) is a `uint8` code 0…n−1 with CF `flag_values` /
+//!   `flag_meanings` (xarray reads it as integers: `sel(hinge=1)`);
+//! * `status`: `uint8`, fill value 255 ([`STATUS_NOT_RUN`]), `flag_values`
+//!   `[0, 1, 2, 255]`, `flag_meanings` `"ok not_periodic diverged not_run"`;
+//! * group attributes: the dataset's own attributes plus
+//!   `flapscape_format` (1), `flapscape_variables` (variable order) and
+//!   `flapscape_finished` (written `true` last, atomically: a group without
+//!   it is not read).
+//!
+//! Every chunk passes the `crc32c` codec, so a flipped bit fails to read.
+//! Every file appears whole (see [`fs`]).
+
+pub mod chunks;
+pub mod fs;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use ndarray::{ArrayD, IxDyn};
+use serde_json::{json, Map, Value};
+use zarrs::array::codec::Crc32cCodec;
+use zarrs::array::CodecOptions;
+use zarrs::array::{data_type, Array, ArrayBuilder, ArrayMetadataOptions};
+use zarrs::group::GroupBuilder;
+
+use crate::dataset::{Coord, Dataset, Dim, Spacing, Variable, STATUS_NOT_RUN};
+pub use chunks::ChunkLayout;
+pub use fs::DirStore;
+
+/// Version of this layout, in every group's `flapscape_format`.
+pub const FORMAT: u64 = 1;
+pub const ATTR_FORMAT: &str = "flapscape_format";
+pub const ATTR_FINISHED: &str = "flapscape_finished";
+pub const ATTR_VARIABLES: &str = "flapscape_variables";
+/// Name of the status array in every group.
+pub const STATUS: &str = "status";
+/// Status codes and names, as in the status array's attributes.
+pub const STATUS_FLAGS: [(u8, &str); 4] = [
+    (0, "ok"),
+    (1, "not_periodic"),
+    (2, "diverged"),
+    (STATUS_NOT_RUN, "not_run"),
+];
+/// Cells per chunk of arrays written by [`write_group`].
+pub const GROUP_CHUNK_CELLS: u64 = 1 << 18;
+
+/// Failures of the store.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{dir}: no group `{group}` (groups: {known})")]
+    NoGroup {
+        dir: PathBuf,
+        group: String,
+        known: String,
+    },
+    #[error("{dir}: group `{group}` is not finished (a run was interrupted or is still writing); finish it (sweep --resume, or rerun reduce) first")]
+    Unfinished { dir: PathBuf, group: String },
+    #[error("{path}: {msg}")]
+    Corrupt { path: PathBuf, msg: String },
+    #[error("{path}: {source}")]
+    Zarr {
+        path: PathBuf,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    #[error("`{0}` is not a group name (letters, digits, `_`, `-`, separated by `/`)")]
+    BadGroup(String),
+}
+
+fn zerr(path: &Path) -> impl FnOnce(Box<dyn std::error::Error + Send + Sync>) -> StoreError + '_ {
+    move |source| StoreError::Zarr {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn ioerr(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |source| StoreError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Check a group name and return its zarr node path ("/" for the root).
+fn node_path(group: &str) -> Result<String, StoreError> {
+    let ok = group.is_empty()
+        || group.split('/').all(|p| {
+            !p.is_empty()
+                && !p.starts_with('.')
+                && p.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        });
+    if !ok {
+        return Err(StoreError::BadGroup(group.to_string()));
+    }
+    Ok(format!("/{group}"))
+}
+
+/// `"/a/b"` + `"x"` → `"/a/b/x"`.
+fn child(node: &str, name: &str) -> String {
+    if node == "/" {
+        format!("/{name}")
+    } else {
+        format!("{node}/{name}")
+    }
+}
+
+/// The `zarr.json` of node `node` under `dir`.
+pub fn meta_path(dir: &Path, node: &str) -> PathBuf {
+    dir.join(node.trim_start_matches('/')).join("zarr.json")
+}
+
+/// Read a node's `zarr.json`, or None when it does not exist.
+pub fn read_meta(dir: &Path, node: &str) -> Result<Option<Value>, StoreError> {
+    let p = meta_path(dir, node);
+    match std::fs::read(&p) {
+        Ok(b) => serde_json::from_slice(&b)
+            .map(Some)
+            .map_err(|e| StoreError::Corrupt {
+                path: p,
+                msg: e.to_string(),
+            }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(StoreError::Io { path: p, source: e }),
+    }
+}
+
+fn attrs_of(meta: &Value) -> Map<String, Value> {
+    meta.get("attributes")
+        .and_then(Value::as_object)
+        .cloned()
+        .unwrap_or_default()
+}
+
+fn is_group(meta: &Option<Value>) -> bool {
+    meta.as_ref()
+        .and_then(|m| m.get("node_type"))
+        .and_then(Value::as_str)
+        == Some("group")
+}
+
+/// Metadata options: no zarrs version stamp, so arrays written by two
+/// builds of flapscape with the same zarrs are byte-identical.
+fn meta_opts() -> ArrayMetadataOptions {
+    ArrayMetadataOptions::default().with_include_zarrs_metadata(false)
+}
+
+/// Codec options: write every chunk, even one that is all fill value, so
+/// that a chunk's file exists exactly when it was computed.
+pub fn codec_opts() -> CodecOptions {
+    CodecOptions::default()
+        .with_store_empty_chunks(true)
+        .with_validate_checksums(true)
+}
+
+/// Write group metadata `attrs` at `node`.
+pub fn write_group_meta(
+    store: &Arc<DirStore>,
+    dir: &Path,
+    node: &str,
+    attrs: Map<String, Value>,
+) -> Result<(), StoreError> {
+    let p = meta_path(dir, node);
+    let g = GroupBuilder::new()
+        .attributes(attrs)
+        .build(store.clone(), node)
+        .map_err(|e| zerr(&p)(Box::new(e)))?;
+    g.store_metadata().map_err(|e| zerr(&p)(Box::new(e)))
+}
+
+/// Element type of a stored array.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Elem {
+    F64,
+    U8,
+}
+
+/// Build (without writing) an array at `node`.
+pub fn build_array(
+    store: &Arc<DirStore>,
+    dir: &Path,
+    node: &str,
+    elem: Elem,
+    layout: &ChunkLayout,
+    dims: &[&str],
+    attrs: Map<String, Value>,
+) -> Result<Array<DirStore>, StoreError> {
+    let p = meta_path(dir, node);
+    let mut b = match elem {
+        Elem::F64 => ArrayBuilder::new(
+            layout.shape.clone(),
+            layout.chunk.clone(),
+            data_type::float64(),
+            f64::NAN,
+        ),
+        Elem::U8 => ArrayBuilder::new(
+            layout.shape.clone(),
+            layout.chunk.clone(),
+            data_type::uint8(),
+            STATUS_NOT_RUN,
+        ),
+    };
+    b.bytes_to_bytes_codecs(vec![Arc::new(Crc32cCodec::new())])
+        .dimension_names(Some(dims.iter().map(|d| d.to_string())))
+        .attributes(attrs);
+    let a = b
+        .build(store.clone(), node)
+        .map_err(|e| zerr(&p)(Box::new(e)))?;
+    Ok(a.with_metadata_options(meta_opts())
+        .with_codec_options(codec_opts()))
+}
+
+/// Write an array's `zarr.json`.
+pub fn store_array_meta(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<(), StoreError> {
+    a.store_metadata()
+        .map_err(|e| zerr(&meta_path(dir, node))(Box::new(e)))
+}
+
+/// Open an existing array.
+pub fn open_array(
+    store: &Arc<DirStore>,
+    dir: &Path,
+    node: &str,
+) -> Result<Array<DirStore>, StoreError> {
+    let a =
+        Array::open(store.clone(), node).map_err(|e| zerr(&meta_path(dir, node))(Box::new(e)))?;
+    Ok(a.with_codec_options(codec_opts()))
+}
+
+/// Read a whole array (every chunk decoded and its crc32c checked).
+pub fn read_f64(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<f64>, StoreError> {
+    let data: Vec<f64> = a
+        .retrieve_array_subset(&a.subset_all())
+        .map_err(|e| zerr(&dir.join(node.trim_start_matches('/')))(Box::new(e)))?;
+    let shape: Vec<usize> = a.shape().iter().map(|&n| n as usize).collect();
+    ArrayD::from_shape_vec(IxDyn(&shape), data).map_err(|e| StoreError::Corrupt {
+        path: dir.join(node.trim_start_matches('/')),
+        msg: e.to_string(),
+    })
+}
+
+/// Read a whole `uint8` array.
+pub fn read_u8(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<u8>, StoreError> {
+    let data: Vec<u8> = a
+        .retrieve_array_subset(&a.subset_all())
+        .map_err(|e| zerr(&dir.join(node.trim_start_matches('/')))(Box::new(e)))?;
+    let shape: Vec<usize> = a.shape().iter().map(|&n| n as usize).collect();
+    ArrayD::from_shape_vec(IxDyn(&shape), data).map_err(|e| StoreError::Corrupt {
+        path: dir.join(node.trim_start_matches('/')),
+        msg: e.to_string(),
+    })
+}
+
+/// Attributes of the status array.
+pub fn status_attrs(long_name: &str) -> Map<String, Value> {
+    let mut m = Map::new();
+    m.insert("long_name".into(), json!(long_name));
+    m.insert(
+        "flag_values".into(),
+        json!(STATUS_FLAGS.iter().map(|f| f.0).collect::<Vec<_>>()),
+    );
+    m.insert(
+        "flag_meanings".into(),
+        json!(STATUS_FLAGS
+            .iter()
+            .map(|f| f.1)
+            .collect::<Vec<_>>()
+            .join(" ")),
+    );
+    m
+}
+
+/// Attributes of a variable.
+pub fn var_attrs(units: &str, long_name: &str) -> Map<String, Value> {
+    let mut m = Map::new();
+    m.insert("units".into(), json!(units));
+    m.insert("long_name".into(), json!(long_name));
+    m
+}
+
+/// Write the coordinate arrays of `dims` into group `node` (whole, one chunk each).
+pub fn write_coords(
+    store: &Arc<DirStore>,
+    dir: &Path,
+    node: &str,
+    dims: &[Dim],
+) -> Result<(), StoreError> {
+    for d in dims {
+        let cnode = child(node, &d.name);
+        let layout = ChunkLayout::new(&[d.len() as u64], u64::MAX);
+        let mut attrs = Map::new();
+        attrs.insert("long_name".into(), json!(d.long_name));
+        attrs.insert(
+            "spacing".into(),
+            serde_json::to_value(d.spacing).expect("spacing"),
+        );
+        match &d.coord {
+            Coord::Number(v) => {
+                attrs.insert("units".into(), json!(d.units));
+                let a = build_array(store, dir, &cnode, Elem::F64, &layout, &[&d.name], attrs)?;
+                store_array_meta(&a, dir, &cnode)?;
+                a.store_chunk(&[0], v.as_slice())
+                    .map_err(|e| zerr(&meta_path(dir, &cnode))(Box::new(e)))?;
+            }
+            Coord::Label(names) => {
+                if names.len() > 255 {
+                    return Err(StoreError::Corrupt {
+                        path: meta_path(dir, &cnode),
+                        msg: format!("{} labels; at most 255 fit a uint8 code", names.len()),
+                    });
+                }
+                attrs.insert(
+                    "flag_values".into(),
+                    json!((0..names.len() as u8).collect::<Vec<_>>()),
+                );
+                attrs.insert("flag_meanings".into(), json!(names.join(" ")));
+                let a = build_array(store, dir, &cnode, Elem::U8, &layout, &[&d.name], attrs)?;
+                store_array_meta(&a, dir, &cnode)?;
+                let codes: Vec<u8> = (0..names.len() as u8).collect();
+                a.store_chunk(&[0], codes.as_slice())
+                    .map_err(|e| zerr(&meta_path(dir, &cnode))(Box::new(e)))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Read coordinate array `name` of group `node`.
+fn read_coord(
+    store: &Arc<DirStore>,
+    dir: &Path,
+    node: &str,
+    name: &str,
+) -> Result<Dim, StoreError> {
+    let cnode = child(node, name);
+    let meta = read_meta(dir, &cnode)?.ok_or_else(|| StoreError::Corrupt {
+        path: meta_path(dir, &cnode),
+        msg: format!("no coordinate array for dimension `{name}`"),
+    })?;
+    let attrs = attrs_of(&meta);
+    let text = |k: &str| {
+        attrs
+            .get(k)
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .to_string()
+    };
+    let spacing: Spacing = attrs
+        .get("spacing")
+        .and_then(|v| serde_json::from_value(v.clone()).ok())
+        .unwrap_or(Spacing::List);
+    let a = open_array(store, dir, &cnode)?;
+    let coord = if let Some(meanings) = attrs.get("flag_meanings").and_then(Value::as_str) {
+        let names: Vec<String> = meanings.split(' ').map(str::to_string).collect();
+        let codes = read_u8(&a, dir, &cnode)?;
+        let labels = codes
+            .iter()
+            .map(|&c| {
+                names
+                    .get(c as usize)
+                    .cloned()
+                    .ok_or_else(|| StoreError::Corrupt {
+                        path: meta_path(dir, &cnode),
+                        msg: format!("code {c} has no flag meaning"),
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Coord::Label(labels)
+    } else {
+        Coord::Number(read_f64(&a, dir, &cnode)?.into_raw_vec_and_offset().0)
+    };
+    Ok(Dim {
+        name: name.to_string(),
+        units: text("units"),
+        long_name: text("long_name"),
+        spacing,
+        coord,
+    })
+}
+
+fn known_groups(dir: &Path) -> String {
+    groups(dir)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|g| {
+            if g.is_empty() {
+                "\"\" (the sweep)".into()
+            } else {
+                g
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Read group `group` of the store in `dir` (`""` the sweep, `"rigid"`,
+/// `"reduced"`, `"reduced/operating_point"`, …) into a [`Dataset`]. Every
+/// chunk is decoded and checksum-verified; a group not marked finished is
+/// refused.
+pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
+    let node = node_path(group)?;
+    let meta = read_meta(dir, &node)?;
+    if !is_group(&meta) {
+        return Err(StoreError::NoGroup {
+            dir: dir.to_path_buf(),
+            group: group.to_string(),
+            known: known_groups(dir),
+        });
+    }
+    let mut attrs = attrs_of(meta.as_ref().expect("group meta"));
+    if attrs.get(ATTR_FINISHED) != Some(&Value::Bool(true)) {
+        return Err(StoreError::Unfinished {
+            dir: dir.to_path_buf(),
+            group: group.to_string(),
+        });
+    }
+    let store = DirStore::new(dir);
+    let snode = child(&node, STATUS);
+    let smeta = read_meta(dir, &snode)?.ok_or_else(|| StoreError::Corrupt {
+        path: meta_path(dir, &snode),
+        msg: "the group has no status array".into(),
+    })?;
+    let dim_names: Vec<String> = smeta
+        .get("dimension_names")
+        .and_then(Value::as_array)
+        .map(|v| {
+            v.iter()
+                .map(|x| x.as_str().unwrap_or("").to_string())
+                .collect()
+        })
+        .unwrap_or_default();
+    let dims = dim_names
+        .iter()
+        .map(|n| read_coord(&store, dir, &node, n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut ds = Dataset::new(dims);
+    let sarr = open_array(&store, dir, &snode)?;
+    let status = read_u8(&sarr, dir, &snode)?;
+    ds.set_status(status).map_err(|e| StoreError::Corrupt {
+        path: meta_path(dir, &snode),
+        msg: e.to_string(),
+    })?;
+    let var_names: Vec<String> = match attrs.get(ATTR_VARIABLES).and_then(Value::as_array) {
+        Some(v) => v
+            .iter()
+            .filter_map(|x| x.as_str().map(str::to_string))
+            .collect(),
+        None => Vec::new(),
+    };
+    for name in var_names {
+        let vnode = child(&node, &name);
+        let vmeta = read_meta(dir, &vnode)?.ok_or_else(|| StoreError::Corrupt {
+            path: meta_path(dir, &vnode),
+            msg: format!("variable `{name}` is listed but has no array"),
+        })?;
+        let va = attrs_of(&vmeta);
+        let text = |k: &str| va.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+        let a = open_array(&store, dir, &vnode)?;
+        let data = read_f64(&a, dir, &vnode)?;
+        ds.insert(
+            &name,
+            Variable {
+                units: text("units"),
+                long_name: text("long_name"),
+                data,
+            },
+        )
+        .map_err(|e| StoreError::Corrupt {
+            path: meta_path(dir, &vnode),
+            msg: e.to_string(),
+        })?;
+    }
+    for k in [ATTR_FORMAT, ATTR_FINISHED, ATTR_VARIABLES] {
+        attrs.shift_remove(k);
+    }
+    ds.attrs = attrs;
+    Ok(ds)
+}
+
+/// Names of the arrays directly in group `node`.
+fn child_arrays(dir: &Path, node: &str) -> Vec<String> {
+    let gdir = dir.join(node.trim_start_matches('/'));
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(&gdir) {
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let m = read_meta(dir, &child(node, &name)).ok().flatten();
+            if m.as_ref()
+                .and_then(|m| m.get("node_type"))
+                .and_then(Value::as_str)
+                == Some("array")
+            {
+                out.push(name);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Write `ds` as group `group` of the store in `dir`, replacing the arrays
+/// of an earlier version of that group (its child groups are kept). The
+/// group is marked unfinished first and finished last, so an interrupted
+/// write is never read.
+pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreError> {
+    let node = node_path(group)?;
+    let store = DirStore::new(dir);
+    // Parents must be groups.
+    let mut parent = String::new();
+    for part in group.split('/').filter(|p| !p.is_empty()) {
+        let pnode = node_path(&parent)?;
+        if !is_group(&read_meta(dir, &pnode)?) {
+            let mut a = Map::new();
+            a.insert(ATTR_FORMAT.into(), json!(FORMAT));
+            write_group_meta(&store, dir, &pnode, a)?;
+        }
+        parent = if parent.is_empty() {
+            part.to_string()
+        } else {
+            format!("{parent}/{part}")
+        };
+    }
+    let mut attrs = ds.attrs.clone();
+    attrs.insert(ATTR_FORMAT.into(), json!(FORMAT));
+    attrs.insert(
+        ATTR_VARIABLES.into(),
+        json!(ds.vars.keys().cloned().collect::<Vec<_>>()),
+    );
+    attrs.insert(ATTR_FINISHED.into(), json!(false));
+    write_group_meta(&store, dir, &node, attrs.clone())?;
+    for name in child_arrays(dir, &node) {
+        let p = dir.join(node.trim_start_matches('/')).join(&name);
+        std::fs::remove_dir_all(&p).map_err(ioerr(&p))?;
+    }
+    write_coords(&store, dir, &node, &ds.dims)?;
+    let shape: Vec<u64> = ds.shape().iter().map(|&n| n as u64).collect();
+    let layout = ChunkLayout::new(&shape, GROUP_CHUNK_CELLS);
+    let dims = ds.dim_names();
+    let write =
+        |name: &str, elem: Elem, attrs: Map<String, Value>, f: &dyn Fn(u64, u64) -> Chunk| {
+            let vnode = child(&node, name);
+            let a = build_array(&store, dir, &vnode, elem, &layout, &dims, attrs)?;
+            store_array_meta(&a, dir, &vnode)?;
+            for c in 0..layout.count() {
+                let (start, count) = layout.cells(c);
+                let idx = layout.indices(c);
+                let r = match f(start, count) {
+                    Chunk::F64(mut v) => {
+                        v.resize(layout.chunk_cells() as usize, f64::NAN);
+                        a.store_chunk(&idx, v.as_slice())
+                    }
+                    Chunk::U8(mut v) => {
+                        v.resize(layout.chunk_cells() as usize, STATUS_NOT_RUN);
+                        a.store_chunk(&idx, v.as_slice())
+                    }
+                };
+                r.map_err(|e| zerr(&meta_path(dir, &vnode))(Box::new(e)))?;
+            }
+            Ok::<(), StoreError>(())
+        };
+    for (name, v) in &ds.vars {
+        let flat = v.data.as_standard_layout();
+        let flat = flat.as_slice().expect("standard layout");
+        write(
+            name,
+            Elem::F64,
+            var_attrs(&v.units, &v.long_name),
+            &|s, n| Chunk::F64(flat[s as usize..(s + n) as usize].to_vec()),
+        )?;
+    }
+    let st = ds.status.as_standard_layout();
+    let st = st.as_slice().expect("standard layout");
+    write(
+        STATUS,
+        Elem::U8,
+        status_attrs("simulation status"),
+        &|s, n| Chunk::U8(st[s as usize..(s + n) as usize].to_vec()),
+    )?;
+    attrs.insert(ATTR_FINISHED.into(), json!(true));
+    write_group_meta(&store, dir, &node, attrs)
+}
+
+/// The values of one chunk, before padding.
+pub enum Chunk {
+    F64(Vec<f64>),
+    U8(Vec<u8>),
+}
+
+/// Every group of the store in `dir` (`""` for the root), sorted; finished
+/// or not (see [`read`]).
+pub fn groups(dir: &Path) -> Result<Vec<String>, StoreError> {
+    fn walk(dir: &Path, group: &str, out: &mut Vec<String>) {
+        let node = format!("/{group}");
+        if !is_group(&read_meta(dir, &node).ok().flatten()) {
+            return;
+        }
+        out.push(group.to_string());
+        let gdir = dir.join(group);
+        let Ok(rd) = std::fs::read_dir(&gdir) else {
+            return;
+        };
+        let mut names: Vec<String> = rd
+            .flatten()
+            .filter(|e| e.path().is_dir())
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| !n.starts_with('.'))
+            .collect();
+        names.sort();
+        for n in names {
+            let g = if group.is_empty() {
+                n
+            } else {
+                format!("{group}/{n}")
+            };
+            walk(dir, &g, out);
+        }
+    }
+    if !dir.is_dir() {
+        return Err(StoreError::Io {
+            path: dir.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such directory"),
+        });
+    }
+    let mut out = Vec::new();
+    walk(dir, "", &mut out);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::Spacing;
+
+    fn sample() -> Dataset {
+        let dims = vec![
+            Dim {
+                name: "freq".into(),
+                units: "Hz".into(),
+                long_name: "drive frequency".into(),
+                spacing: Spacing::Linspace,
+                coord: Coord::Number(vec![100.0, 150.0, 200.0]),
+            },
+            Dim {
+                name: "hinge".into(),
+                units: String::new(),
+                long_name: "hinge model".into(),
+                spacing: Spacing::List,
+                coord: Coord::Label(vec!["linear".into(), "stop".into()]),
+            },
+        ];
+        let mut ds = Dataset::new(dims);
+        let data = ArrayD::from_shape_fn(IxDyn(&[3, 2]), |i| i[0] as f64 * 10.0 + i[1] as f64);
+        ds.insert(
+            "yaw",
+            Variable {
+                units: "uN m".into(),
+                long_name: "yaw torque".into(),
+                data,
+            },
+        )
+        .unwrap();
+        let mut st = ArrayD::zeros(IxDyn(&[3, 2]));
+        st[[2, 1]] = 2u8;
+        ds.set_status(st).unwrap();
+        ds.attrs.insert("note".into(), json!("hello"));
+        ds
+    }
+
+    #[test]
+    fn group_round_trip_keeps_everything() {
+        let dir = tempfile::tempdir().unwrap();
+        let ds = sample();
+        write_group(dir.path(), "reduced/operating_point", &ds).unwrap();
+        let back = read(dir.path(), "reduced/operating_point").unwrap();
+        assert_eq!(back, ds);
+        assert_eq!(
+            groups(dir.path()).unwrap(),
+            vec!["", "reduced", "reduced/operating_point"]
+        );
+        // Rewriting with fewer variables drops the old arrays.
+        let mut small = ds.clone();
+        small.vars.clear();
+        write_group(dir.path(), "reduced/operating_point", &small).unwrap();
+        assert_eq!(read(dir.path(), "reduced/operating_point").unwrap(), small);
+        assert!(!dir.path().join("reduced/operating_point/yaw").exists());
+    }
+
+    #[test]
+    fn unfinished_and_missing_groups_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        write_group(dir.path(), "reduced", &sample()).unwrap();
+        assert!(matches!(
+            read(dir.path(), "rigid"),
+            Err(StoreError::NoGroup { .. })
+        ));
+        assert!(matches!(
+            read(dir.path(), "../x"),
+            Err(StoreError::BadGroup(_))
+        ));
+        // Mark it unfinished, as a killed writer leaves it.
+        let p = meta_path(dir.path(), "/reduced");
+        let text = std::fs::read_to_string(&p).unwrap().replace(
+            "\"flapscape_finished\": true",
+            "\"flapscape_finished\": false",
+        );
+        std::fs::write(&p, text).unwrap();
+        assert!(matches!(
+            read(dir.path(), "reduced"),
+            Err(StoreError::Unfinished { .. })
+        ));
+    }
+
+    #[test]
+    fn a_flipped_bit_fails_to_read() {
+        let dir = tempfile::tempdir().unwrap();
+        write_group(dir.path(), "g", &sample()).unwrap();
+        let chunk = dir.path().join("g/yaw/c/0/0");
+        let mut b = std::fs::read(&chunk).unwrap();
+        b[5] ^= 0x10;
+        std::fs::write(&chunk, b).unwrap();
+        let e = read(dir.path(), "g").unwrap_err();
+        assert!(matches!(e, StoreError::Zarr { .. }), "{e}");
+    }
+}
