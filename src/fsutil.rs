@@ -31,15 +31,27 @@ pub fn sync_dir(dir: &Path) -> io::Result<()> {
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, fsync,
 /// rename over `path`, fsync the directory. A crash at any moment leaves
-/// either the old file or the new one, never a torn one.
+/// either the old file or the new one, never a torn one; a failed write
+/// (a full disk, `path` naming a directory) removes its temporary file.
+/// The error is the bare `io::Error`: callers name the path once.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    if path.is_dir() {
+        return Err(io::Error::new(
+            io::ErrorKind::IsADirectory,
+            "is a directory, not a file name",
+        ));
+    }
     let tmp = tmp_path(path);
-    {
+    let written = (|| {
         let mut f = File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if let Err(e) = written {
+        let _ = fs::remove_file(&tmp);
+        return Err(e);
     }
-    fs::rename(&tmp, path)?;
     sync_dir(parent_dir(path))
 }
 
@@ -55,5 +67,20 @@ mod tests {
         write_atomic(&p, b"second").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"second");
         assert!(!tmp_path(&p).exists());
+    }
+
+    #[test]
+    fn a_directory_is_refused_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let sub = dir.path().join("sub");
+        fs::create_dir(&sub).unwrap();
+        let e = write_atomic(&sub, b"x").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::IsADirectory);
+        assert!(!tmp_path(&sub).exists());
+        // A rename that fails (the target is a non-empty directory seen only
+        // at rename time) also cleans up.
+        let missing = dir.path().join("no/such/dir/file");
+        assert!(write_atomic(&missing, b"x").is_err());
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 }

@@ -114,11 +114,44 @@ pub fn kappa_slope(u: f64, cd: &dyn Fn(f64) -> f64) -> f64 {
     (mean_drag(0.5 + h, u, cd) - mean_drag(0.5 - h, u, cd)) / (2.0 * h)
 }
 
+/// The speeds `quasi-steady --speed` accepts (dimensionless v = β·ẋ): the
+/// paper's are of order 1; beyond 10³ the hinge is flat (ψ = 90°) to
+/// round-off.
+pub const SPEED_RANGE: crate::params::Range = crate::params::Range::closed(0.0, 1.0e3);
+
+/// F̄(κ, U)/U² = Ĥ(U/2κ)/2κ − Ĥ(U/2(1 − κ))/2(1 − κ) with
+/// Ĥ(V) = H(V)/V² = ∫₀^π C_D(V sin u) sin²u du: the mean drag with U² taken
+/// out, so that it neither underflows at small U nor overflows at large U.
+fn mean_drag_over_u2(kappa: f64, u: f64, cd: &dyn Fn(f64) -> f64) -> f64 {
+    let h_hat = |v: f64| {
+        let n = 512;
+        let h = PI / n as f64;
+        let f = |x: f64| {
+            let s = x.sin();
+            cd(v * s) * s * s
+        };
+        let mut acc = f(0.0) + f(PI);
+        for i in 1..n {
+            let wgt = if i % 2 == 1 { 4.0 } else { 2.0 };
+            acc += wgt * f(i as f64 * h);
+        }
+        acc * h / 3.0
+    };
+    h_hat(u / (2.0 * kappa)) / (2.0 * kappa)
+        - h_hat(u / (2.0 * (1.0 - kappa))) / (2.0 * (1.0 - kappa))
+}
+
 /// Authority ratio of the translational model at velocity amplitude U:
 /// ∂F̄/∂κ at κ = 0.5 with passive pitch, over the same slope with constant
 /// C_D = 3.4 (which is −2π·3.4·U²). 1 = as a rigid wing, < 0 = reversed.
+/// Computed with U² divided out analytically, so it is finite for every
+/// finite U ≥ 0 (→ 1 as U → 0).
 pub fn authority_ratio(u: f64) -> f64 {
-    kappa_slope(u, &cd_of_speed) / (-2.0 * PI * CD_RIGID * u * u)
+    let h = 1e-4;
+    let slope = (mean_drag_over_u2(0.5 + h, u, &cd_of_speed)
+        - mean_drag_over_u2(0.5 - h, u, &cd_of_speed))
+        / (2.0 * h);
+    slope / (-2.0 * PI * CD_RIGID)
 }
 
 /// β = √(ρ A r_cp / k₀) (ms/mm = s/m) for area A (mm²), centre of pressure
@@ -180,6 +213,24 @@ mod tests {
             assert!((psi_of_speed(v) - psi).abs() < 1e-12);
         }
         assert_eq!(psi_of_speed(0.0), 0.0);
+    }
+
+    #[test]
+    fn authority_ratio_is_finite_from_tiny_to_huge_speeds() {
+        // The scaled form agrees with the textbook one where both are fine…
+        for u in [0.3, 1.0, 2.5, 8.0] {
+            let direct = kappa_slope(u, &cd_of_speed) / (-2.0 * PI * CD_RIGID * u * u);
+            assert!((authority_ratio(u) - direct).abs() < 1e-9, "{u}");
+        }
+        // …and stays finite where U² under- or overflows: → 1 at U → 0 (C_D →
+        // 3.4), and toward the flat plate's 0.4/3.4 at large U.
+        for u in [0.0, 1e-300, 1e-160] {
+            assert!((authority_ratio(u) - 1.0).abs() < 1e-6, "{u}");
+        }
+        for u in [1e3, 1e160, 1e300] {
+            let r = authority_ratio(u);
+            assert!(r.is_finite() && r.abs() < 1.0, "{u}: {r}");
+        }
     }
 
     #[test]

@@ -2,11 +2,19 @@
 
 use std::process::{Command, Output};
 
+/// Run the binary; no run may end in a panic (exit status 101).
 fn flapscape(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flapscape"))
+    let o = Command::new(env!("CARGO_BIN_EXE_flapscape"))
         .args(args)
         .output()
-        .expect("the binary runs")
+        .expect("the binary runs");
+    assert_ne!(
+        o.status.code(),
+        Some(101),
+        "flapscape {args:?} panicked: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
 }
 
 fn stdout(o: &Output) -> String {

@@ -33,11 +33,16 @@ pub struct Args {
     /// Largest |value| the diverging colour map spans, in the field's unit
     /// (colours saturate beyond) [default: the 95th percentile of |value|,
     /// capped at 1.2 for authority_ratio].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub limit: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(l) = args.limit.filter(|l| !(l.is_finite() && *l > 0.0)) {
+        return Err(input_error(format!(
+            "invalid limit = {l}: must be a finite number > 0 in the field's unit"
+        )));
+    }
     let mut at = Vec::new();
     for a in &args.at {
         let (k, v) = a

@@ -5,9 +5,9 @@ use crate::quasi_steady as qs;
 #[derive(Debug, clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// Dimensionless speed v = β·ẋ, β = √(ρ A r_cp / k₀) (≥ 0). Also the
-    /// stroke velocity amplitude U used for the authority ratio.
-    #[arg(long, value_name = "V")]
+    /// Dimensionless speed v = β·ẋ, β = √(ρ A r_cp / k₀), in [0, 1000]. Also
+    /// the stroke velocity amplitude U used for the authority ratio.
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
     pub speed: f64,
     /// Print one JSON object: psi (rad), cl, cd, lift_to_drag, authority_ratio.
     #[arg(long)]
@@ -16,9 +16,11 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let v = args.speed;
-    if !(v.is_finite() && v >= 0.0) {
+    if !qs::SPEED_RANGE.contains(v) {
         return Err(crate::cli::input_error(format!(
-            "invalid speed = {v}: must be a finite dimensionless speed ≥ 0"
+            "invalid speed = {}: must be a dimensionless speed in {}",
+            crate::params::fmt_number(v),
+            qs::SPEED_RANGE
         )));
     }
     let psi = qs::psi_of_speed(v);
@@ -31,7 +33,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&o)?);
     } else {
         let (psi_star, ld_star, v_star) = qs::max_lift_to_drag();
-        println!("translational quasi-steady model, linear hinge, v = β·ẋ = {v}");
+        println!(
+            "translational quasi-steady model, linear hinge, v = β·ẋ = {}",
+            crate::params::fmt_number(v)
+        );
         println!("  pitch               ψ      = {:.4}°", psi.to_degrees());
         println!("  lift coefficient    C_L    = {cl:.6}");
         println!("  drag coefficient    C_D    = {cd:.6}");

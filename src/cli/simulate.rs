@@ -84,6 +84,13 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (p, num) = args.wing.to_params()?;
+    if let Some(path) = args.trace.as_ref().filter(|p| p.is_dir()) {
+        return Err(crate::cli::input_error(format!(
+            "--trace {}: is a directory; give a file name such as {}",
+            path.display(),
+            path.join("trace.csv").display()
+        )));
+    }
     // The kernel has the paper's coefficients only: `auto` takes the CPU for
     // Dickinson's, and an explicit `gpu` is a flag combination to refuse.
     let choice = match (p.aero, args.backend) {

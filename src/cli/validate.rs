@@ -16,7 +16,7 @@ use crate::summary::Summary;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Number of random simulations.
+    /// Number of random simulations, in [1, 10000000].
     #[arg(long, default_value_t = 4096)]
     pub n: usize,
     /// Seed of the random parameter sets.
@@ -61,8 +61,11 @@ fn timed(
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.n == 0 {
-        return Err(super::input_error("--n must be at least 1"));
+    if !(1..=10_000_000).contains(&args.n) {
+        return Err(super::input_error(format!(
+            "invalid n = {}: must be an integer in [1, 10000000] simulations",
+            args.n
+        )));
     }
     let num = Numerics {
         steps: args.steps,

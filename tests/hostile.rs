@@ -1,0 +1,531 @@
+//! Hostile and careless input (issue 10), run as a user would: every case
+//! exits with status 2 and a message naming the field, the value and the
+//! allowed range; nothing panics (exit 101), overflows, hangs or reports
+//! `ok` with a non-finite number. Property tests throw random spec text and
+//! flag values at the same code (a bounded number of cases).
+
+use std::process::{Command, Output};
+
+use flapscape::params::{Params, NUMERICS, PARAMS};
+use flapscape::sweep::grid::Grid;
+use flapscape::sweep::spec;
+use proptest::prelude::*;
+
+/// Run the binary; no run may end in a panic (exit status 101).
+fn flapscape(args: &[&str]) -> Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_flapscape"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert_ne!(
+        o.status.code(),
+        Some(101),
+        "flapscape {args:?} panicked: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Exit 2, every needle on stderr, no panic, nothing on stdout.
+fn refused(o: &Output, needles: &[&str]) -> String {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr must contain {n:?}: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        o.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    err
+}
+
+/// `simulate` on the CPU with short numerics (unless `extra` sets them).
+fn simulate(extra: &[&str]) -> Output {
+    let mut args = vec!["simulate", "--backend", "cpu"];
+    for (flag, v) in [("--steps", "32"), ("--transient", "2"), ("--average", "1")] {
+        if !extra.contains(&flag) {
+            args.extend([flag, v]);
+        }
+    }
+    args.extend_from_slice(extra);
+    flapscape(&args)
+}
+
+/// A spec file from raw bytes; `sweep` on it into a directory that must
+/// never appear.
+fn sweep_bytes(bytes: &[u8]) -> (Output, tempfile::TempDir) {
+    let d = tempfile::tempdir().unwrap();
+    let spec = d.path().join("spec.json");
+    std::fs::write(&spec, bytes).unwrap();
+    let out = d.path().join("never");
+    let o = flapscape(&[
+        "sweep",
+        "--backend",
+        "cpu",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!out.exists(), "no work may start");
+    (o, d)
+}
+
+// --- Panics ---------------------------------------------------------------
+
+#[test]
+fn syntax_error_on_a_non_ascii_character() {
+    let (o, _d) = sweep_bytes("{\"freq\": é}".as_bytes());
+    refused(&o, &["not valid JSON", "`freq`", "line 1 column"]);
+}
+
+#[test]
+fn byte_order_mark() {
+    let (o, _d) = sweep_bytes(b"\xef\xbb\xbf{\"freq\": 100}");
+    refused(&o, &["byte-order mark"]);
+}
+
+#[test]
+fn invalid_utf8() {
+    let (o, _d) = sweep_bytes(b"{\"freq\": [100, \xff\xfe]}");
+    refused(&o, &["not UTF-8", "offset 15"]);
+}
+
+#[test]
+fn deep_nesting() {
+    let (o, _d) = sweep_bytes("[".repeat(1_000_000).as_bytes());
+    let err = refused(&o, &["recursion limit"]);
+    assert!(err.len() < 600, "{err}");
+}
+
+#[test]
+fn validate_with_a_huge_count() {
+    let o = flapscape(&["validate", "--n", "18446744073709551615"]);
+    refused(&o, &["invalid n = 18446744073709551615", "[1, 10000000]"]);
+    let o = flapscape(&["validate", "--n", "0"]);
+    refused(&o, &["invalid n = 0"]);
+}
+
+// --- Integer overflow -----------------------------------------------------
+
+#[test]
+fn cycle_counts_near_u32_max() {
+    for (flag, field) in [
+        ("--transient", "transient"),
+        ("--average", "average"),
+        ("--steps", "steps"),
+    ] {
+        let o = simulate(&[flag, "4294967295"]);
+        refused(
+            &o,
+            &[
+                &format!("invalid {field} = 4294967295"),
+                "an integer in [",
+                "1000000]",
+            ],
+        );
+        // Beyond u32 and beyond u64: still the range check, not a wrap.
+        let o = simulate(&[flag, "18446744073709551617"]);
+        refused(&o, &[field, "an integer in ["]);
+    }
+}
+
+#[test]
+fn cycles_times_steps_is_checked() {
+    let o = simulate(&[
+        "--steps",
+        "1000000",
+        "--transient",
+        "999999",
+        "--average",
+        "1",
+    ]);
+    refused(
+        &o,
+        &[
+            "invalid steps = 1000000",
+            "(transient + average)·steps ≤ 1000000000",
+            "(999999 + 1)·1000000 = 1000000000000",
+        ],
+    );
+}
+
+#[test]
+fn fractional_and_huge_integers_in_a_spec() {
+    for (text, needle) in [
+        (r#"{"steps": 64.5}"#, "`steps` = 64.5"),
+        (
+            r#"{"average": 123456789012345678901234567890}"#,
+            "`average` = 1.2345678901234568e29",
+        ),
+        (r#"{"transient": -1}"#, "`transient` = -1"),
+        (
+            r#"{"k0": {"linspace": [1, 2, 1e20]}}"#,
+            "count 1e+20 is not a whole number",
+        ),
+        (
+            r#"{"k0": {"linspace": [1, 2, 18446744073709551615]}}"#,
+            "too large",
+        ),
+    ] {
+        let (o, _d) = sweep_bytes(text.as_bytes());
+        refused(&o, &[needle]);
+    }
+}
+
+#[test]
+fn grid_product_overflow_is_refused_before_any_work() {
+    let ax = |k: &str, a: f64, b: f64| format!(r#""{k}": {{"linspace": [{a}, {b}, 10000000]}}"#);
+    let text = format!(
+        "{{{}, {}, {}}}",
+        ax("freq", 50.0, 300.0),
+        ax("k0", 0.3, 10.0),
+        ax("span", 5.0, 30.0)
+    );
+    let (o, _d) = sweep_bytes(text.as_bytes());
+    refused(&o, &["more than 2^64 cells", "at most 9007199254740992"]);
+}
+
+// --- `ok` with NaN or ±inf -----------------------------------------------
+
+#[test]
+fn zero_torque() {
+    refused(
+        &simulate(&["--mmax", "0"]),
+        &["invalid mmax = 0 µN·m", "[0.001, 10000] µN·m"],
+    );
+}
+
+#[test]
+fn absurd_frequency() {
+    refused(
+        &simulate(&["--freq", "1e308"]),
+        &["invalid freq = 1e308 Hz", "[0.1, 10000] Hz"],
+    );
+}
+
+#[test]
+fn huge_root_offset() {
+    refused(
+        &simulate(&["--root-offset", "1e300"]),
+        &["invalid root_offset = 1e300 mm", "[-1000, 1000] mm"],
+    );
+}
+
+#[test]
+fn sweeps_containing_such_cells() {
+    for (text, needle) in [
+        (
+            r#"{"mmax": [18, 0]}"#,
+            "`mmax` = 0 µN·m at axis value 2 of 2",
+        ),
+        (
+            r#"{"freq": {"linspace": [100, 1e308, 3]}}"#,
+            "`freq` = 5e307 Hz at axis value 2 of 3",
+        ),
+        (
+            r#"{"kappa": [0.5], "root_offset": 1e300}"#,
+            "`root_offset` = 1e300 mm at its fixed value",
+        ),
+        (
+            r#"{"freq": {"linspace": [-1.7e308, 1.7e308, 3]}}"#,
+            "`freq` = -1.7e308 Hz",
+        ),
+    ] {
+        let (o, _d) = sweep_bytes(text.as_bytes());
+        refused(&o, &[needle]);
+    }
+}
+
+/// At every corner of the table's ranges a run is either `ok` with finite
+/// fields or honestly not (`diverged`, `not_periodic`): never `ok` with a
+/// NaN (JSON `null`).
+#[test]
+fn range_corners_never_report_ok_with_non_finite_fields() {
+    for d in PARAMS {
+        for end in [d.range.min, d.range.max] {
+            // Open ends: just inside.
+            let v = if (end == d.range.min && d.range.min_open)
+                || (end == d.range.max && d.range.max_open)
+            {
+                if end == d.range.min {
+                    end + 1e-6
+                } else {
+                    end - 1e-6
+                }
+            } else {
+                end
+            };
+            let mut args = vec![
+                format!("--{}", d.name.replace('_', "-")),
+                v.to_string(),
+                "--json".into(),
+            ];
+            if d.name.starts_with("inertia") {
+                args.extend(["--inertia-cross".into(), "0".into()]);
+            }
+            if d.name == "inertia_cross" {
+                args.truncate(3);
+                args.extend([
+                    "--inertia-stroke".into(),
+                    "1e5".into(),
+                    "--inertia-pitch".into(),
+                    "1e4".into(),
+                ]);
+            }
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            let o = simulate(&args);
+            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            if v["status"] == "ok" {
+                for (k, x) in v.as_object().unwrap() {
+                    assert!(
+                        k == "status" || x.as_f64().is_some_and(f64::is_finite),
+                        "{args:?}: {k} = {x} with status ok"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn quasi_steady_speed_extremes() {
+    for speed in ["1e-300", "0", "1000"] {
+        let o = flapscape(&["quasi-steady", "--speed", speed, "--json"]);
+        assert!(o.status.success(), "{speed}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for k in ["psi", "cl", "cd", "lift_to_drag", "authority_ratio"] {
+            assert!(
+                v[k].as_f64().is_some_and(f64::is_finite),
+                "{speed}: {k} = {}",
+                v[k]
+            );
+        }
+    }
+    for speed in ["1e300", "-1", "-inf", "nan"] {
+        let o = flapscape(&["quasi-steady", "--speed", speed]);
+        refused(&o, &["invalid speed", "[0, 1000]"]);
+    }
+}
+
+// --- Silently accepted input ---------------------------------------------
+
+#[test]
+fn duplicate_keys() {
+    let (o, _d) = sweep_bytes(br#"{"freq": [100, 200], "kappa": 0.5, "freq": 120}"#);
+    refused(&o, &["duplicate key `freq`"]);
+    let (o, _d) = sweep_bytes(br#"{"k0": {"logspace": [1, 2, 3], "logspace": [1, 4, 3]}}"#);
+    refused(&o, &["duplicate key `logspace`", "`k0`"]);
+}
+
+#[test]
+fn plot_limit_zero_or_nan() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().to_str().unwrap();
+    for (limit, shown) in [
+        ("0", "0"),
+        ("nan", "NaN"),
+        ("-inf", "-inf"),
+        ("-2", "-2"),
+        ("inf", "inf"),
+    ] {
+        let o = flapscape(&["plot", dir, "--field", "yaw", "--limit", limit]);
+        refused(
+            &o,
+            &[&format!("invalid limit = {shown}"), "finite number > 0"],
+        );
+    }
+}
+
+// --- Messages ---------------------------------------------------------------
+
+#[test]
+fn negative_infinity_names_the_field() {
+    refused(
+        &simulate(&["--freq", "-inf"]),
+        &["invalid freq = -inf Hz", "[0.1, 10000] Hz"],
+    );
+    refused(
+        &simulate(&["--kappa", "-0.5"]),
+        &["invalid kappa = -0.5", "[0.01, 0.99]"],
+    );
+    refused(
+        &simulate(&["--stop", "-inf"]),
+        &["invalid stop = -inf°", "(0°, 180°)"],
+    );
+}
+
+#[test]
+fn a_huge_key_is_not_echoed_whole() {
+    let key = "k".repeat(50 << 20);
+    let (o, _d) = sweep_bytes(format!(r#"{{"{key}": 1}}"#).as_bytes());
+    let err = refused(&o, &["unknown key `kkkk", "…`"]);
+    assert!(err.len() < 1000, "{} bytes", err.len());
+    let (o, _d) = sweep_bytes(format!(r#"{{"hinge": "{key}"}}"#).as_bytes());
+    let err = refused(&o, &["`hinge`"]);
+    assert!(err.len() < 1000, "{} bytes", err.len());
+}
+
+#[test]
+fn io_errors_name_the_path_once() {
+    let d = tempfile::tempdir().unwrap();
+    let missing = d.path().join("no-such-spec.json");
+    let m = missing.to_str().unwrap();
+    let o = flapscape(&["sweep", m, "--out", d.path().join("o").to_str().unwrap()]);
+    let err = refused(&o, &[m]);
+    assert_eq!(err.matches(m).count(), 1, "{err}");
+    let trace = d.path().join("no/such/dir/t.csv");
+    let t = trace.to_str().unwrap();
+    let o = simulate(&["--trace", t]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches(t).count(), 1, "{err}");
+}
+
+#[test]
+fn trace_at_a_directory_leaves_no_temporary() {
+    let d = tempfile::tempdir().unwrap();
+    let o = simulate(&["--trace", d.path().to_str().unwrap()]);
+    refused(&o, &["--trace", "is a directory"]);
+    let left: Vec<_> = std::fs::read_dir(d.path().parent().unwrap())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(&*d.path().file_name().unwrap().to_string_lossy())
+        })
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
+}
+
+// --- Property tests ---------------------------------------------------------
+
+/// Spec-like text: fragments of valid specs, keys, numbers and junk glued
+/// together, so cases land near every parser branch.
+fn spec_text() -> impl Strategy<Value = Vec<u8>> {
+    let frag = prop_oneof![
+        Just("{".to_string()),
+        Just("}".to_string()),
+        Just("[".to_string()),
+        Just("]".to_string()),
+        Just(",".to_string()),
+        Just(":".to_string()),
+        Just("\"linspace\"".to_string()),
+        Just("\"logspace\"".to_string()),
+        Just("é".to_string()),
+        Just("\u{feff}".to_string()),
+        Just("1e999".to_string()),
+        Just("-0".to_string()),
+        Just("true".to_string()),
+        Just("null".to_string()),
+        prop::sample::select(
+            PARAMS
+                .iter()
+                .map(|d| d.name)
+                .chain(NUMERICS.iter().map(|d| d.name))
+                .chain(["hinge", "backend", "authority_ratio", "stop"])
+                .map(|k| format!("\"{k}\""))
+                .collect::<Vec<_>>()
+        ),
+        any::<f64>().prop_map(|x| x.to_string()),
+        any::<u64>().prop_map(|x| x.to_string()),
+        "[ -~]{0,6}",
+    ];
+    prop_oneof![
+        prop::collection::vec(frag, 0..24).prop_map(|v| v.concat().into_bytes()),
+        prop::collection::vec(any::<u8>(), 0..64),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Any bytes: a spec or an error with a short message; a spec's grid
+    /// validates (or is refused) without visiting its cells.
+    #[test]
+    fn any_bytes_parse_or_fail_with_a_bounded_message(bytes in spec_text()) {
+        match spec::parse_bytes(&bytes) {
+            Ok(s) => {
+                let g = Grid::new(&s);
+                if g.validate_all().is_ok() && g.len() <= 64 {
+                    for i in 0..g.len() {
+                        prop_assert!(g.params(i).validate().is_ok());
+                    }
+                }
+            }
+            Err(e) => prop_assert!(e.to_string().chars().count() < 600, "{}", e),
+        }
+    }
+
+    /// Any value for any parameter: refused with its name and range, or
+    /// accepted and valid; the same verdict from a spec scalar.
+    #[test]
+    fn any_value_for_any_parameter(row in 0..PARAMS.len(), v in prop_oneof![
+        any::<f64>(),
+        -1e6..1e6f64,
+        Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0), Just(-0.0),
+    ]) {
+        let d = &PARAMS[row];
+        let mut p = Params::default();
+        match d.check(v) {
+            Ok(()) => {
+                d.set_user(&mut p, v);
+                // Only the cross-field rule can still refuse it.
+                if let Err(e) = p.validate() {
+                    prop_assert_eq!(e.field, "inertia_cross");
+                }
+            }
+            Err(e) => {
+                prop_assert_eq!(e.field, d.name);
+                prop_assert!(e.to_string().contains(&d.range.describe(d.unit_text)));
+            }
+        }
+        if v.is_finite() {
+            let r = spec::parse(&format!("{{\"{}\": {v:?}}}", d.name));
+            prop_assert_eq!(r.is_ok(), d.check(v).is_ok(), "{:?}", r.err().map(|e| e.to_string()));
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// The binary on random flag values: exit 0 or 2, never 101; an `ok`
+    /// result has only finite fields.
+    #[test]
+    fn the_binary_on_random_flag_values(
+        row in 0..PARAMS.len(),
+        text in prop_oneof![
+            any::<f64>().prop_map(|x| x.to_string()),
+            (-3.0..6.0f64).prop_map(|e| format!("{}", 10f64.powf(e))),
+            (-3.0..6.0f64).prop_map(|e| format!("-{}", 10f64.powf(e))),
+            Just("-inf".to_string()), Just("nan".to_string()), Just("1e999".to_string()),
+            Just("--".to_string()), Just("".to_string()), Just("0x10".to_string()),
+        ],
+    ) {
+        let flag = format!("--{}", PARAMS[row].name.replace('_', "-"));
+        let o = simulate(&[&flag, &text, "--json"]);
+        let code = o.status.code();
+        prop_assert!(code == Some(0) || code == Some(2), "{} {}: {:?} {}", flag, text, code, stderr(&o));
+        if code == Some(0) {
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            if v["status"] == "ok" {
+                for (k, x) in v.as_object().unwrap() {
+                    prop_assert!(k == "status" || x.as_f64().is_some_and(f64::is_finite), "{} {}: {} = {}", flag, text, k, x);
+                }
+            }
+        } else {
+            prop_assert!(stderr(&o).contains(&flag[2..]) || stderr(&o).contains(PARAMS[row].name), "{}", stderr(&o));
+        }
+    }
+}
