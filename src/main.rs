@@ -19,7 +19,7 @@ fn main() {
         }));
     }
     if let Err(e) = flapscape::cli::run() {
-        eprintln!("flapscape: error: {e:#}");
+        eprintln!("flapscape: error: {}", flapscape::cli::error_message(&e));
         std::process::exit(flapscape::cli::exit_code(&e));
     }
 }

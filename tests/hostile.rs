@@ -381,6 +381,27 @@ fn io_errors_name_the_path_once() {
     let o = flapscape(&["sweep", m, "--out", d.path().join("o").to_str().unwrap()]);
     let err = refused(&o, &[m]);
     assert_eq!(err.matches(m).count(), 1, "{err}");
+    // An output directory under a regular file: the OS error once, the path once.
+    let file = d.path().join("a-file");
+    std::fs::write(&file, b"").unwrap();
+    let spec = d.path().join("spec.json");
+    std::fs::write(
+        &spec,
+        br#"{"kappa": [0.45, 0.55], "steps": 16, "transient": 1, "average": 1}"#,
+    )
+    .unwrap();
+    let o = flapscape(&[
+        "sweep",
+        "--backend",
+        "cpu",
+        spec.to_str().unwrap(),
+        "--out",
+        file.join("x").to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert_eq!(err.matches("a-file").count(), 1, "{err}");
+    assert_eq!(err.matches("(os error").count(), 1, "{err}");
     let trace = d.path().join("no/such/dir/t.csv");
     let t = trace.to_str().unwrap();
     let o = simulate(&["--trace", t]);

@@ -79,6 +79,24 @@ pub fn note(message: &str) {
     eprintln!("flapscape: {message}");
 }
 
+/// The message printed for an error: its chain of causes joined by ": ",
+/// each cause left out when the text so far already says it (errors whose
+/// `Display` includes their source, e.g. "{path}: {source}", would
+/// otherwise repeat it), so a path or an OS error appears once.
+pub fn error_message(e: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if msg.is_empty() {
+            msg = text;
+        } else if !msg.contains(&text) {
+            msg.push_str(": ");
+            msg.push_str(&text);
+        }
+    }
+    msg
+}
+
 /// Exit status for an error: 2 for bad input, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> i32 {
     let user = e
@@ -88,5 +106,33 @@ pub fn exit_code(e: &anyhow::Error) -> i32 {
         2
     } else {
         1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("{path}: {source}")]
+    struct AtPath {
+        path: String,
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        let e = anyhow::Error::new(AtPath {
+            path: "/x/chunks".into(),
+            source: io,
+        })
+        .context("writing the sweep");
+        assert_eq!(
+            error_message(&e),
+            "writing the sweep: /x/chunks: No such file"
+        );
+        let e = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(error_message(&e), "outer: inner");
     }
 }
