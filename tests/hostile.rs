@@ -411,6 +411,27 @@ fn io_errors_name_the_path_once() {
 }
 
 #[test]
+fn a_trace_too_long_to_hold_is_refused_before_the_run() {
+    let d = tempfile::tempdir().unwrap();
+    let t = d.path().join("t.csv");
+    let o = simulate(&[
+        "--trace",
+        t.to_str().unwrap(),
+        "--average",
+        "100000",
+        "--steps",
+        "1000",
+        "--transient",
+        "0",
+    ]);
+    refused(
+        &o,
+        &["--trace", "100000·1000 = 100000000 rows", "at most 1000000"],
+    );
+    assert!(!t.exists());
+}
+
+#[test]
 fn trace_at_a_directory_leaves_no_temporary() {
     let d = tempfile::tempdir().unwrap();
     let o = simulate(&["--trace", d.path().to_str().unwrap()]);

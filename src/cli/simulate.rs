@@ -77,13 +77,25 @@ pub struct Args {
     /// Print one JSON object (MODEL.md §6 field names, MODEL.md units: mN, µN·m, rad, mW).
     #[arg(long)]
     pub json: bool,
-    /// Write the time series of the averaged cycles to this CSV file (CPU reference).
+    /// Write the time series of the averaged cycles to this CSV file (CPU
+    /// reference; average·steps ≤ 1000000 rows).
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
 }
 
+/// The most samples `--trace` writes (about 200 MB of CSV, held in memory
+/// until the atomic write).
+pub const MAX_TRACE_ROWS: u64 = 1_000_000;
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (p, num) = args.wing.to_params()?;
+    let rows = num.average as u64 * num.steps as u64;
+    if args.trace.is_some() && rows > MAX_TRACE_ROWS {
+        return Err(crate::cli::input_error(format!(
+            "--trace would write average·steps = {}·{} = {rows} rows; at most {MAX_TRACE_ROWS} (lower --average or --steps)",
+            num.average, num.steps
+        )));
+    }
     if let Some(path) = args.trace.as_ref().filter(|p| p.is_dir()) {
         return Err(crate::cli::input_error(format!(
             "--trace {}: is a directory; give a file name such as {}",
