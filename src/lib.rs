@@ -8,6 +8,7 @@ pub mod cli;
 pub mod compare;
 pub mod dataset;
 pub mod engine;
+pub mod explore;
 pub mod fsutil;
 pub mod gpu;
 pub mod model;

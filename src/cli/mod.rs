@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod devices;
+pub mod explore;
 pub mod plot;
 pub mod quasi;
 pub mod reduce;
@@ -46,6 +47,8 @@ pub enum Command {
     Plot(plot::Args),
     /// Regenerate the paper's figures from the model.
     Reproduce(reproduce::Args),
+    /// Explore a finished sweep in the browser: heatmaps, hover, click to simulate.
+    Explore(explore::Args),
 }
 
 /// Bad input that is not a single parameter (a file, a flag combination…).
@@ -70,6 +73,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Reduce(a) => reduce::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Explore(a) => explore::run(a),
     }
 }
 

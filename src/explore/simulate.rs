@@ -1,0 +1,354 @@
+//! `GET /api/simulate`: one design through the CPU f64 reference.
+//!
+//! The query keys are the `simulate` flags in snake_case, in user units (Hz,
+//! degrees, µN·m, …), parsed and validated by the sweep spec's own code
+//! ([`crate::sweep::spec::parse`], [`Params::validate`]), so a value the CLI
+//! refuses is refused here with the same field and range. The summary is
+//! [`crate::reference::rk4::simulate`]'s in f64 (what `flapscape simulate
+//! --backend cpu --json` prints); the trace is every sample of the averaged
+//! cycles (what `--trace` writes).
+
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+
+use super::error::ApiError;
+use crate::model::dynamics::WingConstants;
+use crate::params::{AeroModel, Numerics, Params};
+use crate::reference::rk4::{integrate, simulate, Sample, StepGrid};
+use crate::summary::{Status, Summary};
+
+/// Every key `/api/simulate` accepts.
+pub const KEYS: &[&str] = &[
+    "freq",
+    "kappa",
+    "hinge",
+    "stop",
+    "stop_ratio",
+    "stop_width",
+    "k0",
+    "mmax",
+    "kt",
+    "crd",
+    "root_offset",
+    "area",
+    "span",
+    "inertia_stroke",
+    "inertia_pitch",
+    "inertia_cross",
+    "aero",
+    "steps",
+    "transient",
+    "average",
+    "periodic_tol",
+];
+
+/// κ values of the τ_yaw(κ) curve returned with every simulation.
+pub const KAPPA_SCAN: [f64; 5] = [0.4, 0.45, 0.5, 0.55, 0.6];
+
+/// Bounds on what one request may cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// RK4 steps per cycle.
+    pub max_steps: u32,
+    /// steps × (transient + average) of one simulation (each request runs
+    /// it 1 + `KAPPA_SCAN.len()` times).
+    pub max_total_steps: u64,
+    /// steps × average: samples in the trace.
+    pub max_trace_samples: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_steps: 8192,
+            max_total_steps: 1 << 20,
+            max_trace_samples: 1 << 15,
+        }
+    }
+}
+
+impl Limits {
+    pub fn to_json(&self) -> Value {
+        json!({
+            "max_steps": self.max_steps,
+            "max_total_steps": self.max_total_steps,
+            "max_trace_samples": self.max_trace_samples,
+        })
+    }
+
+    /// Refuse numerics that would cost more than these limits.
+    pub fn check(&self, num: &Numerics) -> Result<(), ApiError> {
+        let steps = num.steps as u64;
+        if num.steps > self.max_steps {
+            return Err(ApiError::bad(
+                "steps",
+                num.steps.to_string(),
+                format!("an integer in 8..={} on this server", self.max_steps),
+            ));
+        }
+        let total = steps * (num.transient as u64 + num.average as u64);
+        if total > self.max_total_steps {
+            return Err(ApiError::bad(
+                "transient",
+                format!(
+                    "{} (steps × (transient + average) = {total} RK4 steps)",
+                    num.transient
+                ),
+                format!(
+                    "such that steps × (transient + average) ≤ {} on this server",
+                    self.max_total_steps
+                ),
+            ));
+        }
+        if steps * num.average as u64 > self.max_trace_samples {
+            return Err(ApiError::bad(
+                "average",
+                format!(
+                    "{} (steps × average = {} trace samples)",
+                    num.average,
+                    steps * num.average as u64
+                ),
+                format!(
+                    "such that steps × average ≤ {} on this server",
+                    self.max_trace_samples
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A query value as the JSON a sweep spec would hold: an integer, a finite
+/// number, or text (hinge names).
+fn spec_value(key: &str, text: &str) -> Result<Value, ApiError> {
+    let t = text.trim();
+    if let Ok(n) = t.parse::<u64>() {
+        return Ok(Value::from(n));
+    }
+    if let Ok(n) = t.parse::<i64>() {
+        return Ok(Value::from(n));
+    }
+    if let Ok(x) = t.parse::<f64>() {
+        return serde_json::Number::from_f64(x)
+            .filter(|_| x.is_finite())
+            .map(Value::Number)
+            .ok_or_else(|| ApiError::bad(key, text, "a finite number"));
+    }
+    Ok(Value::from(t))
+}
+
+/// Parse and validate the query of `/api/simulate`.
+pub fn parse_query(
+    pairs: &[(String, String)],
+    limits: &Limits,
+) -> Result<(Params, Numerics), ApiError> {
+    let mut map = Map::new();
+    let mut aero = AeroModel::Paper;
+    for (k, v) in pairs {
+        if !KEYS.contains(&k.as_str()) {
+            return Err(ApiError::bad(
+                k,
+                v,
+                format!("a known key: one of {}", KEYS.join(", ")),
+            ));
+        }
+        if map.contains_key(k) || (k == "aero" && pairs.iter().filter(|(q, _)| q == k).count() > 1)
+        {
+            return Err(ApiError::bad(k, v, "given once"));
+        }
+        if k == "aero" {
+            aero = match v.as_str() {
+                "paper" => AeroModel::Paper,
+                "dickinson1999" => AeroModel::Dickinson1999,
+                _ => return Err(ApiError::bad("aero", v, "one of paper, dickinson1999")),
+            };
+            continue;
+        }
+        map.insert(k.clone(), spec_value(k, v)?);
+    }
+    let text = serde_json::to_string(&Value::Object(map)).expect("a JSON object serialises");
+    let spec = crate::sweep::spec::parse(&text)?;
+    if let Some(a) = spec.axes.first() {
+        return Err(ApiError::bad_msg(&a.key, "one value, not an axis"));
+    }
+    let mut p = spec.base;
+    p.aero = aero;
+    p.validate()?;
+    spec.numerics.validate()?;
+    limits.check(&spec.numerics)?;
+    Ok((p, spec.numerics))
+}
+
+/// The time series of the averaged cycles (MODEL.md units), one entry per
+/// RK4 step start.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Trace {
+    /// Time since the start of the averaging window (ms).
+    pub t: Vec<f64>,
+    /// Stroke φ and pitch ψ (rad).
+    pub phi: Vec<f64>,
+    pub psi: Vec<f64>,
+    /// φ̇, ψ̇ (rad/ms).
+    pub dphi: Vec<f64>,
+    pub dpsi: Vec<f64>,
+    /// Actuator torque M_act (µN·m).
+    pub m_act: Vec<f64>,
+    /// Lift and drag of one wing (mN).
+    pub lift: Vec<f64>,
+    pub drag: Vec<f64>,
+    /// Yaw moment M_z of one wing (µN·m).
+    pub yaw_moment: Vec<f64>,
+}
+
+impl Trace {
+    fn push(&mut self, s: &Sample<f64>) {
+        self.t.push(s.t);
+        self.phi.push(s.state[0]);
+        self.psi.push(s.state[1]);
+        self.dphi.push(s.state[2]);
+        self.dpsi.push(s.state[3]);
+        self.m_act.push(s.m_act);
+        self.lift.push(s.loads.lift);
+        self.drag.push(s.loads.drag);
+        self.yaw_moment.push(s.loads.yaw_moment);
+    }
+
+    /// Units of every series.
+    pub fn units() -> Value {
+        json!({"t": "ms", "phi": "rad", "psi": "rad", "dphi": "rad/ms", "dpsi": "rad/ms",
+               "m_act": "uN m", "lift": "mN", "drag": "mN", "yaw_moment": "uN m"})
+    }
+}
+
+/// One simulation in f64 with its trace: the same integration, in the same
+/// operation order, as [`simulate::<f64>`] (so the summary is bit-for-bit
+/// the CPU reference's) and as `flapscape simulate --trace`.
+pub fn trace_f64(p: &Params, num: &Numerics) -> (Summary, Trace) {
+    let g = StepGrid::new(p, num.steps);
+    let w = WingConstants::new(p);
+    let mut trace = Trace::default();
+    let run = integrate(&w, &g, num, p.span, num.periodic_tol, |s| trace.push(s));
+    (run.summary, trace)
+}
+
+/// τ_yaw at each κ of `kappas` (the rest of `p` kept), on all cores.
+pub fn kappa_scan(p: &Params, num: &Numerics, kappas: &[f64]) -> Vec<Summary> {
+    kappas
+        .par_iter()
+        .map(|&k| simulate::<f64>(&Params { kappa: k, ..*p }, num).summary)
+        .collect()
+}
+
+fn nums(v: &[f64]) -> Value {
+    Value::Array(
+        v.iter()
+            .map(|&x| serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number))
+            .collect(),
+    )
+}
+
+/// The whole answer of `/api/simulate` for validated parameters.
+pub fn simulate_json(p: &Params, num: &Numerics) -> Value {
+    let (summary, trace) = trace_f64(p, num);
+    let scan = kappa_scan(p, num, &KAPPA_SCAN);
+    let yaw: Vec<f64> = scan.iter().map(|s| s.yaw).collect();
+    let ok = |k: usize| scan[k].status == Status::Ok;
+    // Central difference over κ = 0.45, 0.55 (indices 1 and 3).
+    let slope = (ok(1) && ok(3)).then(|| (yaw[3] - yaw[1]) / (KAPPA_SCAN[3] - KAPPA_SCAN[1]));
+    let trace_v = serde_json::to_value(&trace).expect("trace serialises");
+    let trace_v = match trace_v {
+        Value::Object(m) => Value::Object(
+            m.into_iter()
+                .map(|(k, v)| {
+                    let xs: Vec<f64> = v
+                        .as_array()
+                        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
+                        .unwrap_or_default();
+                    (k, nums(&xs))
+                })
+                .collect(),
+        ),
+        v => v,
+    };
+    json!({
+        "summary": summary,
+        "trace": trace_v,
+        "trace_units": Trace::units(),
+        "period_ms": p.period(),
+        "params": p,
+        "params_units": "MODEL.md internal units: freq kHz, angles rad, torques uN m, stiffness uN m rad-1, lengths mm, inertia mg mm2",
+        "numerics": num,
+        "backend": "cpu f64 reference",
+        "kappa_scan": {
+            "kappa": KAPPA_SCAN,
+            "yaw": nums(&yaw),
+            "status": scan.iter().map(|s| s.status.name()).collect::<Vec<_>>(),
+            "d_yaw_d_kappa": slope,
+            "units": {"kappa": "1", "yaw": "uN m", "d_yaw_d_kappa": "uN m"},
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn query_uses_user_units_and_the_spec_rules() {
+        let (p, num) = parse_query(
+            &q(&[("freq", "150"), ("stop", "30"), ("steps", "64")]),
+            &Limits::default(),
+        )
+        .unwrap();
+        assert_eq!(p.freq, 0.15);
+        assert_eq!(p.hinge, crate::params::HingeKind::Stop);
+        assert!((p.stop - 30f64.to_radians()).abs() < 1e-15);
+        assert_eq!(num.steps, 64);
+        for (pairs, field) in [
+            (q(&[("kappa", "1.5")]), "kappa"),
+            (q(&[("freq", "inf")]), "freq"),
+            (q(&[("freq", "abc")]), "freq"),
+            (q(&[("frq", "100")]), "frq"),
+            (q(&[("hinge", "soft")]), "hinge"),
+            (q(&[("steps", "4")]), "steps"),
+            (q(&[("steps", "100000")]), "steps"),
+            (q(&[("transient", "4000000000")]), "transient"),
+            (q(&[("kt", "1"), ("kt", "2")]), "kt"),
+            (q(&[("aero", "x")]), "aero"),
+        ] {
+            let e = parse_query(&pairs, &Limits::default()).unwrap_err();
+            assert_eq!(e.field.as_deref(), Some(field), "{pairs:?}: {e}");
+            assert_eq!(e.status, 400);
+        }
+    }
+
+    #[test]
+    fn trace_summary_is_the_reference_and_means_match() {
+        let p = Params::default();
+        let num = Numerics::default();
+        let (s, tr) = trace_f64(&p, &num);
+        assert_eq!(s, simulate::<f64>(&p, &num).summary);
+        assert_eq!(tr.t.len(), (num.steps * num.average) as usize);
+        // φ̄ from the trace's samples (periodic trapezoid weights) equals the summary's.
+        let g = StepGrid::new(&p, num.steps);
+        let n = num.steps as usize;
+        let mut acc = 0.0;
+        for (i, phi) in tr.phi.iter().enumerate() {
+            acc += crate::reference::rk4::sample_weight(&g, (i % n) as u32) * phi;
+        }
+        let mean = acc * p.freq / num.average as f64;
+        assert!(
+            (mean - s.phi_mean).abs() < 1e-12,
+            "{mean} vs {}",
+            s.phi_mean
+        );
+    }
+}
