@@ -1,0 +1,478 @@
+//! The explorer's JSON API over plain HTTP: every endpoint against the
+//! dataset it serves and against `flapscape simulate`, bad input, path
+//! traversal, request bounds and concurrent requests.
+
+mod explore_support;
+
+use std::process::Command;
+
+use explore_support::{get, query_of, raw, start};
+use flapscape::dataset::Coord;
+use serde_json::{json, Value};
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+#[test]
+fn sweep_describes_axes_fields_and_counts() {
+    let (e, srv) = start();
+    let r = get(srv.addr(), "/api/sweep");
+    assert_eq!(r.status, 200);
+    assert!(r
+        .header("content-type")
+        .unwrap()
+        .starts_with("application/json"));
+    let v = r.json();
+    let sweep = &e.groups[0].data;
+    let axes = v["axes"].as_array().unwrap();
+    assert_eq!(axes.len(), 3);
+    for (a, d) in axes.iter().zip(&sweep.dims) {
+        assert_eq!(a["name"], json!(d.name));
+        assert_eq!(a["units"], json!(d.units));
+        let Coord::Number(vals) = &d.coord else {
+            panic!()
+        };
+        let got: Vec<f64> = a["values"].as_array().unwrap().iter().map(f).collect();
+        assert_eq!(&got, vals, "{}", d.name);
+    }
+    assert_eq!(axes[1]["spacing"], json!("logspace"));
+    assert_eq!(axes[0]["units"], json!("Hz"));
+    let names: Vec<&str> = v["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    for n in [
+        "yaw",
+        "lift",
+        "status",
+        "rigid/yaw",
+        "rigid/status",
+        "reduced/authority",
+    ] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    let counts = v["status_counts"].as_object().unwrap();
+    let total: u64 = counts.values().map(|c| c.as_u64().unwrap()).sum();
+    assert_eq!(total, 390);
+    let ok = sweep.status.iter().filter(|&&s| s == 0).count() as u64;
+    assert_eq!(counts["ok"], json!(ok));
+    assert_eq!(v["default_field"], json!("reduced/authority"));
+    assert_eq!(v["simulate"]["base"], json!({"hinge": "linear"}));
+    srv.stop();
+}
+
+#[test]
+fn field_slices_are_the_dataset_values() {
+    let (e, srv) = start();
+    let sweep = &e.groups[0].data;
+    let yaw = &sweep.vars["yaw"].data;
+    // x = k0 (10), y = freq (13), kappa fixed at the value nearest 0.56.
+    let v = get(srv.addr(), "/api/field?name=yaw&x=k0&y=freq&at=kappa=0.56").json();
+    assert_eq!(v["at"]["kappa"]["index"], json!(2));
+    assert_eq!(v["at"]["kappa"]["value"], json!(0.55));
+    let rows = v["values"].as_array().unwrap();
+    assert_eq!(rows.len(), 13);
+    for (j, row) in rows.iter().enumerate() {
+        let row = row.as_array().unwrap();
+        assert_eq!(row.len(), 10);
+        for (i, z) in row.iter().enumerate() {
+            let want = yaw[[j, i, 2]];
+            if want.is_finite() {
+                assert_eq!(f(z), want, "cell freq {j}, k0 {i}");
+            } else {
+                assert!(z.is_null());
+            }
+            assert_eq!(v["status"][j][i], json!(sweep.status[[j, i, 2]]));
+        }
+    }
+    assert_eq!(v["units"], json!("uN*m"));
+    assert_eq!(v["x"]["name"], json!("k0"));
+    assert_eq!(v["zero_contour"], json!(true));
+    // Defaults: the first two axes, the third at its middle value.
+    let d = get(srv.addr(), "/api/field?name=lift").json();
+    assert_eq!(d["x"]["name"], json!("freq"));
+    assert_eq!(d["y"]["name"], json!("k0"));
+    assert_eq!(d["at"]["kappa"]["index"], json!(1));
+    assert_eq!(f(&d["values"][4][7]), sweep.vars["lift"].data[[7, 4, 1]]);
+    // A reduction and a status field.
+    let red = &e.groups[2].data;
+    let a = get(srv.addr(), "/api/field?name=reduced/authority&x=freq&y=k0").json();
+    assert_eq!(a["group"], json!("reduced"));
+    assert_eq!(f(&a["values"][3][5]), red.vars["authority"].data[[5, 3]]);
+    let lim = f(&a["limit"]);
+    assert!(lim > 0.0 && lim.is_finite());
+    let s = get(srv.addr(), "/api/field?name=rigid/status&x=freq&y=kappa").json();
+    assert_eq!(s["values"][0][0], json!(0.0));
+    srv.stop();
+}
+
+#[test]
+fn field_and_cell_errors_name_the_key() {
+    let (_e, srv) = start();
+    for (path, field) in [
+        ("/api/field?name=nonsense", "name"),
+        ("/api/field?name=yaw&x=k1", "x"),
+        ("/api/field?name=yaw&x=freq&y=freq", "y"),
+        ("/api/field?name=yaw&at=kappa", "at"),
+        ("/api/field?name=yaw&at=kappa=abc", "at"),
+        ("/api/field?name=yaw&x=freq&y=k0&at=freq=100", "at"),
+        ("/api/field?name=yaw&colour=red", "colour"),
+        ("/api/field?name=yaw&name=lift", "name"),
+        ("/api/cell?group=rigid&index=1,2,3", "index"),
+        ("/api/cell?group=&index=13,0,0", "index"),
+        ("/api/cell?group=&index=a,b,c", "index"),
+        ("/api/cell?group=nope&index=0", "group"),
+        ("/api/cell?group=", "index"),
+        ("/api/sweep?x=1", "x"),
+    ] {
+        let r = get(srv.addr(), path);
+        assert_eq!(r.status, 400, "{path}: {}", r.body);
+        let v = r.json();
+        assert_eq!(v["field"], json!(field), "{path}: {v}");
+        assert!(v["error"].as_str().unwrap().contains(field), "{path}: {v}");
+    }
+    srv.stop();
+}
+
+#[test]
+fn cells_have_params_values_and_their_simulation() {
+    let (e, srv) = start();
+    let sweep = &e.groups[0].data;
+    let v = get(srv.addr(), "/api/cell?group=&index=4,6,0").json();
+    assert_eq!(v["params"]["freq"], json!(120.0));
+    assert_eq!(v["params"]["kappa"], json!(0.45));
+    assert_eq!(f(&v["values"]["yaw"]), sweep.vars["yaw"].data[[4, 6, 0]]);
+    assert_eq!(v["status"], json!("ok"));
+    let q = v["simulate"].as_object().unwrap();
+    assert_eq!(q["hinge"], json!("linear"));
+    assert_eq!(q["k0"], v["params"]["k0"]);
+    // The cell's simulation reproduces the stored summary exactly (both are
+    // the f64 reference), and its κ scan brackets it.
+    let s = get(srv.addr(), &format!("/api/simulate?{}", query_of(q))).json();
+    for name in ["yaw", "lift", "drag_abs", "phi_pp", "psi_max", "power"] {
+        assert_eq!(
+            f(&s["summary"][name]),
+            sweep.vars[name].data[[4, 6, 0]],
+            "{name}"
+        );
+    }
+    assert_eq!(
+        f(&s["kappa_scan"]["yaw"][1]),
+        sweep.vars["yaw"].data[[4, 6, 0]]
+    );
+    // A rigid twin's cell simulates a rigid wing; a reduced cell (no κ) takes κ = 0.5.
+    let r = get(srv.addr(), "/api/cell?group=rigid&index=4,2").json();
+    assert_eq!(r["simulate"]["hinge"], json!("rigid"));
+    let rs = get(
+        srv.addr(),
+        &format!(
+            "/api/simulate?{}",
+            query_of(r["simulate"].as_object().unwrap())
+        ),
+    )
+    .json();
+    assert_eq!(
+        f(&rs["summary"]["yaw"]),
+        e.groups[1].data.vars["yaw"].data[[4, 2]]
+    );
+    let red = get(srv.addr(), "/api/cell?group=reduced&index=4,6").json();
+    assert!(red["simulate"].get("kappa").is_none());
+    let rd = get(
+        srv.addr(),
+        &format!(
+            "/api/simulate?{}",
+            query_of(red["simulate"].as_object().unwrap())
+        ),
+    )
+    .json();
+    assert_eq!(f(&rd["summary"]["yaw"]), sweep.vars["yaw"].data[[4, 6, 1]]);
+    assert_eq!(
+        f(&rd["kappa_scan"]["d_yaw_d_kappa"]),
+        e.groups[2].data.vars["authority"].data[[4, 6]]
+    );
+    srv.stop();
+}
+
+fn cli(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_flapscape"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn simulate_equals_the_cli_summary_and_trace() {
+    let (_e, srv) = start();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("trace.csv");
+    let out = cli(&[
+        "simulate",
+        "--backend",
+        "cpu",
+        "--json",
+        "--freq",
+        "140",
+        "--kappa",
+        "0.45",
+        "--stop",
+        "35",
+        "--k0",
+        "2",
+        "--steps",
+        "128",
+        "--average",
+        "3",
+        "--trace",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let want: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = get(
+        srv.addr(),
+        "/api/simulate?freq=140&kappa=0.45&stop=35&k0=2&steps=128&average=3",
+    );
+    assert_eq!(r.status, 200, "{}", r.body);
+    let v = r.json();
+    assert_eq!(v["summary"], want);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cols = [
+        ("t_ms", "t"),
+        ("phi_rad", "phi"),
+        ("psi_rad", "psi"),
+        ("dphi_rad_per_ms", "dphi"),
+        ("dpsi_rad_per_ms", "dpsi"),
+        ("m_act_uNm", "m_act"),
+        ("lift_mN", "lift"),
+        ("drag_mN", "drag"),
+        ("yaw_moment_uNm", "yaw_moment"),
+    ];
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 128 * 3);
+    for (col, key) in cols {
+        let c = header.iter().position(|h| *h == col).unwrap();
+        let series = v["trace"][key].as_array().unwrap();
+        assert_eq!(series.len(), rows.len(), "{key}");
+        for (k, row) in rows.iter().enumerate() {
+            assert_eq!(f(&series[k]), row[c], "{key}[{k}]");
+        }
+    }
+    assert_eq!(v["kappa_scan"]["kappa"], json!([0.4, 0.45, 0.5, 0.55, 0.6]));
+    // MODEL.md §9: yaw(κ) + yaw(1 − κ) = 0 for a symmetric wing.
+    let ys = v["kappa_scan"]["yaw"].as_array().unwrap();
+    let scale = f(&v["summary"]["drag_abs"]) * 15.0;
+    assert!((f(&ys[1]) + f(&ys[3])).abs() < 1e-6 * scale, "{ys:?}");
+    assert!(f(&ys[2]).abs() < 1e-6 * scale);
+    srv.stop();
+}
+
+#[test]
+fn bad_simulate_parameters_are_400_with_the_cli_s_field_and_range() {
+    let (_e, srv) = start();
+    // The CLI's own message for the same value names the same range.
+    let out = cli(&["simulate", "--backend", "cpu", "--kappa", "1.5"]);
+    assert_eq!(out.status.code(), Some(2));
+    let cli_err = String::from_utf8_lossy(&out.stderr).to_string();
+    let r = get(srv.addr(), "/api/simulate?kappa=1.5");
+    assert_eq!(r.status, 400);
+    let v = r.json();
+    assert_eq!(v["field"], json!("kappa"));
+    assert_eq!(v["value"], json!("1.5"));
+    let allowed = v["allowed"].as_str().unwrap();
+    assert!(cli_err.contains(allowed), "{cli_err} vs {allowed}");
+    for (q, field) in [
+        ("freq=-5", "freq"),
+        ("freq=nan", "freq"),
+        ("freq=1e999", "freq"),
+        ("freq=fast", "freq"),
+        ("stop=200", "stop"),
+        ("hinge=soft", "hinge"),
+        ("inertia_cross=10", "inertia_cross"),
+        ("crd=-1", "crd"),
+        ("steps=4", "steps"),
+        ("steps=1.5", "steps"),
+        ("average=0", "average"),
+        ("steps=65536", "steps"),
+        ("transient=100000", "transient"),
+        ("steps=8192&average=8&transient=0", "average"),
+        ("transient=4294967295&average=4294967295", "transient"),
+        ("backend=gpu", "backend"),
+        ("aero=magic", "aero"),
+        ("kt=1&kt=2", "kt"),
+        ("freq", "freq"),
+    ] {
+        let r = get(srv.addr(), &format!("/api/simulate?{q}"));
+        assert_eq!(r.status, 400, "{q}: {}", r.body);
+        let v = r.json();
+        assert_eq!(v["field"], json!(field), "{q}: {v}");
+        assert!(!v["error"].as_str().unwrap().is_empty());
+    }
+    srv.stop();
+}
+
+#[test]
+fn unknown_paths_are_404_and_nothing_outside_is_served() {
+    let (_e, srv) = start();
+    for path in [
+        "/nope",
+        "/api",
+        "/api/",
+        "/api/sweep/extra",
+        "/../Cargo.toml",
+        "/../../../../etc/passwd",
+        "/%2e%2e/%2e%2e/etc/passwd",
+        "/..%2f..%2fCargo.toml",
+        "/api/../../Cargo.toml",
+        "/assets/explore/explore.js",
+        "/src/lib.rs",
+        "//etc/passwd",
+        "/index.html/../../Cargo.toml",
+        "/Cargo.toml",
+        "/.git/config",
+        "/%00",
+    ] {
+        let r = get(srv.addr(), path);
+        assert!(
+            r.status == 404 || r.status == 400,
+            "{path}: {} {}",
+            r.status,
+            r.body
+        );
+        for secret in ["[package]", "root:", "repositoryformatversion", "pub mod"] {
+            assert!(!r.body.contains(secret), "{path} leaked {secret}");
+        }
+        if r.status == 404 {
+            assert!(r.json()["error"].as_str().unwrap().contains("no such path"));
+        }
+    }
+    // Absolute-form targets go through the same router.
+    let r = raw(
+        srv.addr(),
+        "GET http://localhost/../Cargo.toml HTTP/1.1",
+        "",
+    );
+    assert!(r.status == 404 || r.status == 400, "{}", r.status);
+    assert!(!r.body.contains("[package]"));
+    // Only GET.
+    let r = raw(
+        srv.addr(),
+        "POST /api/simulate HTTP/1.1",
+        "Content-Length: 0\r\n",
+    );
+    assert_eq!(r.status, 405);
+    srv.stop();
+}
+
+#[test]
+fn the_page_is_self_contained() {
+    let (_e, srv) = start();
+    let r = get(srv.addr(), "/");
+    assert_eq!(r.status, 200);
+    assert!(r.header("content-type").unwrap().starts_with("text/html"));
+    let csp = r.header("content-security-policy").unwrap();
+    assert!(csp.contains("default-src 'none'") && csp.contains("connect-src 'self'"));
+    let page = &r.body;
+    assert!(page.contains("<canvas id=\"map\""));
+    assert!(page.contains("window.FLAPSCAPE_DATA = null;"));
+    // No external script, style, image or font: every src/href is local data.
+    for attr in [
+        "src=\"http",
+        "href=\"http",
+        "src='http",
+        "url(http",
+        "@import",
+    ] {
+        assert!(!page.contains(attr), "page refers outside: {attr}");
+    }
+    assert_eq!(get(srv.addr(), "/index.html").body, *page);
+    srv.stop();
+}
+
+#[test]
+fn requests_are_bounded() {
+    let (_e, srv) = start();
+    let long = format!("/api/field?name={}", "y".repeat(5000));
+    let r = get(srv.addr(), &long);
+    assert_eq!(r.status, 400);
+    assert_eq!(r.json()["field"], json!("query"));
+    // An oversized header block is refused (hyper's limit), not buffered forever.
+    let huge = format!("X-Big: {}\r\n", "a".repeat(1 << 20));
+    let mut s = std::net::TcpStream::connect(srv.addr()).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(30)))
+        .unwrap();
+    use std::io::{Read, Write};
+    let _ = write!(s, "GET /api/sweep HTTP/1.1\r\nHost: x\r\n{huge}\r\n");
+    let mut buf = Vec::new();
+    let _ = s.read_to_end(&mut buf);
+    let head = String::from_utf8_lossy(&buf);
+    assert!(!head.contains(" 200 "), "{}", &head[..head.len().min(200)]);
+    // The server still answers.
+    assert_eq!(get(srv.addr(), "/api/sweep").status, 200);
+    srv.stop();
+}
+
+#[test]
+fn concurrent_requests_are_served() {
+    let (_e, srv) = start();
+    let addr = srv.addr();
+    let handles: Vec<_> = (0..8)
+        .map(|k| {
+            std::thread::spawn(move || {
+                if k % 2 == 0 {
+                    let r = get(
+                        addr,
+                        "/api/simulate?freq=130&k0=1&steps=512&transient=40&average=8",
+                    );
+                    assert_eq!(r.status, 200, "{}", r.body);
+                    r.json()["summary"].clone()
+                } else {
+                    let r = get(addr, "/api/field?name=yaw");
+                    assert_eq!(r.status, 200);
+                    r.json()["values"][0][0].clone()
+                }
+            })
+        })
+        .collect();
+    let out: Vec<Value> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    for k in (2..8).step_by(2) {
+        assert_eq!(out[k], out[0], "same design, same numbers");
+    }
+    srv.stop();
+}
+
+#[test]
+fn static_page_inlines_every_array() {
+    let e = explore_support::explorer();
+    let page = flapscape::explore::page::static_page(&e);
+    let start = page.find("window.FLAPSCAPE_DATA = ").unwrap() + "window.FLAPSCAPE_DATA = ".len();
+    let end = start + page[start..].find(";</script>").unwrap();
+    let data: Value = serde_json::from_str(&page[start..end]).unwrap();
+    assert_eq!(data["sweep"]["simulate"]["enabled"], json!(false));
+    let yaw = data["groups"][""]["vars"]["yaw"].as_array().unwrap();
+    let want = &e.groups[0].data.vars["yaw"].data;
+    assert_eq!(yaw.len(), want.len());
+    for (got, w) in yaw.iter().zip(want.iter()) {
+        // f32 rounding: 7 significant digits.
+        assert!(
+            (f(got) - w).abs() <= 1e-7 * w.abs().max(1e-30),
+            "{got} vs {w}"
+        );
+    }
+    assert_eq!(
+        data["groups"]["reduced"]["status"]
+            .as_array()
+            .unwrap()
+            .len(),
+        130
+    );
+}
