@@ -486,7 +486,7 @@
     api.cell(g.name, index).then((cell) => {
       if (my !== hoverSeq) return;
       state.hover.cell = cell;
-      const vals = Object.entries(cell.values).map(([k, v]) => `<tr><td>${esc(k)}</td><td class="v">${esc(fmt(v, 5))}</td><td>${esc(prettyUnit(cell.units[k]))}</td></tr>`).join("");
+      const vals = Object.entries(cell.values).filter(([k]) => k !== s.var).map(([k, v]) => `<tr><td>${esc(k)}</td><td class="v">${esc(fmt(v, 5))}</td><td>${esc(prettyUnit(cell.units[k]))}</td></tr>`).join("");
       const cls = cell.status === "ok" ? "st-ok" : "st-bad";
       const more = tip.querySelector(".more");
       if (more) more.outerHTML = `<table class="values">${vals}</table><div>status: <span class="${cls}" id="tipStatus">${esc(cell.status)}</span></div>`;
@@ -565,7 +565,7 @@
   }
   // A small line plot; returns what it drew.
   function linePlot(parent, opts) {
-    const W = 520, H = opts.height || 92, L = 62, R = 10, T = 14, B = opts.xlabel ? 30 : 16;
+    const W = 520, H = opts.height || 92, L = 62, R = 10, T = 17, B = opts.xlabel ? 30 : 8;
     const svg = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": opts.title, id: "plot-" + opts.id }, parent);
     const xs = opts.x, ys = opts.y;
     const fin = ys.filter((v) => v !== null && isFinite(v));
@@ -578,7 +578,7 @@
     const py = (y) => T + (1 - (y - y0) / (y1 - y0)) * (H - T - B);
     svgEl("rect", { x: L, y: T, width: W - L - R, height: H - T - B, fill: "#fff", stroke: "#999" }, svg);
     if (y0 < 0 && y1 > 0) svgEl("line", { x1: L, x2: W - R, y1: py(0), y2: py(0), stroke: "#bbb", "stroke-dasharray": "3 3" }, svg);
-    for (const v of niceTicks(y0, y1, 3)) {
+    for (const v of niceTicks(y0, y1, 4)) {
       svgEl("line", { x1: L - 4, x2: L, y1: py(v), y2: py(v), stroke: "#666" }, svg);
       const t = svgEl("text", { x: L - 6, y: py(v) + 4, "text-anchor": "end" }, svg); t.textContent = fmt(v, 3);
     }
@@ -591,7 +591,7 @@
     svgEl("polyline", { points: pts.join(" "), fill: "none", stroke: opts.colour || "#1f4e9c", "stroke-width": 1.6 }, svg);
     if (opts.markers) for (let k = 0; k < xs.length; k++) if (ys[k] !== null && isFinite(ys[k])) svgEl("circle", { cx: px(xs[k]), cy: py(ys[k]), r: 3, fill: opts.colour || "#1f4e9c" }, svg);
     if (opts.mark) svgEl("circle", { cx: px(opts.mark[0]), cy: py(opts.mark[1]), r: 5, fill: "none", stroke: "#c0392b", "stroke-width": 2 }, svg);
-    const title = svgEl("text", { x: L + 6, y: T + 12, "font-weight": "bold" }, svg); title.textContent = opts.title;
+    const title = svgEl("text", { x: L, y: T - 4, "font-weight": "bold" }, svg); title.textContent = opts.title;
     if (opts.xlabel) { const t = svgEl("text", { x: L + (W - L - R) / 2, y: H - 3, "text-anchor": "middle" }, svg); t.textContent = opts.xlabel; }
     return { x: xs.slice(), y: ys.slice(), points: pts.length };
   }
@@ -601,8 +601,11 @@
     const T = r.period_ms, cycles = r.numerics.average;
     const tt = tr.t.map((t) => t / T);
     const st = s.status === "ok" ? s.status : `<span class="st-bad">${esc(s.status)}</span>`;
-    const params = Object.entries(sim.query).map(([k, v]) => `${k}=${v}`).join(", ");
-    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)} — ${st}, CPU f64 reference, ${fmt(sim.ms, 3)} ms`;
+    const g = sweep.groups.find((q) => q.name === sim.group);
+    const unitOf = (k) => { const d = g && g.dims.find((q) => q.name === k); return d ? prettyUnit(d.units) : ""; };
+    const params = Object.entries(sim.query).map(([k, v]) => `${k} = ${typeof v === "number" ? fmt(v, 4) : v}${unitOf(k) ? " " + unitOf(k) : ""}`).join(", ");
+    const kappaNote = "kappa" in sim.query ? "" : " (κ = 0.5)";
+    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st}; CPU f64 reference, ${fmt(sim.ms, 3)} ms`;
     const rows = [
       ["τ_yaw (pair)", s.yaw, "µN·m"], ["lift L", s.lift, "mN"], ["drag |D|", s.drag_abs, "mN"], ["L/D", s.lift_to_drag, ""],
       ["φ peak-to-peak", s.phi_pp === null ? null : s.phi_pp * DEG, "°"], ["φ̄ (bias)", s.phi_mean === null ? null : s.phi_mean * DEG, "°"],

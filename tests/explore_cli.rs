@@ -1,0 +1,153 @@
+//! `flapscape explore DIR` as a user runs it: on a sweep directory made by
+//! `flapscape sweep` + `reduce`, port 0, the printed URL, the static page,
+//! and bad input (exit status 2).
+
+mod explore_support;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+use explore_support::get;
+use serde_json::json;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flapscape"))
+}
+
+/// Kills the server when the test ends, however it ends.
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn small_sweep(dir: &std::path::Path) -> std::path::PathBuf {
+    let spec = dir.join("spec.json");
+    std::fs::write(
+        &spec,
+        r#"{"freq": {"linspace": [100, 160, 4]}, "k0": {"logspace": [0.8, 3, 3]}, "kappa": [0.45, 0.5, 0.55],
+            "steps": 64, "transient": 8, "average": 2, "authority_ratio": true, "backend": "cpu"}"#,
+    )
+    .unwrap();
+    let out = dir.join("demo");
+    let s = bin()
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let r = bin()
+        .args(["reduce", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    out
+}
+
+#[test]
+fn explore_serves_a_finished_sweep_on_a_free_port() {
+    let tmp = tempfile::tempdir().unwrap();
+    let demo = small_sweep(tmp.path());
+    let mut child = bin()
+        .args(["explore", demo.to_str().unwrap(), "--port", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let server = Server(child);
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).unwrap();
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://127.0.0.1:"))
+        .unwrap_or_else(|| panic!("no URL in {line:?}"));
+    let addr: std::net::SocketAddr = url
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .parse()
+        .unwrap();
+    assert_ne!(addr.port(), 0);
+    let v = get(addr, "/api/sweep").json();
+    let groups: Vec<&str> = v["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(groups, ["", "rigid", "reduced"]);
+    assert_eq!(
+        v["status_counts"]["ok"].as_u64().unwrap()
+            + v["status_counts"]["not_periodic"].as_u64().unwrap()
+            + v["status_counts"]["diverged"].as_u64().unwrap(),
+        36
+    );
+    assert_eq!(v["default_field"], json!("reduced/authority_ratio"));
+    assert_eq!(
+        v["simulate"]["base"],
+        json!({"steps": 64, "transient": 8, "average": 2})
+    );
+    // A stored cell's simulation is the stored result (both CPU f64).
+    let c = get(addr, "/api/cell?group=&index=2,1,0").json();
+    let q = explore_support::query_of(c["simulate"].as_object().unwrap());
+    let s = get(addr, &format!("/api/simulate?{q}")).json();
+    assert_eq!(s["summary"]["yaw"], c["values"]["yaw"]);
+    assert_eq!(get(addr, "/").status, 200);
+    drop(server);
+}
+
+#[test]
+fn explore_html_writes_a_static_page() {
+    let tmp = tempfile::tempdir().unwrap();
+    let demo = small_sweep(tmp.path());
+    let page = tmp.path().join("report.html");
+    let out = bin()
+        .args([
+            "explore",
+            demo.to_str().unwrap(),
+            "--html",
+            page.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&page).unwrap();
+    assert!(text.contains("window.FLAPSCAPE_DATA = {"));
+    assert!(text.contains("\"authority_ratio\""));
+    assert!(!text.contains("window.FLAPSCAPE_DATA = null"));
+}
+
+#[test]
+fn explore_refuses_bad_input_with_status_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("nothing-here");
+    let out = bin()
+        .args(["explore", missing.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("nothing-here"), "{err}");
+    let out = bin()
+        .args([
+            "explore",
+            tmp.path().to_str().unwrap(),
+            "--bind",
+            "localhost:80",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--bind"));
+}
