@@ -239,14 +239,23 @@
     };
   }
 
-  function cellAt(g, mx, my) {
-    for (let j = 0; j < g.ny; j++) {
-      for (let i = 0; i < g.nx; i++) {
-        const r = g.cellRect(i, j);
-        if (mx >= r.x && mx < r.x + r.w && my >= r.y && my < r.y + r.h) return { i, j };
-      }
+  // The cell under pixel (mx, my): binary search over the pixel edges of
+  // each axis (monotonic, either direction), so large maps hover quickly.
+  function edgeIndex(pix, m) {
+    const n = pix.length - 1, up = pix[n] >= pix[0];
+    const lo = Math.min(pix[0], pix[n]), hi = Math.max(pix[0], pix[n]);
+    if (!(m >= lo && m < hi)) return -1;
+    let a = 0, b = n; // invariant: m between pix[a] and pix[b]
+    while (b - a > 1) {
+      const c = (a + b) >> 1;
+      if ((m >= pix[c]) === up) a = c; else b = c;
     }
-    return null;
+    return a;
+  }
+  function cellAt(g, mx, my) {
+    const xs = g.sx.edges.map(g.px), ys = g.sy.edges.map(g.py);
+    const i = edgeIndex(xs, mx), j = edgeIndex(ys, my);
+    return i < 0 || j < 0 ? null : { i, j };
   }
 
   function drawMap() {

@@ -9,6 +9,9 @@ use anyhow::Context;
 use super::input_error;
 use crate::explore::{load::load_dir, page::static_page, server, Explorer};
 
+/// Values (cells × fields, all groups) a static page may inline: ≈ 160 MB.
+const MAX_STATIC_VALUES: usize = 16_000_000;
+
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// A finished sweep directory (reduced or not). Its sweep, rigid twins
@@ -35,6 +38,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let explorer = Explorer::new(&title, groups).map_err(|e| input_error(e.to_string()))?;
     if let Some(path) = &args.html {
+        let values: usize = explorer
+            .groups
+            .iter()
+            .map(|g| g.data.len() * (g.data.vars.len() + 1))
+            .sum();
+        if values > MAX_STATIC_VALUES {
+            return Err(input_error(format!(
+                "--html: {} has {values} values, too many for one page (at most {MAX_STATIC_VALUES}, about 10 bytes each); serve it with flapscape explore {} instead",
+                args.dir.display(),
+                args.dir.display()
+            )));
+        }
         let page = static_page(&explorer);
         crate::fsutil::write_atomic(path, page.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;

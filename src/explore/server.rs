@@ -185,8 +185,9 @@ fn answer(r: Result<Value, ApiError>) -> Response {
     }
 }
 
-/// The query's key/value pairs, refusing oversized queries and unknown keys.
-fn pairs(q: &Option<String>, known: &[&str]) -> Result<Vec<(String, String)>, ApiError> {
+/// The query's key/value pairs, refusing oversized queries and, when
+/// `known` is given, unknown or repeated keys.
+fn pairs(q: &Option<String>, known: Option<&[&str]>) -> Result<Vec<(String, String)>, ApiError> {
     let q = q.as_deref().unwrap_or("");
     if q.len() > MAX_QUERY {
         return Err(ApiError::bad(
@@ -198,7 +199,7 @@ fn pairs(q: &Option<String>, known: &[&str]) -> Result<Vec<(String, String)>, Ap
     let v: Vec<(String, String)> = form_urlencoded::parse(q.as_bytes())
         .map(|(k, v)| (k.into_owned(), v.into_owned()))
         .collect();
-    if !known.is_empty() {
+    if let Some(known) = known {
         for (k, x) in &v {
             if !known.contains(&k.as_str()) {
                 return Err(ApiError::bad(
@@ -237,12 +238,12 @@ async fn page(State(app): State<Arc<App>>) -> Response {
 }
 
 async fn sweep(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
-    answer(pairs(&q, &["_"]).map(|_| app.explorer.sweep_json(true)))
+    answer(pairs(&q, Some(&[])).map(|_| app.explorer.sweep_json(true)))
 }
 
 async fn field(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
     answer((|| {
-        let v = pairs(&q, &["name", "x", "y", "at"])?;
+        let v = pairs(&q, Some(&["name", "x", "y", "at"]))?;
         let name = get_key(&v, "name")
             .map(str::to_string)
             .unwrap_or_else(|| app.explorer.default_field());
@@ -266,7 +267,7 @@ fn parse_at(text: &str) -> Result<Vec<(String, String)>, ApiError> {
 
 async fn cell(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
     answer((|| {
-        let v = pairs(&q, &["group", "index"])?;
+        let v = pairs(&q, Some(&["group", "index"]))?;
         let group = get_key(&v, "group").unwrap_or("");
         let text = get_key(&v, "index")
             .ok_or_else(|| ApiError::bad_msg("index", "index=i,j,… is required"))?;
@@ -280,7 +281,7 @@ async fn cell(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
 }
 
 async fn simulate(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
-    let parsed = pairs(&q, &[]).and_then(|v| parse_query(&v, &app.opts.limits));
+    let parsed = pairs(&q, None).and_then(|v| parse_query(&v, &app.opts.limits));
     let (p, num) = match parsed {
         Ok(x) => x,
         Err(e) => return error(e),

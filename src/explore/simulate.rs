@@ -332,8 +332,10 @@ mod tests {
 
     #[test]
     fn trace_summary_is_the_reference_and_means_match() {
-        let p = Params::default();
-        let num = Numerics::default();
+        // Opaque to the optimiser: with constant inputs LLVM may fold some
+        // libm calls at compile time in one instantiation and not the other.
+        let p = std::hint::black_box(Params::default());
+        let num = std::hint::black_box(Numerics::default());
         let (s, tr) = trace_f64(&p, &num);
         assert_eq!(s, simulate::<f64>(&p, &num).summary);
         assert_eq!(tr.t.len(), (num.steps * num.average) as usize);
