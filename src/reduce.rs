@@ -1,45 +1,39 @@
 //! Reductions of a finished sweep (MODEL.md §7): yaw authority
 //! A = ∂τ_yaw/∂κ at κ = 0.5, the authority ratio A / A_rigid, and L/D at
-//! κ = 0.5, each shaped like the sweep without its κ axis.
+//! κ = 0.5, each over the sweep's dimensions without κ.
 //!
 //! * Central difference (τ(0.5 + h) − τ(0.5 − h)) / 2h when the κ axis is
 //!   exactly {0.5 − h, 0.5, 0.5 + h} (in any order).
 //! * Otherwise the least-squares slope Σ(κ − ½)τ / Σ(κ − ½)² over a κ axis
 //!   symmetric about 0.5 (for three points this is the central difference).
 //!
-//! Everything is written to `DIR/reduced/`: `authority.npy`,
-//! `authority_ratio.npy`, `rigid_authority.npy`, `lift_to_drag.npy`,
-//! `reduced_status.npy`, `reduce.json`, `reduce.csv`.
+//! [`reduce`] maps [`Dataset`]s to a [`Dataset`]; [`reduce_dir`] reads the
+//! sweep (and `rigid/`) from a store and writes group `reduced/` into it
+//! (arrays `authority`, `lift_to_drag`, `authority_ratio`,
+//! `rigid_authority`, `status`; the κ rule in the group's attributes), and,
+//! when asked, a CSV table of the reduced cells.
 //!
-//! A reduced cell is NaN in every reduced array, and marked in
-//! `reduced_status.npy` with the worst status among them, when any
-//! simulation that contributes to it (the κ points with non-zero weight,
-//! κ = 0.5 when L/D is reduced, and the rigid twins when the ratio is) is
-//! not ok.
+//! A reduced cell is NaN in every reduced array, and its status is the
+//! worst status among them, when any simulation that contributes to it (the
+//! κ points with non-zero weight, κ = 0.5 when L/D is reduced, and the rigid
+//! twins when the ratio is) is not ok.
 
-use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
+use ndarray::{ArrayD, Axis, Zip};
 use serde::{Deserialize, Serialize};
+use serde_json::json;
 
-use crate::sweep::manifest::{AxisInfo, Counts, Manifest, Stage};
-use crate::sweep::store::{
-    read_f64_shaped, read_u8_shaped, write_atomic, write_npy_f64, write_npy_u8,
-};
-use crate::sweep::{read_manifest, SweepError};
+use crate::dataset::{Dataset, DatasetError, Variable};
+use crate::store::{self, StoreError};
+use crate::sweep::Counts;
 
 /// Symmetric about 0.5 to this tolerance.
 const TOL: f64 = 1e-9;
 
-/// Subdirectory of the sweep that holds the reduced arrays, `reduce.json`
-/// and `reduce.csv` (so `lift_to_drag.npy` at κ = 0.5 cannot overwrite the
-/// sweep's own `lift_to_drag.npy`). File names in `reduce.json` are
-/// relative to the sweep directory.
-pub const REDUCED_DIR: &str = "reduced";
-
-/// At most this many reduced cells get a CSV table.
-pub const CSV_MAX_CELLS: usize = 10_000;
+/// The store group reductions are written to.
+pub const REDUCED_GROUP: &str = "reduced";
 
 /// How the κ derivative is taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -71,16 +65,11 @@ pub enum ReduceError {
     #[error("the rigid twins do not cover the sweep's axes (missing `{0}`)")]
     RigidAxes(String),
     #[error(transparent)]
-    Sweep(#[from] SweepError),
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: io::Error },
-}
-
-fn io_at(path: &Path) -> impl FnOnce(io::Error) -> ReduceError + '_ {
-    move |source| ReduceError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
 }
 
 /// The derivative rule for a κ axis.
@@ -122,306 +111,264 @@ pub fn kappa_rule(values: &[f64]) -> Result<KappaRule, ReduceError> {
     })
 }
 
-/// (outer, n, inner) sizes around axis `k` of `shape`.
-fn split(shape: &[usize], k: usize) -> (usize, usize, usize) {
-    (
-        shape[..k].iter().product(),
-        shape[k],
-        shape[k + 1..].iter().product(),
-    )
-}
-
-/// Σ_j w_j x[…, j, …] along axis `k`.
-pub fn contract(shape: &[usize], data: &[f64], k: usize, weights: &[f64]) -> Vec<f64> {
-    let (outer, n, inner) = split(shape, k);
-    assert_eq!(weights.len(), n);
-    let mut out = vec![0.0; outer * inner];
-    for o in 0..outer {
-        for (j, &w) in weights.iter().enumerate() {
-            if w == 0.0 {
-                continue;
-            }
-            let src = &data[(o * n + j) * inner..(o * n + j + 1) * inner];
-            for (d, s) in out[o * inner..(o + 1) * inner].iter_mut().zip(src) {
-                *d += w * s;
-            }
+/// Σ_j w_j x[…, j, …] along axis `k` (zero weights skipped, so a NaN there
+/// does not leak in).
+pub fn contract(x: &ArrayD<f64>, k: usize, weights: &[f64]) -> ArrayD<f64> {
+    assert_eq!(weights.len(), x.shape()[k]);
+    let mut out = x.index_axis(Axis(k), 0).mapv(|_| 0.0);
+    for (j, &w) in weights.iter().enumerate() {
+        if w != 0.0 {
+            out.scaled_add(w, &x.index_axis(Axis(k), j));
         }
     }
     out
 }
 
-/// x[…, j, …] along axis `k`.
-pub fn take(shape: &[usize], data: &[f64], k: usize, j: usize) -> Vec<f64> {
-    let mut w = vec![0.0; shape[k]];
-    w[j] = 1.0;
-    contract(shape, data, k, &w)
-}
-
-/// The worst status along axis `k` over the positions where `used` is true.
-pub fn worst(shape: &[usize], status: &[u8], k: usize, used: &[bool]) -> Vec<u8> {
-    let (outer, n, inner) = split(shape, k);
-    let mut out = vec![0u8; outer * inner];
-    for o in 0..outer {
-        for (j, _) in used.iter().enumerate().filter(|(_, &u)| u) {
-            for i in 0..inner {
-                let d = &mut out[o * inner + i];
-                *d = (*d).max(status[(o * n + j) * inner + i]);
-            }
-        }
+/// The worst (largest) status code along axis `k` over the positions where
+/// `used` is true.
+pub fn worst(status: &ArrayD<u8>, k: usize, used: &[bool]) -> ArrayD<u8> {
+    let mut out = status.index_axis(Axis(k), 0).mapv(|_| 0u8);
+    for (j, _) in used.iter().enumerate().filter(|(_, &u)| u) {
+        Zip::from(&mut out)
+            .and(&status.index_axis(Axis(k), j))
+            .for_each(|o, &s| *o = (*o).max(s));
     }
     out
 }
 
-/// Broadcast an array over axes `src` (a subset of `dst`, same values) to
-/// the axes `dst`.
-pub fn broadcast<T: Copy>(
-    src_axes: &[AxisInfo],
-    src: &[T],
-    dst_axes: &[AxisInfo],
-) -> Result<Vec<T>, ReduceError> {
-    let pos: Vec<usize> = src_axes
-        .iter()
-        .map(|a| {
-            dst_axes
-                .iter()
-                .position(|d| d.name == a.name && d.values == a.values)
-                .ok_or_else(|| ReduceError::RigidAxes(a.name.clone()))
-        })
-        .collect::<Result<_, _>>()?;
-    let dst_shape: Vec<usize> = dst_axes.iter().map(AxisInfo::len).collect();
-    let n: usize = dst_shape.iter().product();
-    let mut out = Vec::with_capacity(n);
-    let mut idx = vec![0usize; dst_shape.len()];
-    for _ in 0..n {
-        let flat = pos
+/// Broadcast `x`, whose dimensions `src` are some of `dst` in the same
+/// order (with equal coordinates), to the dimensions `dst`.
+pub fn broadcast<T: Clone>(
+    src: &[crate::dataset::Dim],
+    x: &ArrayD<T>,
+    dst: &[crate::dataset::Dim],
+) -> Result<ArrayD<T>, ReduceError> {
+    let mut pos = Vec::new();
+    for d in src {
+        let p = dst
             .iter()
-            .zip(src_axes)
-            .fold(0usize, |acc, (&p, a)| acc * a.len() + idx[p]);
-        out.push(src[flat]);
-        for k in (0..idx.len()).rev() {
-            idx[k] += 1;
-            if idx[k] < dst_shape[k] {
-                break;
-            }
-            idx[k] = 0;
+            .position(|e| e.name == d.name && e.coord == d.coord)
+            .ok_or_else(|| ReduceError::RigidAxes(d.name.clone()))?;
+        if pos.last().is_some_and(|&q| q >= p) {
+            return Err(ReduceError::RigidAxes(d.name.clone()));
+        }
+        pos.push(p);
+    }
+    let mut v = x.view();
+    for k in 0..dst.len() {
+        if !pos.contains(&k) {
+            v.insert_axis_inplace(Axis(k));
         }
     }
-    Ok(out)
+    let shape: Vec<usize> = dst.iter().map(|d| d.len()).collect();
+    Ok(v.broadcast(shape.as_slice())
+        .ok_or_else(|| ReduceError::RigidAxes("(shapes)".into()))?
+        .to_owned())
 }
 
-/// One reduced array, as described in `reduce.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ReducedArray {
-    pub name: String,
-    pub unit: String,
-    pub file: String,
-    pub dtype: String,
-    pub description: String,
-}
-
-/// `reduce.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ReduceReport {
+/// What a reduction produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reduced {
     pub kappa: KappaRule,
-    /// The sweep's axes without κ: the reduced arrays' dimensions, in order.
-    pub axes: Vec<AxisInfo>,
-    pub shape: Vec<usize>,
-    pub arrays: Vec<ReducedArray>,
-    /// Statuses of `reduced_status.npy`.
+    pub dataset: Dataset,
     pub counts: Counts,
-    /// `reduce.csv` when there are at most 10 000 reduced cells.
-    pub csv: Option<String>,
 }
 
-/// The κ axis and the yaw / status arrays of one stage.
-struct Loaded {
-    k: usize,
-    shape: Vec<usize>,
-    yaw: Vec<f64>,
-    status: Vec<u8>,
-}
-
-fn load_stage(dir: &Path, stage: &Stage, prefix: &str) -> Result<Option<Loaded>, ReduceError> {
-    let Some(k) = stage.axes.iter().position(|a| a.name == "kappa") else {
-        return Ok(None);
-    };
-    let yp = dir.join(format!("{prefix}yaw.npy"));
-    let sp = dir.join(format!("{prefix}status.npy"));
-    Ok(Some(Loaded {
-        k,
-        shape: stage.shape.clone(),
-        yaw: read_f64_shaped(&yp, &stage.shape).map_err(io_at(&yp))?,
-        status: read_u8_shaped(&sp, &stage.shape).map_err(io_at(&sp))?,
-    }))
-}
-
-fn f8(name: &str, unit: &str, description: &str) -> ReducedArray {
-    ReducedArray {
-        name: name.to_string(),
-        unit: unit.to_string(),
-        file: format!("{REDUCED_DIR}/{name}.npy"),
-        dtype: "<f8".to_string(),
-        description: description.to_string(),
+fn var(units: &str, long_name: &str, data: ArrayD<f64>) -> Variable {
+    Variable {
+        units: units.into(),
+        long_name: long_name.into(),
+        data,
     }
 }
 
-/// Reduce the finished sweep in `dir`, writing the arrays, `reduce.json`
-/// and (for small sweeps) `reduce.csv` next to it.
-pub fn reduce_dir(dir: &Path) -> Result<ReduceReport, ReduceError> {
-    let m: Manifest = read_manifest(dir)?;
-    let main = load_stage(dir, &m.sweep, "")?.ok_or(ReduceError::NoKappa)?;
-    let kvals = m.sweep.axes[main.k].numbers().ok_or(ReduceError::NoKappa)?;
+/// Reduce a sweep (and its rigid twins) over κ.
+pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, ReduceError> {
+    let k = sweep.dim_index("kappa").map_err(|_| ReduceError::NoKappa)?;
+    let kvals = sweep.dims[k]
+        .coord
+        .numbers()
+        .ok_or(ReduceError::NoKappa)?
+        .to_vec();
     let rule = kappa_rule(&kvals)?;
-    let axes: Vec<AxisInfo> = m
-        .sweep
-        .axes
+    let dims: Vec<_> = sweep
+        .dims
         .iter()
         .enumerate()
-        .filter(|(i, _)| *i != main.k)
-        .map(|(_, a)| a.clone())
+        .filter(|(i, _)| *i != k)
+        .map(|(_, d)| d.clone())
         .collect();
-    let shape: Vec<usize> = axes.iter().map(AxisInfo::len).collect();
     let used: Vec<bool> = rule.weights.iter().map(|&w| w != 0.0).collect();
-    let authority = contract(&main.shape, &main.yaw, main.k, &rule.weights);
-    let mut status = worst(&main.shape, &main.status, main.k, &used);
-    let mut arrays = vec![f8(
+    let yaw = &sweep.var("yaw")?.data;
+    let authority = contract(yaw, k, &rule.weights);
+    let mut status = worst(&sweep.status, k, &used);
+    let mut out = Dataset::new(dims.clone());
+    let mut vars = vec![(
         "authority",
-        "uN*m",
-        "yaw authority d(yaw)/d(kappa) at kappa = 0.5",
+        var(
+            "uN m",
+            "yaw authority d(yaw)/d(kappa) at kappa = 0.5",
+            authority.clone(),
+        ),
     )];
-    let mut out: Vec<Vec<f64>> = vec![authority.clone()];
-
     if let Some(c) = rule.center {
-        let ldp = dir.join("lift_to_drag.npy");
-        let ld = read_f64_shaped(&ldp, &main.shape).map_err(io_at(&ldp))?;
-        out.push(take(&main.shape, &ld, main.k, c));
+        let ld = sweep
+            .var("lift_to_drag")?
+            .data
+            .index_axis(Axis(k), c)
+            .to_owned();
         let mut at_c = vec![false; kvals.len()];
         at_c[c] = true;
-        let s_c = worst(&main.shape, &main.status, main.k, &at_c);
-        status
-            .iter_mut()
-            .zip(s_c)
-            .for_each(|(s, t)| *s = (*s).max(t));
-        arrays.push(f8("lift_to_drag", "1", "lift / drag_abs at kappa = 0.5"));
+        let s_c = worst(&sweep.status, k, &at_c);
+        Zip::from(&mut status)
+            .and(&s_c)
+            .for_each(|s, &t| *s = (*s).max(t));
+        vars.push((
+            "lift_to_drag",
+            var("1", "lift / drag_abs at kappa = 0.5", ld),
+        ));
     }
-
-    if let Some(rs) = &m.rigid {
-        let rigid = load_stage(dir, rs, "rigid_")?.ok_or(ReduceError::NoKappa)?;
-        let r_auth = contract(&rigid.shape, &rigid.yaw, rigid.k, &rule.weights);
-        let r_stat = worst(&rigid.shape, &rigid.status, rigid.k, &used);
-        let r_axes: Vec<AxisInfo> = rs
-            .axes
+    if let Some(r) = rigid {
+        let rk = r.dim_index("kappa").map_err(|_| ReduceError::NoKappa)?;
+        let r_auth = contract(&r.var("yaw")?.data, rk, &rule.weights);
+        let r_stat = worst(&r.status, rk, &used);
+        let r_dims: Vec<_> = r
+            .dims
             .iter()
-            .filter(|a| a.name != "kappa")
+            .filter(|d| d.name != "kappa")
             .cloned()
             .collect();
-        let r_auth = broadcast(&r_axes, &r_auth, &axes)?;
-        let r_stat = broadcast(&r_axes, &r_stat, &axes)?;
-        out.push(authority.iter().zip(&r_auth).map(|(a, r)| a / r).collect());
-        arrays.push(f8(
+        let r_auth = broadcast(&r_dims, &r_auth, &dims)?;
+        let r_stat = broadcast(&r_dims, &r_stat, &dims)?;
+        vars.push((
             "authority_ratio",
-            "1",
-            "authority / authority of the rigid twin (1 = rigid-like, 0 = none, < 0 = reversed)",
+            var(
+                "1",
+                "authority / authority of the rigid twin (1 = rigid-like, 0 = none, < 0 = reversed)",
+                &authority / &r_auth,
+            ),
         ));
-        out.push(r_auth);
-        arrays.push(f8(
+        vars.push((
             "rigid_authority",
-            "uN*m",
-            "yaw authority of the rigid twin at kappa = 0.5",
+            var(
+                "uN m",
+                "yaw authority of the rigid twin at kappa = 0.5",
+                r_auth,
+            ),
         ));
-        status
-            .iter_mut()
-            .zip(r_stat)
-            .for_each(|(s, t)| *s = (*s).max(t));
+        Zip::from(&mut status)
+            .and(&r_stat)
+            .for_each(|s, &t| *s = (*s).max(t));
     }
-
-    let rdir = dir.join(REDUCED_DIR);
-    fs::create_dir_all(&rdir).map_err(io_at(&rdir))?;
-    for a in &mut out {
-        for (v, &s) in a.iter_mut().zip(&status) {
+    for (name, mut v) in vars {
+        Zip::from(&mut v.data).and(&status).for_each(|x, &s| {
             if s != 0 {
-                *v = f64::NAN;
+                *x = f64::NAN
             }
-        }
+        });
+        out.insert(name, v)?;
     }
-    for (arr, data) in arrays.iter().zip(&out) {
-        let p = dir.join(&arr.file);
-        write_npy_f64(&p, &shape, data).map_err(io_at(&p))?;
-    }
-    let sp = dir.join(REDUCED_DIR).join("reduced_status.npy");
-    write_npy_u8(&sp, &shape, &status).map_err(io_at(&sp))?;
-    arrays.push(ReducedArray {
-        name: "reduced_status".to_string(),
-        unit: "0=ok,1=not_periodic,2=diverged".to_string(),
-        file: format!("{REDUCED_DIR}/reduced_status.npy"),
-        dtype: "|u1".to_string(),
-        description: "worst status of the simulations each reduced cell uses; non-ok cells are NaN in every reduced array".to_string(),
-    });
+    out.set_status(status)?;
     let mut counts = Counts::default();
-    counts.add(&status);
+    counts.add(
+        out.status
+            .as_standard_layout()
+            .as_slice()
+            .expect("standard"),
+    );
+    out.attrs.insert(
+        "title".into(),
+        json!("flapscape reduction over kappa (MODEL.md §7)"),
+    );
+    out.attrs.insert(
+        "kappa_rule".into(),
+        serde_json::to_value(&rule).expect("json"),
+    );
+    out.attrs.insert(
+        "status_counts".into(),
+        serde_json::to_value(counts).expect("json"),
+    );
+    if let Some(id) = sweep.attrs.get("identity") {
+        out.attrs.insert("sweep_identity".into(), id.clone());
+    }
+    Ok(Reduced {
+        kappa: rule,
+        dataset: out,
+        counts,
+    })
+}
 
-    let cells: usize = shape.iter().product();
-    let csv = if cells <= CSV_MAX_CELLS {
-        let p = dir.join(REDUCED_DIR).join("reduce.csv");
-        write_atomic(&p, csv_table(&axes, &arrays, &out, &status).as_bytes()).map_err(io_at(&p))?;
-        Some(format!("{REDUCED_DIR}/reduce.csv"))
+/// What `reduce_dir` wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReduceReport {
+    pub kappa: KappaRule,
+    /// The reduced dimensions (the sweep's without κ).
+    pub dims: Vec<String>,
+    pub shape: Vec<usize>,
+    /// Variable names of group `reduced`.
+    pub arrays: Vec<String>,
+    pub counts: Counts,
+    /// The CSV table, when one was asked for.
+    pub csv: Option<PathBuf>,
+}
+
+/// Reduce the finished sweep in `dir` into its group `reduced/`; with
+/// `csv`, also write the reduced cells there as a CSV table.
+pub fn reduce_dir(dir: &Path, csv: Option<&Path>) -> Result<ReduceReport, ReduceError> {
+    let sweep = store::read(dir, "")?;
+    let rigid = if store::groups(dir)?.iter().any(|g| g == "rigid") {
+        Some(store::read(dir, "rigid")?)
     } else {
         None
     };
-    let report = ReduceReport {
-        kappa: rule,
-        axes,
-        shape,
-        arrays,
-        counts,
-        csv,
-    };
-    let p = dir.join(REDUCED_DIR).join("reduce.json");
-    let text = serde_json::to_vec_pretty(&report).expect("report serialises");
-    write_atomic(&p, &text).map_err(io_at(&p))?;
-    Ok(report)
+    let r = reduce(&sweep, rigid.as_ref())?;
+    store::write_group(dir, REDUCED_GROUP, &r.dataset)?;
+    let ds = &r.dataset;
+    if let Some(p) = csv {
+        crate::fsutil::write_atomic(p, csv_table(ds).as_bytes()).map_err(|source| {
+            ReduceError::Io {
+                path: p.to_path_buf(),
+                source,
+            }
+        })?;
+    }
+    Ok(ReduceReport {
+        kappa: r.kappa,
+        dims: ds.dim_names().iter().map(|s| s.to_string()).collect(),
+        shape: ds.shape(),
+        arrays: ds.vars.keys().cloned().collect(),
+        counts: r.counts,
+        csv: csv.map(Path::to_path_buf),
+    })
 }
 
-/// Read `reduce.json` of a reduced sweep.
-pub fn read_report(dir: &Path) -> Option<ReduceReport> {
-    let text = fs::read_to_string(dir.join(REDUCED_DIR).join("reduce.json")).ok()?;
-    serde_json::from_str(&text).ok()
-}
-
-fn csv_table(
-    axes: &[AxisInfo],
-    arrays: &[ReducedArray],
-    data: &[Vec<f64>],
-    status: &[u8],
-) -> String {
+/// The reduced cells as CSV: one column per dimension, variable, status.
+pub fn csv_table(ds: &Dataset) -> String {
     let mut s = String::new();
-    let header: Vec<&str> = axes
+    let header: Vec<&str> = ds
+        .dims
         .iter()
-        .map(|a| a.name.as_str())
-        .chain(arrays.iter().take(data.len()).map(|a| a.name.as_str()))
+        .map(|d| d.name.as_str())
+        .chain(ds.vars.keys().map(String::as_str))
         .chain(["status"])
         .collect();
     s.push_str(&header.join(","));
     s.push('\n');
-    let shape: Vec<usize> = axes.iter().map(AxisInfo::len).collect();
-    let mut idx = vec![0usize; shape.len()];
-    for (cell, &st) in status.iter().enumerate() {
-        let mut row: Vec<String> = axes.iter().zip(&idx).map(|(a, &i)| a.text(i)).collect();
-        row.extend(data.iter().map(|d| format!("{}", d[cell])));
+    for (idx, &st) in ds.status.indexed_iter() {
+        let mut row: Vec<String> = ds
+            .dims
+            .iter()
+            .enumerate()
+            .map(|(k, d)| d.coord.text(idx[k]))
+            .collect();
+        row.extend(ds.vars.values().map(|v| format!("{}", v.data[&idx])));
         row.push(
             crate::summary::Status::from_code(st as u32)
-                .map_or("?", |x| x.name())
+                .map_or("not_run", |x| x.name())
                 .to_string(),
         );
         s.push_str(&row.join(","));
         s.push('\n');
-        for k in (0..idx.len()).rev() {
-            idx[k] += 1;
-            if idx[k] < shape[k] {
-                break;
-            }
-            idx[k] = 0;
-        }
     }
     s
 }
@@ -429,6 +376,7 @@ fn csv_table(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ndarray::IxDyn;
 
     #[test]
     fn central_difference_weights() {
@@ -460,17 +408,20 @@ mod tests {
 
     #[test]
     fn contract_along_middle_axis() {
-        // shape (2, 3, 2): x[i, j, l] = 100 i + 10 j + l
-        let shape = [2, 3, 2];
-        let mut d = Vec::new();
-        for i in 0..2 {
-            for j in 0..3 {
-                for l in 0..2 {
-                    d.push((100 * i + 10 * j + l) as f64);
-                }
-            }
-        }
-        assert_eq!(take(&shape, &d, 1, 2), vec![20.0, 21.0, 120.0, 121.0]);
-        assert_eq!(contract(&shape, &d, 1, &[-1.0, 0.0, 1.0]), vec![20.0; 4]);
+        // x[i, j, l] = 100 i + 10 j + l
+        let x = ArrayD::from_shape_fn(IxDyn(&[2, 3, 2]), |i| {
+            (100 * i[0] + 10 * i[1] + i[2]) as f64
+        });
+        let t = contract(&x, 1, &[0.0, 0.0, 1.0]);
+        assert_eq!(t.as_slice().unwrap(), &[20.0, 21.0, 120.0, 121.0]);
+        assert_eq!(
+            contract(&x, 1, &[-1.0, 0.0, 1.0]).as_slice().unwrap(),
+            &[20.0; 4]
+        );
+        let mut s = ArrayD::zeros(IxDyn(&[2, 3, 2]));
+        s[[1, 2, 0]] = 2u8;
+        s[[0, 1, 1]] = 1u8;
+        let w = worst(&s, 1, &[true, false, true]);
+        assert_eq!(w.as_slice().unwrap(), &[0, 0, 2, 0]);
     }
 }

@@ -1,23 +1,26 @@
 //! Sweeps, reductions and `reproduce` end to end: the grid mapping, the
 //! reducer on data with a known slope, crash safety, spec errors, agreement
-//! with the reference integrator.
+//! with the reference integrator, exports read back by independent readers.
+//! The store's failure cases (identity, shards, damaged chunks, kills) are
+//! in `tests/store.rs`.
 
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
+use flapscape::dataset::{Coord, Dataset, Dim, Spacing, Variable};
 use flapscape::engine::{Backend, CpuBackend, EngineError};
 use flapscape::params::{HingeKind, Numerics, Params};
 use flapscape::reduce::{reduce_dir, Method};
 use flapscape::reference::batch::run_one;
 use flapscape::reference::Precision;
+use flapscape::store;
 use flapscape::summary::{Status, Summary};
 use flapscape::sweep::grid::Grid;
-use flapscape::sweep::manifest::{AxisInfo, Counts, FieldInfo, Manifest, Stage, Timings};
-use flapscape::sweep::spec::{parse, Spacing};
-use flapscape::sweep::store::{read_npy_f64, read_npy_u8, write_npy_f64, write_npy_u8};
+use flapscape::sweep::spec::parse;
 use flapscape::sweep::{self, Options};
+use ndarray::{ArrayD, IxDyn};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_flapscape"))
@@ -78,7 +81,8 @@ fn grid_index_round_trip_matches_axis_values() {
     assert_eq!(g.rigid_twin().shape(), vec![2, 3]);
 }
 
-/// A synthetic finished sweep over (freq, kappa) with yaw = a(f)·(κ − ½)·c.
+/// A synthetic finished sweep over (freq, kappa) with yaw = a(f)·(κ − ½) + 0.3,
+/// written through the store API.
 fn synthetic_sweep(
     dir: &Path,
     kappas: &[f64],
@@ -86,60 +90,41 @@ fn synthetic_sweep(
     bad: Option<(usize, usize)>,
 ) {
     let freqs = [100.0, 150.0, 200.0];
-    let axes = vec![
-        AxisInfo {
-            name: "freq".into(),
-            unit: "Hz".into(),
-            spacing: Spacing::List,
-            values: freqs.iter().map(|&f| f.into()).collect(),
-        },
-        AxisInfo {
-            name: "kappa".into(),
-            unit: "1".into(),
-            spacing: Spacing::List,
-            values: kappas.iter().map(|&k| k.into()).collect(),
-        },
-    ];
-    let shape = vec![freqs.len(), kappas.len()];
-    let mut yaw = Vec::new();
-    let mut ld = Vec::new();
-    let mut status = Vec::new();
-    for i in 0..freqs.len() {
-        for (j, &k) in kappas.iter().enumerate() {
-            // A cubic odd about ½ on top of the line: the LS slope over a
-            // symmetric axis of a pure odd cubic is not its derivative, so
-            // keep the cubic for the central-difference case only.
-            yaw.push(slope(i) * (k - 0.5) + 0.3);
-            ld.push(1.0 + i as f64 + k);
-            status.push(if bad == Some((i, j)) { 2 } else { 0 });
-        }
-    }
-    write_npy_f64(&dir.join("yaw.npy"), &shape, &yaw).unwrap();
-    write_npy_f64(&dir.join("lift_to_drag.npy"), &shape, &ld).unwrap();
-    write_npy_u8(&dir.join("status.npy"), &shape, &status).unwrap();
-    let m = Manifest {
-        program: "flapscape".into(),
-        version: "test".into(),
-        spec: Default::default(),
-        order: "C".into(),
-        numerics: Numerics::default(),
-        backend: "synthetic".into(),
-        chunk: 1,
-        sweep: Stage {
-            axes,
-            shape,
-            fields: vec![FieldInfo {
-                name: "yaw".into(),
-                unit: "uN*m".into(),
-                file: "yaw.npy".into(),
-                dtype: "<f8".into(),
-            }],
-            counts: Counts::default(),
-        },
-        rigid: None,
-        timings: Timings::default(),
+    let dim = |name: &str, units: &str, v: &[f64]| Dim {
+        name: name.into(),
+        units: units.into(),
+        long_name: name.into(),
+        spacing: Spacing::List,
+        coord: Coord::Number(v.to_vec()),
     };
-    fs::write(dir.join("manifest.json"), serde_json::to_vec(&m).unwrap()).unwrap();
+    let mut ds = Dataset::new(vec![dim("freq", "Hz", &freqs), dim("kappa", "1", kappas)]);
+    let shape = [freqs.len(), kappas.len()];
+    let yaw = ArrayD::from_shape_fn(IxDyn(&shape), |i| slope(i[0]) * (kappas[i[1]] - 0.5) + 0.3);
+    let ld = ArrayD::from_shape_fn(IxDyn(&shape), |i| 1.0 + i[0] as f64 + kappas[i[1]]);
+    let status = ArrayD::from_shape_fn(IxDyn(&shape), |i| {
+        if bad == Some((i[0], i[1])) {
+            2u8
+        } else {
+            0
+        }
+    });
+    for (name, data) in [("yaw", yaw), ("lift_to_drag", ld)] {
+        ds.insert(
+            name,
+            Variable {
+                units: "1".into(),
+                long_name: name.into(),
+                data,
+            },
+        )
+        .unwrap();
+    }
+    ds.set_status(status).unwrap();
+    store::write_group(dir, "", &ds).unwrap();
+}
+
+fn values(ds: &Dataset, name: &str) -> Vec<f64> {
+    ds.var(name).unwrap().data.iter().copied().collect()
 }
 
 #[test]
@@ -151,20 +136,22 @@ fn reducer_central_difference_on_known_slope() {
         |i| 2.0 - 3.0 * i as f64,
         Some((2, 0)),
     );
-    let r = reduce_dir(d.path()).unwrap();
+    let csv_path = d.path().join("table.csv");
+    let r = reduce_dir(d.path(), Some(&csv_path)).unwrap();
     assert_eq!(r.kappa.method, Method::CentralDifference);
     assert_eq!(r.shape, vec![3]);
-    let a = read_npy_f64(&d.path().join("reduced/authority.npy")).unwrap();
-    assert_eq!(a.shape, vec![3]);
-    assert!((a.data[0] - 2.0).abs() < 1e-12, "{:?}", a.data);
-    assert!((a.data[1] + 1.0).abs() < 1e-12, "{:?}", a.data);
-    assert!(a.data[2].is_nan(), "a diverged contributor must give NaN");
-    let ld = read_npy_f64(&d.path().join("reduced/lift_to_drag.npy")).unwrap();
-    assert!((ld.data[1] - 2.5).abs() < 1e-12);
-    let mask = read_npy_u8(&d.path().join("reduced/reduced_status.npy")).unwrap();
-    assert_eq!(mask.data, vec![0, 0, Status::Diverged as u8]);
+    let red = store::read(d.path(), "reduced").unwrap();
+    assert_eq!(red.dim_names(), vec!["freq"]);
+    let a = values(&red, "authority");
+    assert!((a[0] - 2.0).abs() < 1e-12, "{a:?}");
+    assert!((a[1] + 1.0).abs() < 1e-12, "{a:?}");
+    assert!(a[2].is_nan(), "a diverged contributor must give NaN");
+    let ld = values(&red, "lift_to_drag");
+    assert!((ld[1] - 2.5).abs() < 1e-12);
+    let mask: Vec<u8> = red.status.iter().copied().collect();
+    assert_eq!(mask, vec![0, 0, Status::Diverged as u8]);
     assert_eq!(r.counts.diverged, 1);
-    let csv = fs::read_to_string(d.path().join("reduced/reduce.csv")).unwrap();
+    let csv = fs::read_to_string(&csv_path).unwrap();
     let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(rows[0], ["freq", "authority", "lift_to_drag", "status"]);
     assert_eq!(rows.len(), 4);
@@ -180,14 +167,15 @@ fn reducer_central_difference_on_known_slope() {
 fn reducer_least_squares_on_known_slope() {
     let d = tempfile::tempdir().unwrap();
     synthetic_sweep(d.path(), &[0.3, 0.4, 0.6, 0.7], |i| 0.5 + i as f64, None);
-    let r = reduce_dir(d.path()).unwrap();
+    let r = reduce_dir(d.path(), None).unwrap();
     assert_eq!(r.kappa.method, Method::LeastSquares);
-    let a = read_npy_f64(&d.path().join("reduced/authority.npy")).unwrap();
-    for (i, v) in a.data.iter().enumerate() {
-        assert!((v - (0.5 + i as f64)).abs() < 1e-12, "{:?}", a.data);
+    let red = store::read(d.path(), "reduced").unwrap();
+    let a = values(&red, "authority");
+    for (i, v) in a.iter().enumerate() {
+        assert!((v - (0.5 + i as f64)).abs() < 1e-12, "{a:?}");
     }
     assert!(
-        !d.path().join("reduced/lift_to_drag.npy").exists(),
+        !red.vars.contains_key("lift_to_drag"),
         "0.5 is not on the axis"
     );
 }
@@ -229,18 +217,39 @@ fn spec_errors_exit_2_and_name_the_key() {
     }
 }
 
+/// Every file of the store's arrays (chunks and array metadata), by path;
+/// not the group attributes (timings) nor `.flapscape/` (receipts).
 fn read_all(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files: Vec<_> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "npy"))
-        .map(|p| {
-            (
-                p.file_name().unwrap().to_string_lossy().into_owned(),
-                fs::read(&p).unwrap(),
-            )
-        })
-        .collect();
+    read_all_files(dir)
+}
+
+/// Assert two stores hold byte-identical arrays (names first, for a short message).
+fn assert_same_arrays(a: &Path, b: &Path) {
+    let (x, y) = (read_all(a), read_all(b));
+    let names = |v: &[(String, Vec<u8>)]| v.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&x), names(&y), "the same files");
+    for (f, g) in x.iter().zip(&y) {
+        assert!(f.1 == g.1, "{} differs", f.0);
+    }
+}
+
+fn read_all_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<(String, Vec<u8>)>) {
+        for e in fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            if rel.starts_with(".flapscape") {
+                continue;
+            }
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else if !(rel == "zarr.json" || rel == "rigid/zarr.json") {
+                out.push((rel, fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(dir, dir, &mut files);
     files.sort();
     files
 }
@@ -264,20 +273,71 @@ fn end_to_end_sweep_agrees_with_reference() {
         .output()
         .unwrap();
     assert_ok(&out);
-    let m = sweep::read_manifest(&out_dir).unwrap();
-    assert_eq!(m.sweep.shape, vec![2, 3, 3, 2]);
-    assert_eq!(m.sweep.counts.total, 36);
-    assert_eq!(m.rigid.as_ref().unwrap().shape, vec![2, 3]);
+    let ds = store::read(&out_dir, "").unwrap();
+    assert_eq!(ds.shape(), vec![2, 3, 3, 2]);
+    assert_eq!(ds.dim_names(), vec!["freq", "kappa", "hinge", "k0"]);
+    assert_eq!(ds.attrs["status_counts"]["total"], 36);
+    assert_eq!(ds.dims[0].units, "Hz");
+    assert_eq!(ds.dims[3].units, "uN m rad-1");
+    assert_eq!(ds.var("yaw").unwrap().units, "uN m");
+    let rigid = store::read(&out_dir, "rigid").unwrap();
+    assert_eq!(rigid.shape(), vec![2, 3]);
+    // Exports, read back by independent readers: NetCDF with netcdf3,
+    // .npy with npyz.
+    let nc = d.path().join("sweep.nc");
+    let npy = d.path().join("npy");
+    assert_ok(
+        &bin()
+            .arg("export")
+            .arg(&out_dir)
+            .arg("--netcdf")
+            .arg(&nc)
+            .arg("--npy")
+            .arg(&npy)
+            .output()
+            .unwrap(),
+    );
+    let mut r = netcdf3::FileReader::open(&nc).unwrap();
+    let nc_yaw = r.read_var_f64("yaw").unwrap();
+    let nc_status = r.read_var_i16("status").unwrap();
+    assert_eq!(r.read_var_f64("freq").unwrap(), vec![100.0, 160.0]);
+    assert_eq!(r.read_var_i32("hinge").unwrap(), vec![0, 1, 2]);
+    let dsn = r.data_set();
+    assert_eq!(
+        dsn.get_var_attr_as_string("hinge", "flag_meanings")
+            .unwrap(),
+        "linear stop rigid"
+    );
+    assert_eq!(
+        dsn.get_var_attr_as_string("k0", "units").unwrap(),
+        "uN m rad-1"
+    );
+    assert_eq!(
+        dsn.get_var("yaw").unwrap().dim_names(),
+        vec!["freq", "kappa", "hinge", "k0"]
+    );
+    r.close();
+    let (shape, yaw) = npyz_f64(&npy.join("yaw.npy"));
+    assert_eq!(shape, vec![2, 3, 3, 2]);
+    assert_eq!(yaw, nc_yaw, "the two exports hold the same numbers");
+    let (_, lift) = npyz_f64(&npy.join("lift.npy"));
+    let status: Vec<u8> = npyz::NpyFile::new(&fs::read(npy.join("status.npy")).unwrap()[..])
+        .unwrap()
+        .into_vec()
+        .unwrap();
+    assert_eq!(
+        status.iter().map(|&s| s as i16).collect::<Vec<_>>(),
+        nc_status
+    );
+    let from_store: Vec<f64> = ds.var("yaw").unwrap().data.iter().copied().collect();
+    assert_eq!(from_store, yaw);
     let num = Numerics {
         steps: 48,
         transient: 4,
         average: 2,
         ..Numerics::default()
     };
-    let (shape, yaw) = npyz_f64(&out_dir.join("yaw.npy"));
-    assert_eq!(shape, vec![2, 3, 3, 2]);
-    let (_, lift) = npyz_f64(&out_dir.join("lift.npy"));
-    let status = read_npy_u8(&out_dir.join("status.npy")).unwrap().data;
+    // The exported numbers against the reference integrator.
     let mut flat = 0;
     for f in [0.1, 0.16] {
         for k in [0.45, 0.5, 0.55] {
@@ -303,7 +363,7 @@ fn end_to_end_sweep_agrees_with_reference() {
         }
     }
     // Rigid twins equal the rigid cells of the sweep itself.
-    let (_, ryaw) = npyz_f64(&out_dir.join("rigid_yaw.npy"));
+    let ryaw: Vec<f64> = rigid.var("yaw").unwrap().data.iter().copied().collect();
     for i in 0..2 {
         for j in 0..3 {
             let in_sweep = yaw[((i * 3 + j) * 3 + 2) * 2];
@@ -319,9 +379,14 @@ fn end_to_end_sweep_agrees_with_reference() {
     for _ in 0..2 {
         assert_ok(&bin().arg("reduce").arg(&out_dir).output().unwrap());
     }
-    let (shape, ld) = npyz_f64(&out_dir.join("lift_to_drag.npy"));
-    assert_eq!(shape, vec![2, 3, 3, 2]);
-    assert!(ld.iter().all(|v| v.is_finite()));
+    let again = store::read(&out_dir, "").unwrap();
+    assert_eq!(again.vars, ds.vars);
+    assert!(again
+        .var("lift_to_drag")
+        .unwrap()
+        .data
+        .iter()
+        .all(|v| v.is_finite()));
     // Heatmaps: the default field is the authority ratio over freq × k0.
     let out = bin()
         .arg("plot")
@@ -335,10 +400,11 @@ fn end_to_end_sweep_agrees_with_reference() {
         listed.contains("authority_ratio-freq-k0-hinge=linear.png"),
         "{listed}"
     );
-    let png = out_dir.join("plots/authority_ratio-freq-k0-hinge=linear.png");
+    let plots = d.path().join("out.plots");
+    let png = plots.join("authority_ratio-freq-k0-hinge=linear.png");
     assert_eq!(&fs::read(&png).unwrap()[1..4], b"PNG");
-    assert!(out_dir
-        .join("plots/authority_ratio-freq-k0-hinge=linear.svg")
+    assert!(plots
+        .join("authority_ratio-freq-k0-hinge=linear.svg")
         .exists());
     let out = bin()
         .arg("plot")
@@ -356,12 +422,13 @@ fn end_to_end_sweep_agrees_with_reference() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("`hinge`"));
-    let ratio = read_npy_f64(&out_dir.join("reduced/authority_ratio.npy")).unwrap();
-    assert_eq!(ratio.shape, vec![2, 3, 2]);
+    let red = store::read(&out_dir, "reduced").unwrap();
+    assert_eq!(red.shape(), vec![2, 3, 2]);
+    let ratio = values(&red, "authority_ratio");
     // The rigid hinge row of the ratio is exactly 1 where the cell is ok.
     for i in 0..2 {
         for l in 0..2 {
-            let v = ratio.data[(i * 3 + 2) * 2 + l];
+            let v = ratio[(i * 3 + 2) * 2 + l];
             assert!((v - 1.0).abs() < 1e-12, "{v}");
         }
     }
@@ -416,8 +483,8 @@ fn interrupted_then_resumed_sweep_gives_identical_arrays() {
             .unwrap(),
     );
 
-    // Crash after 3 chunks, leave a half-written temp chunk, then resume
-    // with a different --chunk (ignored: the plan's size is kept).
+    // Crash after 3 chunks, leave a half-written temporary chunk file, then
+    // resume with a different --chunk (ignored: the store's size is kept).
     let part = d.path().join("part");
     let spec = parse(SMALL).unwrap();
     let mut crashing = CrashAfter {
@@ -430,12 +497,23 @@ fn interrupted_then_resumed_sweep_gives_identical_arrays() {
     let opts = Options {
         chunk: 7,
         resume: false,
+        shard: None,
     };
     let e = sweep::run(&spec, &part, &mut crashing, &opts, &mut |_, _| {}).unwrap_err();
     assert!(e.to_string().contains("simulated crash"));
-    let chunks: Vec<_> = fs::read_dir(part.join("chunks")).unwrap().collect();
-    assert_eq!(chunks.len(), 3, "finished chunks are kept");
-    fs::write(part.join("chunks/sweep-00000003.chk.tmp"), b"FLAPCHK1 half").unwrap();
+    let receipts: Vec<_> = fs::read_dir(part.join(".flapscape/done"))
+        .unwrap()
+        .collect();
+    assert_eq!(receipts.len(), 3, "finished chunks are kept");
+    fs::create_dir_all(part.join("yaw/c/1/0/0")).unwrap();
+    fs::write(part.join("yaw/c/1/0/0/0.123.0.tmp"), b"half a chunk").unwrap();
+    assert!(
+        matches!(
+            store::read(&part, ""),
+            Err(store::StoreError::Unfinished { .. })
+        ),
+        "an unfinished store is not read"
+    );
     // Resuming on another kind of backend is refused (it would mix precisions).
     let mut other = CrashAfter {
         inner: CpuBackend {
@@ -447,9 +525,13 @@ fn interrupted_then_resumed_sweep_gives_identical_arrays() {
     let resume = Options {
         chunk: 7,
         resume: true,
+        shard: None,
     };
     let e = sweep::run(&spec, &part, &mut other, &resume, &mut |_, _| {}).unwrap_err();
-    assert!(e.to_string().contains("same --backend"), "{e}");
+    assert!(
+        e.to_string().contains("arithmetic: stored \"cpu_f64\""),
+        "{e}"
+    );
     assert_eq!(other.batches, 100, "no work was done");
     // Without --resume the directory is refused.
     let out = bin()
@@ -501,13 +583,15 @@ fn interrupted_then_resumed_sweep_gives_identical_arrays() {
         .output()
         .unwrap();
     assert_ok(&out);
-    let m = sweep::read_manifest(&part).unwrap();
-    assert!(m.timings.resumed);
-    assert_eq!(m.timings.simulated, 36 + 6 - 21);
-    assert!(!part.join("chunks").exists() && !part.join("plan.json").exists());
-    let (a, b) = (read_all(&full), read_all(&part));
-    assert_eq!(a.len(), 24);
-    assert_eq!(a, b, "resumed arrays must be byte-identical");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("resume: 3 of"), "{err}");
+    let ds = store::read(&part, "").unwrap();
+    assert_eq!(ds.attrs["timings"]["resumed"], true);
+    // Chunks of ≤ 7 cells over (2, 3, 3, 2) are (1, 1, 3, 2): the first
+    // three held 18 cells.
+    assert_eq!(ds.attrs["timings"]["simulated"], 36 + 6 - 18);
+    assert!(read_all(&full).len() > 24);
+    assert_same_arrays(&full, &part);
 }
 
 #[test]
@@ -533,7 +617,7 @@ fn killed_child_then_resumed_sweep_gives_identical_arrays() {
         .unwrap();
     let t0 = Instant::now();
     loop {
-        let n = fs::read_dir(killed.join("chunks"))
+        let n = fs::read_dir(killed.join(".flapscape/done"))
             .map(|it| it.count())
             .unwrap_or(0);
         if n >= 3 || t0.elapsed() > Duration::from_secs(120) {
@@ -556,28 +640,36 @@ fn killed_child_then_resumed_sweep_gives_identical_arrays() {
         .output()
         .unwrap();
     assert_ok(&out);
-    let full = d.path().join("full");
-    assert_ok(
-        &bin()
-            .args([
-                "sweep",
-                "--backend",
-                "cpu",
-                spec_path.to_str().unwrap(),
-                "--chunk",
-                "1000",
-                "--out",
-            ])
-            .arg(&full)
-            .output()
-            .unwrap(),
+    let run_full = |name: &str, chunk: &str| {
+        let dir = d.path().join(name);
+        assert_ok(
+            &bin()
+                .args([
+                    "sweep",
+                    "--backend",
+                    "cpu",
+                    spec_path.to_str().unwrap(),
+                    "--chunk",
+                    chunk,
+                    "--out",
+                ])
+                .arg(&dir)
+                .output()
+                .unwrap(),
+        );
+        dir
+    };
+    let full = run_full("full", "40");
+    // Another chunk size cuts other files but holds the same numbers.
+    let coarse = run_full("coarse", "1000");
+    assert_eq!(
+        store::read(&coarse, "").unwrap().vars,
+        store::read(&full, "").unwrap().vars
     );
-    let (a, b) = (read_all(&full), read_all(&killed));
-    assert_eq!(a.len(), 12);
-    assert_eq!(a, b, "resumed arrays must be byte-identical");
-    let m = sweep::read_manifest(&killed).unwrap();
-    assert_eq!(m.sweep.counts.total, 3000);
-    assert_eq!(m.sweep.shape, vec![30, 50, 2]);
+    assert_same_arrays(&full, &killed);
+    let ds = store::read(&killed, "").unwrap();
+    assert_eq!(ds.attrs["status_counts"]["total"], 3000);
+    assert_eq!(ds.shape(), vec![30, 50, 2]);
 }
 
 #[test]

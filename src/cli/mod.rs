@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod devices;
+pub mod export;
 pub mod plot;
 pub mod quasi;
 pub mod reduce;
@@ -38,8 +39,10 @@ pub enum Command {
     Validate(validate::Args),
     /// Throughput in simulation-steps per second, GPU vs CPU, side by side.
     Bench(bench::Args),
-    /// Run a sweep spec (JSON) over its Cartesian product, streaming to DIR.
+    /// Run a sweep spec (JSON) over its Cartesian product into a Zarr v3 store (or one shard of it).
     Sweep(sweep::Args),
+    /// Export one group of a store as NetCDF classic (MATLAB) or .npy files.
+    Export(export::Args),
     /// Reduce a finished sweep to yaw-authority and lift-to-drag landscapes.
     Reduce(reduce::Args),
     /// Draw heatmaps of a sweep or its reductions (PNG and SVG).
@@ -67,6 +70,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Validate(a) => validate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Export(a) => export::run(a),
         Command::Reduce(a) => reduce::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Reproduce(a) => reproduce::run(a),

@@ -8,12 +8,15 @@ use crate::plot::{plot_dir, PlotError, PlotRequest};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// A finished sweep directory (optionally reduced). Writes
-    /// DIR/plots/<field>-<x>-<y>[-<axis>=<value>…].png and .svg.
+    /// <field>-<x>-<y>[-<axis>=<value>…].png and .svg into --out.
     pub dir: PathBuf,
+    /// Directory for the figures [default: DIR.plots beside the store].
+    #[arg(long, value_name = "PLOTDIR")]
+    pub out: Option<PathBuf>,
     /// Field to draw: a summary field (yaw [µN·m], lift [mN], lift_to_drag,
     /// phi_pp [rad], psi_abs_mean [rad], status, …), a rigid_ field, or a
     /// reduced one (authority [µN·m], authority_ratio, rigid_authority,
-    /// reduced_status; reduced/lift_to_drag is L/D at κ = 0.5, any reduced
+    /// reduced_status (or reduced/status); reduced/lift_to_drag is L/D at κ = 0.5, any reduced
     /// array may take the reduced/ prefix) [default: authority_ratio if
     /// reduced with rigid twins, else authority if reduced, else yaw].
     #[arg(long)]
@@ -51,6 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         y: args.y,
         at,
         limit: args.limit,
+        out: args.out,
     };
     let out = plot_dir(&args.dir, &req).map_err(|e| match e {
         PlotError::Draw(_) | PlotError::Io { .. } => anyhow::Error::new(e),

@@ -8,12 +8,15 @@ use crate::reduce::{reduce_dir, ReduceError};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A finished sweep directory (with manifest.json). Writes, into
-    /// DIR/reduced/, authority.npy
-    /// (µN·m per unit κ), authority_ratio.npy and rigid_authority.npy (when
-    /// the sweep ran rigid twins), lift_to_drag.npy (at κ = 0.5),
-    /// reduced_status.npy, reduce.json and, up to 10 000 cells, reduce.csv.
+    /// A finished sweep directory (a Zarr v3 store). Writes its group
+    /// `reduced/`: authority (µN·m per unit κ), lift_to_drag (at κ = 0.5),
+    /// authority_ratio and rigid_authority (when the sweep ran rigid
+    /// twins), status, the κ rule in the attributes.
     pub dir: PathBuf,
+    /// Also write the reduced cells as a CSV table (one column per axis,
+    /// per reduced array, and status) to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }
 
 /// Map a reduce failure to the CLI's error kinds (bad sweeps exit 2).
@@ -25,16 +28,15 @@ pub fn reduce_error(e: ReduceError) -> anyhow::Error {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let r = reduce_dir(&args.dir).map_err(reduce_error)?;
-    let names: Vec<&str> = r.arrays.iter().map(|a| a.file.as_str()).collect();
+    let r = reduce_dir(&args.dir, args.csv.as_deref()).map_err(reduce_error)?;
     eprintln!(
-        "flapscape: reduced {} cells ({:?} over kappa {:?}) in {}: {}{}; ok {}, not_periodic {}, diverged {}",
+        "flapscape: reduced {} cells ({:?} over kappa {:?}) into group reduced/ of {}: {}{}; ok {}, not_periodic {}, diverged {}",
         r.counts.total,
         r.kappa.method,
         r.kappa.values,
         args.dir.display(),
-        names.join(", "),
-        r.csv.as_deref().map(|c| format!(", {c}")).unwrap_or_default(),
+        r.arrays.join(", "),
+        r.csv.as_deref().map(|c| format!(", {}", c.display())).unwrap_or_default(),
         r.counts.ok,
         r.counts.not_periodic,
         r.counts.diverged

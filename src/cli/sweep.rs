@@ -1,5 +1,5 @@
-//! `flapscape sweep SPEC --out DIR`: run a sweep spec, streaming chunks to
-//! disk with a progress bar on stderr.
+//! `flapscape sweep SPEC --out DIR`: run a sweep spec into a Zarr v3
+//! store, chunk by chunk, with a progress bar on stderr; or one shard of it.
 
 use std::path::PathBuf;
 
@@ -9,16 +9,34 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::input_error;
 use crate::engine::BackendChoice;
 use crate::reference::Precision;
-use crate::sweep::{self, spec, SweepError};
+use crate::sweep::{self, shard, spec, SweepError};
 
 #[derive(Debug, clap::Args)]
+#[command(after_long_help = "\
+Shards: N processes may fill one DIR at once (a shared file system), each \
+computing whole chunks: run `flapscape sweep SPEC --out DIR --shard I/N` for \
+I = 0 … N−1 (in any order, at the same time or not), then \
+`flapscape sweep SPEC --out DIR --resume`, which computes any chunk no shard \
+finished, checks every chunk and finishes the store. The arrays are \
+byte-identical to a single-process run.
+
+Without --shard the shard comes from the environment:
+  SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN (default 0),
+  SLURM_ARRAY_TASK_STEP (default 1), SLURM_ARRAY_TASK_COUNT (or --shards N):
+      I = (ID − MIN) / STEP, N = COUNT   (Slurm job arrays)
+  JOB_COMPLETION_INDEX with --shards N   (Kubernetes Indexed Jobs)
+
+A second run without --resume or --shard on a directory that holds a sweep \
+is refused (exit 2), as is any run whose spec, backend arithmetic or program \
+version differs from the store's (the message names the difference).")]
 pub struct Args {
     /// Sweep spec (JSON): parameter names in user units (freq Hz, angles
     /// degrees, torques µN·m, stiffness µN·m/rad, lengths mm, area mm²) →
     /// scalar, list, {"linspace": [a, b, n]} or {"logspace": [a, b, n]}
     /// (a, b are endpoint values, not exponents).
     pub spec: PathBuf,
-    /// Output directory: manifest.json and one .npy per summary field.
+    /// Output directory: a Zarr v3 group, one array per summary field plus
+    /// `status`, coordinates per axis, `rigid/` for the rigid twins.
     #[arg(long)]
     pub out: PathBuf,
     /// Where to integrate [default: the spec's `backend`, else auto].
@@ -28,13 +46,27 @@ pub struct Args {
     /// reference, f32x8 the fastest CPU path.
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
-    /// Continue an interrupted sweep in --out from its finished chunks.
+    /// Continue an interrupted sweep in --out (or finish a sharded one):
+    /// compute the chunks no earlier run or shard finished, verify all.
     #[arg(long)]
     pub resume: bool,
-    /// Simulations per chunk file (the unit of crash safety and of a GPU
-    /// batch). Ignored with --resume (the first run's size is kept).
+    /// Compute only shard I of N (0-based; chunks I, I+N, I+2N, …) and leave
+    /// finishing to a later --resume run. Overrides the environment.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<shard::Shard>,
+    /// Shard count N for JOB_COMPLETION_INDEX (or instead of
+    /// SLURM_ARRAY_TASK_COUNT).
+    #[arg(long, value_name = "N")]
+    pub shards: Option<u64>,
+    /// At most this many simulations per chunk (the unit of crash safety,
+    /// of sharding and of a GPU batch; whole rows of the trailing axes).
+    /// A store keeps the size it was created with.
     #[arg(long, default_value_t = sweep::DEFAULT_CHUNK)]
     pub chunk: u64,
+}
+
+fn parse_shard(s: &str) -> Result<shard::Shard, String> {
+    shard::parse_shard(s).map_err(|e| e.to_string())
 }
 
 /// Read and check a spec file: bad specs are input errors (exit status 2).
@@ -51,9 +83,10 @@ pub fn load_spec(path: &std::path::Path) -> anyhow::Result<spec::Spec> {
 /// Map a sweep failure to the CLI's error kinds.
 pub fn sweep_error(e: SweepError) -> anyhow::Error {
     match e {
-        SweepError::Io { .. } | SweepError::Corrupt { .. } | SweepError::Engine(_) => {
-            anyhow::Error::new(e)
-        }
+        SweepError::Io { .. }
+        | SweepError::Corrupt { .. }
+        | SweepError::Engine(_)
+        | SweepError::Store(_) => anyhow::Error::new(e),
         other => input_error(other.to_string()),
     }
 }
@@ -71,17 +104,31 @@ pub fn progress_bar(label: &str) -> ProgressBar {
     bar
 }
 
+fn counts_text(c: &sweep::Counts) -> String {
+    format!(
+        "ok {}, not_periodic {}, diverged {}",
+        c.ok, c.not_periodic, c.diverged
+    )
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let spec = load_spec(&args.spec)?;
+    let env = |k: &str| std::env::var(k).ok();
+    let shard =
+        shard::select(args.shard, args.shards, &env).map_err(|e| input_error(e.to_string()))?;
     let choice = args.backend.or(spec.backend).unwrap_or(BackendChoice::Auto);
     let mut backend = sweep::backend_for(choice, args.precision, &mut super::note)
         .context("opening the backend")?;
-    let bar = progress_bar("sweep");
+    let bar = progress_bar(&match shard {
+        Some(s) => format!("shard {s}"),
+        None => "sweep".to_string(),
+    });
     let opts = sweep::Options {
         chunk: args.chunk,
         resume: args.resume,
+        shard,
     };
-    let m = sweep::run(
+    let r = sweep::run(
         &spec,
         &args.out,
         backend.as_mut(),
@@ -93,30 +140,50 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )
     .map_err(sweep_error)?;
     bar.finish_and_clear();
-    let c = m.sweep.counts;
-    eprintln!(
-        "flapscape: sweep of {} simulations ({}) in {}: ok {}, not_periodic {}, diverged {}",
-        c.total,
-        m.sweep
-            .shape
-            .iter()
-            .map(|n| n.to_string())
-            .collect::<Vec<_>>()
-            .join("×"),
-        args.out.display(),
-        c.ok,
-        c.not_periodic,
-        c.diverged
-    );
-    if let Some(r) = &m.rigid {
+    let shape = r
+        .sweep
+        .shape
+        .iter()
+        .map(|n| n.to_string())
+        .collect::<Vec<_>>()
+        .join("×");
+    if let Some(s) = &r.shard {
         eprintln!(
-            "flapscape: rigid twins: {} simulations: ok {}, not_periodic {}, diverged {}",
-            r.counts.total, r.counts.ok, r.counts.not_periodic, r.counts.diverged
+            "flapscape: shard {s}: computed {} of {} chunks ({} simulations) in {}; {} chunks were done before. Finish with `flapscape sweep SPEC --out {} --resume` once every shard is done",
+            r.chunks_computed,
+            r.chunks_total,
+            r.timings.simulated,
+            args.out.display(),
+            r.chunks_before,
+            args.out.display()
         );
+    } else {
+        if r.chunks_before > 0 {
+            eprintln!(
+                "flapscape: resume: {} of {} chunks were finished by earlier runs or shards; computed the other {}",
+                r.chunks_before, r.chunks_total, r.chunks_computed
+            );
+        }
+        for why in &r.recomputed {
+            eprintln!("flapscape: recomputed a chunk: {why}");
+        }
+        eprintln!(
+            "flapscape: sweep of {} simulations ({shape}) in {}: {}",
+            r.sweep.counts.total,
+            args.out.display(),
+            counts_text(&r.sweep.counts)
+        );
+        if let Some(rg) = &r.rigid {
+            eprintln!(
+                "flapscape: rigid twins (group rigid/): {} simulations: {}",
+                rg.counts.total,
+                counts_text(&rg.counts)
+            );
+        }
     }
     eprintln!(
         "flapscape: {} simulated in this run, {:.1} s, {:.0} simulations/s on {}",
-        m.timings.simulated, m.timings.compute_s, m.timings.simulations_per_s, m.backend
+        r.timings.simulated, r.timings.compute_s, r.timings.simulations_per_s, r.backend
     );
     Ok(())
 }

@@ -9,10 +9,10 @@ pub mod lines;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
-use crate::reduce::read_report;
-use crate::sweep::manifest::AxisInfo;
-use crate::sweep::store::{read_f64_shaped, read_u8_shaped};
-use crate::sweep::{read_manifest, SweepError};
+use ndarray::{ArrayD, IxDyn};
+
+use crate::dataset::{Dim, Spacing};
+use crate::store::{self, StoreError};
 use heatmap::{Heatmap, PlotAxis};
 
 /// The font family every chart asks for.
@@ -51,7 +51,9 @@ pub enum PlotError {
     #[error("a heatmap needs two numeric axes with more than one value; this field has: {0}")]
     NotTwoD(String),
     #[error(transparent)]
-    Sweep(#[from] SweepError),
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -67,12 +69,17 @@ pub fn with_suffix(base: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Units as people write them: "uN*m" → "µN·m", "mm^2" → "mm²", "deg" → "°".
+/// Units as people write them: UDUNITS "uN m rad-1" → "µN·m/rad",
+/// "mm2" → "mm²", "degree" → "°" (the crate's ASCII "uN*m", "deg" too).
 pub fn pretty_unit(u: &str) -> String {
-    u.replace("uN*m", "µN·m")
-        .replace("mg*mm^2", "mg·mm²")
-        .replace("mm^2", "mm²")
-        .replace("deg", "°")
+    match u {
+        "uN m rad-1" | "uN*m/rad" => "µN·m/rad".into(),
+        "uN m" | "uN*m" => "µN·m".into(),
+        "mg mm2" | "mg*mm^2" => "mg·mm²".into(),
+        "mm2" | "mm^2" => "mm²".into(),
+        "degree" | "deg" => "°".into(),
+        other => other.to_string(),
+    }
 }
 
 /// "name [unit]" (no brackets for dimensionless).
@@ -83,13 +90,13 @@ pub fn label(name: &str, unit: &str) -> String {
     }
 }
 
-/// An array loaded for plotting: its axes, values and mask.
+/// An array loaded for plotting: its dimensions, values and mask.
 pub struct FieldData {
     pub name: String,
     pub unit: String,
-    pub axes: Vec<AxisInfo>,
-    pub values: Vec<f64>,
-    pub masked: Vec<bool>,
+    pub dims: Vec<Dim>,
+    pub values: ArrayD<f64>,
+    pub masked: ArrayD<bool>,
 }
 
 fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> PlotError + '_ {
@@ -103,68 +110,83 @@ fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> PlotError + '_ {
 /// (`reduced/lift_to_drag` is L/D at κ = 0.5, `lift_to_drag` the sweep's).
 pub const REDUCED_PREFIX: &str = "reduced/";
 
-/// Load field `name` of the sweep (or its reduction) in `dir`: sweep
-/// fields first, then reduced arrays (or only those, with `reduced/`). Cells whose
-/// simulations were not ok are masked.
+/// The groups a field name may come from, in the order they are searched:
+/// (group, prefix of the field name).
+const SOURCES: [(&str, &str); 3] = [("", ""), ("rigid", "rigid_"), ("reduced", "")];
+
+/// Load field `name` of the store in `dir`: sweep fields first, then the
+/// rigid twins' (`rigid_` + field), then reduced arrays (or only those, with
+/// `reduced/`); `status`, `rigid_status`, `reduced/status` (alias
+/// `reduced_status`) are the status codes. Cells whose simulations were
+/// not ok are masked.
 pub fn load_field(dir: &Path, name: &str) -> Result<FieldData, PlotError> {
-    let m = read_manifest(dir)?;
-    let report = read_report(dir);
-    let mut known: Vec<String> = Vec::new();
+    let groups = store::groups(dir)?;
     let forced = name.starts_with(REDUCED_PREFIX);
     let rname = name.strip_prefix(REDUCED_PREFIX).unwrap_or(name);
-    for (stage, prefix) in
-        std::iter::once((&m.sweep, "")).chain(m.rigid.iter().map(|r| (r, "rigid_")))
-    {
-        for f in &stage.fields {
-            known.push(f.name.clone());
-            if f.name == name && !forced {
-                let sp = dir.join(format!("{prefix}status.npy"));
-                let status = read_u8_shaped(&sp, &stage.shape).map_err(io_at(&sp))?;
-                let is_status = f.dtype == "|u1";
-                let p = dir.join(&f.file);
-                let values = if is_status {
-                    status.iter().map(|&s| s as f64).collect()
-                } else {
-                    read_f64_shaped(&p, &stage.shape).map_err(io_at(&p))?
-                };
-                return Ok(FieldData {
-                    name: f.name.clone(),
-                    unit: f.unit.clone(),
-                    axes: stage.axes.clone(),
-                    masked: status.iter().map(|&s| s != 0 && !is_status).collect(),
-                    values,
-                });
-            }
+    let rname = if rname == "reduced_status" {
+        "status"
+    } else {
+        rname
+    };
+    let mut known: Vec<String> = Vec::new();
+    let mut sweep_vars: Vec<String> = Vec::new();
+    for (group, prefix) in SOURCES {
+        if !groups.iter().any(|g| g == group) || (forced && group != "reduced") {
+            continue;
         }
-    }
-    if let Some(r) = &report {
-        for a in &r.arrays {
-            known.push(format!("{REDUCED_PREFIX}{}", a.name));
-            if a.name == rname {
-                let sp = dir
-                    .join(crate::reduce::REDUCED_DIR)
-                    .join("reduced_status.npy");
-                let status = read_u8_shaped(&sp, &r.shape).map_err(io_at(&sp))?;
-                let p = dir.join(&a.file);
-                let values = if a.dtype == "|u1" {
-                    status.iter().map(|&s| s as f64).collect()
-                } else {
-                    read_f64_shaped(&p, &r.shape).map_err(io_at(&p))?
-                };
-                let collides = m.sweep.fields.iter().any(|f| f.name == a.name);
-                return Ok(FieldData {
-                    name: if collides {
-                        format!("{REDUCED_PREFIX}{}", a.name)
-                    } else {
-                        a.name.clone()
-                    },
-                    unit: a.unit.clone(),
-                    axes: r.axes.clone(),
-                    masked: status.iter().map(|&s| s != 0 && a.dtype != "|u1").collect(),
-                    values,
-                });
+        let ds = store::read(dir, group)?;
+        let want = if group == "reduced" {
+            rname.to_string()
+        } else {
+            match name.strip_prefix(prefix) {
+                Some(n) => n.to_string(),
+                None => continue,
             }
+        };
+        let names: Vec<String> = ds
+            .vars
+            .keys()
+            .cloned()
+            .chain(["status".to_string()])
+            .collect();
+        for n in &names {
+            known.push(if group == "reduced" {
+                format!("{REDUCED_PREFIX}{n}")
+            } else {
+                format!("{prefix}{n}")
+            });
         }
+        if group.is_empty() {
+            sweep_vars = names.clone();
+        }
+        if !names.contains(&want) {
+            continue;
+        }
+        let shown = if group == "reduced" && sweep_vars.contains(&want) {
+            format!("{REDUCED_PREFIX}{want}")
+        } else if group == "reduced" && want == "status" {
+            "reduced_status".to_string()
+        } else {
+            format!("{prefix}{want}")
+        };
+        return Ok(if want == "status" {
+            FieldData {
+                name: shown,
+                unit: "1".into(),
+                values: ds.status.mapv(|s| s as f64),
+                masked: ds.status.mapv(|_| false),
+                dims: ds.dims,
+            }
+        } else {
+            let v = ds.var(&want)?;
+            FieldData {
+                name: shown,
+                unit: v.units.clone(),
+                values: v.data.clone(),
+                masked: ds.status.mapv(|s| s != 0),
+                dims: ds.dims.clone(),
+            }
+        });
     }
     Err(PlotError::UnknownField(name.to_string(), known.join(", ")))
 }
@@ -181,6 +203,15 @@ pub struct PlotRequest {
     /// Cap on the diverging colour limit |z|; default 1.2 for
     /// authority_ratio (1 = rigid-like), none otherwise.
     pub limit: Option<f64>,
+    /// Directory for the files [default: [`default_plot_dir`]].
+    pub out: Option<PathBuf>,
+}
+
+/// Where plots of the store `dir` go by default: `DIR.plots/` beside it
+/// (not inside, so the store stays a clean Zarr hierarchy).
+pub fn default_plot_dir(dir: &Path) -> PathBuf {
+    let trimmed = dir.components().as_path();
+    with_suffix(trimmed, "plots")
 }
 
 /// A finished plot: the files and how the slice was chosen.
@@ -201,35 +232,40 @@ fn signed_field(name: &str) -> (bool, bool) {
     }
 }
 
-/// Draw a heatmap of one field of `dir` into `dir/plots/`.
+/// Draw a heatmap of one field of `dir` into `req.out` (default `DIR.plots/`).
 pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> {
     let field = match &req.field {
         Some(f) => f.clone(),
-        None => match read_report(dir) {
-            Some(r) if r.arrays.iter().any(|a| a.name == "authority_ratio") => {
-                "authority_ratio".into()
+        None => {
+            let reduced = if store::groups(dir)?.iter().any(|g| g == "reduced") {
+                Some(store::read(dir, "reduced")?)
+            } else {
+                None
+            };
+            match reduced {
+                Some(r) if r.vars.contains_key("authority_ratio") => "authority_ratio".into(),
+                Some(_) => "authority".into(),
+                None => "yaw".into(),
             }
-            Some(_) => "authority".into(),
-            None => "yaw".into(),
-        },
+        }
     };
     let f = load_field(dir, &field)?;
     let field = f.name.clone();
     let names = || {
-        f.axes
+        f.dims
             .iter()
             .map(|a| a.name.clone())
             .collect::<Vec<_>>()
             .join(", ")
     };
     let find = |n: &str| {
-        f.axes
+        f.dims
             .iter()
             .position(|a| a.name == n)
             .ok_or_else(|| PlotError::UnknownAxis(n.to_string(), names()))
     };
-    let plottable: Vec<usize> = (0..f.axes.len())
-        .filter(|&i| f.axes[i].len() > 1 && f.axes[i].numbers().is_some())
+    let plottable: Vec<usize> = (0..f.dims.len())
+        .filter(|&i| f.dims[i].len() > 1 && f.dims[i].coord.numbers().is_some())
         .collect();
     let xi = match &req.x {
         Some(n) => find(n)?,
@@ -250,12 +286,12 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         }
     }
     // Fix every other axis.
-    let mut fixed = vec![0usize; f.axes.len()];
+    let mut fixed = vec![0usize; f.dims.len()];
     let mut slice = Vec::new();
     for (n, v) in &req.at {
         let k = find(n)?;
-        let a = &f.axes[k];
-        let j = match (a.numbers(), v.parse::<f64>()) {
+        let a = &f.dims[k];
+        let j = match (a.coord.numbers(), v.parse::<f64>()) {
             (Some(nums), Ok(x)) => nums
                 .iter()
                 .enumerate()
@@ -265,34 +301,35 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
             (Some(_), Err(_)) => {
                 return Err(PlotError::BadAt(n.clone(), format!("{v} is not a number")))
             }
-            (None, _) => (0..a.len()).find(|&j| a.text(j) == *v).ok_or_else(|| {
-                PlotError::BadAt(
-                    n.clone(),
-                    format!(
-                        "{v} is not one of {}",
-                        (0..a.len())
-                            .map(|j| a.text(j))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                )
-            })?,
+            (None, _) => (0..a.len())
+                .find(|&j| a.coord.text(j) == *v)
+                .ok_or_else(|| {
+                    PlotError::BadAt(
+                        n.clone(),
+                        format!(
+                            "{v} is not one of {}",
+                            (0..a.len())
+                                .map(|j| a.coord.text(j))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    )
+                })?,
         };
         fixed[k] = j;
-        slice.push(format!("{n} = {} (from --at {n}={v})", a.text(j)));
+        slice.push(format!("{n} = {} (from --at {n}={v})", a.coord.text(j)));
     }
-    for (k, a) in f.axes.iter().enumerate() {
+    for (k, a) in f.dims.iter().enumerate() {
         if k != xi && k != yi && a.len() > 1 && !req.at.iter().any(|(n, _)| *n == a.name) {
             fixed[k] = a.len() / 2;
             slice.push(format!(
                 "{} = {} (default: middle value; choose with --at)",
                 a.name,
-                a.text(fixed[k])
+                a.coord.text(fixed[k])
             ));
         }
     }
-    let shape: Vec<usize> = f.axes.iter().map(AxisInfo::len).collect();
-    let (nx, ny) = (shape[xi], shape[yi]);
+    let (nx, ny) = (f.dims[xi].len(), f.dims[yi].len());
     let mut z = Vec::with_capacity(nx * ny);
     let mut masked = Vec::with_capacity(nx * ny);
     let mut idx = fixed.clone();
@@ -300,28 +337,24 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         for i in 0..nx {
             idx[xi] = i;
             idx[yi] = j;
-            let flat = idx
-                .iter()
-                .zip(&shape)
-                .fold(0usize, |acc, (&a, &n)| acc * n + a);
-            z.push(f.values[flat]);
-            masked.push(f.masked[flat]);
+            z.push(f.values[IxDyn(&idx)]);
+            masked.push(f.masked[IxDyn(&idx)]);
         }
     }
     let axis = |k: usize| {
-        let a = &f.axes[k];
+        let a = &f.dims[k];
         PlotAxis {
-            label: label(&a.name, &a.unit),
-            values: a.numbers().expect("numeric axis"),
-            log: a.spacing == crate::sweep::spec::Spacing::Logspace,
+            label: label(&a.name, &a.units),
+            values: a.coord.numbers().expect("numeric axis").to_vec(),
+            log: a.spacing == Spacing::Logspace,
         }
     };
     let at_text: Vec<String> = f
-        .axes
+        .dims
         .iter()
         .enumerate()
         .filter(|(k, a)| *k != xi && *k != yi && a.len() > 1)
-        .map(|(k, a)| format!("{}={}", a.name, a.text(fixed[k])))
+        .map(|(k, a)| format!("{}={}", a.name, a.coord.text(fixed[k])))
         .collect();
     let (diverging, zero) = signed_field(&field);
     let title = if at_text.is_empty() {
@@ -344,13 +377,13 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
             None
         }),
     };
-    let plots = dir.join("plots");
+    let plots = req.out.clone().unwrap_or_else(|| default_plot_dir(dir));
     std::fs::create_dir_all(&plots).map_err(io_at(&plots))?;
     let mut stem = format!(
         "{}-{}-{}",
         field.replace('/', "_"),
-        f.axes[xi].name,
-        f.axes[yi].name
+        f.dims[xi].name,
+        f.dims[yi].name
     );
     for t in &at_text {
         stem.push('-');

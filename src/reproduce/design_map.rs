@@ -11,7 +11,7 @@ use super::{ReproduceError, Written};
 use crate::engine::Backend;
 use crate::plot::{plot_dir, PlotRequest};
 use crate::reduce::reduce_dir;
-use crate::sweep::store::{read_npy_f64, read_npy_u8};
+use crate::store;
 use crate::sweep::{self, spec, Options};
 
 /// The full map: 416 frequencies × 401 stiffnesses × κ {0.45, 0.5, 0.55} ×
@@ -54,20 +54,25 @@ pub fn design_map(
     let opts = Options {
         chunk: sweep::DEFAULT_CHUNK,
         resume: true,
+        shard: None,
     };
     let m = sweep::run(&spec, &dir, backend, &opts, progress)?;
-    let r = reduce_dir(&dir)?;
-    let ratio = read_npy_f64(&dir.join("reduced/authority_ratio.npy"))
-        .map_err(|e| ReproduceError::io(&dir, e))?;
-    let status = read_npy_u8(&dir.join("reduced/reduced_status.npy"))
-        .map_err(|e| ReproduceError::io(&dir, e))?;
+    let r = reduce_dir(&dir, None)?;
+    let reduced = store::read(&dir, crate::reduce::REDUCED_GROUP)
+        .map_err(crate::reduce::ReduceError::from)?;
+    let ratio = reduced
+        .var("authority_ratio")
+        .map_err(crate::reduce::ReduceError::from)?
+        .data
+        .as_standard_layout()
+        .to_owned();
+    let status = reduced.status.as_standard_layout().to_owned();
     // Reduced axes: freq, k0, hinge (hinge fastest).
     let mut per_hinge = serde_json::Map::new();
     for (h, name) in ["linear", "stop"].iter().enumerate() {
         let cells: Vec<(f64, u8)> = ratio
-            .data
             .iter()
-            .zip(&status.data)
+            .zip(status.iter())
             .skip(h)
             .step_by(2)
             .map(|(&v, &s)| (v, s))
@@ -88,6 +93,7 @@ pub fn design_map(
             y: Some("k0".into()),
             at: vec![("hinge".into(), name.to_string())],
             limit: None,
+            out: None,
         };
         let plotted = plot_dir(&dir, &req)?;
         for f in plotted.files {

@@ -23,6 +23,7 @@
 //! Every file appears whole (see [`fs`]).
 
 pub mod chunks;
+pub mod export;
 pub mod fs;
 
 use std::path::{Path, PathBuf};
