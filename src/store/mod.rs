@@ -75,7 +75,7 @@ pub enum StoreError {
     Unfinished { dir: PathBuf, group: String },
     #[error("{path}: {msg}")]
     Corrupt { path: PathBuf, msg: String },
-    #[error("{path}: {source}")]
+    #[error("{path}: {source} (the file is damaged or truncated; rerun the sweep or the reduction that wrote it)")]
     Zarr {
         path: PathBuf,
         #[source]
@@ -245,11 +245,34 @@ pub fn open_array(
     Ok(a.with_codec_options(codec_opts()))
 }
 
-/// Read a whole array (every chunk decoded and its crc32c checked).
-pub fn read_f64(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<f64>, StoreError> {
-    let data: Vec<f64> = a
-        .retrieve_array_subset(&a.subset_all())
-        .map_err(|e| zerr(&dir.join(node.trim_start_matches('/')))(Box::new(e)))?;
+/// The path of the first chunk of `a` that fails to decode, for messages.
+fn bad_chunk<T: zarrs::array::ElementOwned>(a: &Array<DirStore>, dir: &Path) -> Option<PathBuf> {
+    let grid: Vec<u64> = a.chunk_grid_shape().to_vec();
+    let n: u64 = grid.iter().product();
+    (0..n).find_map(|mut c| {
+        let mut idx = vec![0u64; grid.len()];
+        for k in (0..grid.len()).rev() {
+            idx[k] = c % grid[k];
+            c /= grid[k];
+        }
+        a.retrieve_chunk::<Vec<T>>(&idx)
+            .is_err()
+            .then(|| dir.join(a.chunk_key(&idx).as_str()))
+    })
+}
+
+fn read_elems<T: zarrs::array::ElementOwned + Clone>(
+    a: &Array<DirStore>,
+    dir: &Path,
+    node: &str,
+) -> Result<ArrayD<T>, StoreError> {
+    let data: Vec<T> = a.retrieve_array_subset(&a.subset_all()).map_err(|e| {
+        let path = bad_chunk::<T>(a, dir).unwrap_or_else(|| dir.join(node.trim_start_matches('/')));
+        StoreError::Zarr {
+            path,
+            source: Box::new(e),
+        }
+    })?;
     let shape: Vec<usize> = a.shape().iter().map(|&n| n as usize).collect();
     ArrayD::from_shape_vec(IxDyn(&shape), data).map_err(|e| StoreError::Corrupt {
         path: dir.join(node.trim_start_matches('/')),
@@ -257,16 +280,15 @@ pub fn read_f64(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<f6
     })
 }
 
+/// Read a whole array (every chunk decoded and its crc32c checked); an
+/// error names the first damaged chunk file.
+pub fn read_f64(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<f64>, StoreError> {
+    read_elems(a, dir, node)
+}
+
 /// Read a whole `uint8` array.
 pub fn read_u8(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<u8>, StoreError> {
-    let data: Vec<u8> = a
-        .retrieve_array_subset(&a.subset_all())
-        .map_err(|e| zerr(&dir.join(node.trim_start_matches('/')))(Box::new(e)))?;
-    let shape: Vec<usize> = a.shape().iter().map(|&n| n as usize).collect();
-    ArrayD::from_shape_vec(IxDyn(&shape), data).map_err(|e| StoreError::Corrupt {
-        path: dir.join(node.trim_start_matches('/')),
-        msg: e.to_string(),
-    })
+    read_elems(a, dir, node)
 }
 
 /// Attributes of the status array.

@@ -1,0 +1,478 @@
+//! The results store under failure: identity (reordered keys, other
+//! arithmetic, other numerics), concurrent writers with different specs,
+//! shards in any order and from job-array environments, bit-flipped,
+//! truncated and foreign chunks, kills at any moment. Every case ends in a
+//! refusal or in arrays byte-identical to one uninterrupted process.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::Duration;
+
+use flapscape::store::{self, StoreError};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_flapscape"));
+    // Tests must not pick up a job array they happen to run in.
+    for k in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_STEP",
+        "SLURM_ARRAY_TASK_COUNT",
+        "JOB_COMPLETION_INDEX",
+    ] {
+        c.env_remove(k);
+    }
+    c
+}
+
+const SPEC: &str = r#"{
+  "freq": [100, 160],
+  "kappa": {"linspace": [0.45, 0.55, 3]},
+  "hinge": ["linear", "stop", "rigid"],
+  "k0": {"logspace": [1, 4, 2]},
+  "steps": 48, "transient": 4, "average": 2,
+  "authority_ratio": true
+}"#;
+
+/// The same sweep with the scalar keys in another order (same identity).
+const SPEC_SCALARS_MOVED: &str = r#"{
+  "authority_ratio": true,
+  "average": 2, "transient": 4, "steps": 48,
+  "freq": [100, 160],
+  "kappa": {"linspace": [0.45, 0.55, 3]},
+  "hinge": ["linear", "stop", "rigid"],
+  "k0": {"logspace": [1, 4, 2]}
+}"#;
+
+/// The same axes in another order: other arrays, another identity.
+const SPEC_AXES_MOVED: &str = r#"{
+  "kappa": {"linspace": [0.45, 0.55, 3]},
+  "freq": [100, 160],
+  "hinge": ["linear", "stop", "rigid"],
+  "k0": {"logspace": [1, 4, 2]},
+  "steps": 48, "transient": 4, "average": 2,
+  "authority_ratio": true
+}"#;
+
+/// Same shape as SPEC, other frequencies: its chunks are "foreign" ones.
+const SPEC_OTHER: &str = r#"{
+  "freq": [110, 170],
+  "kappa": {"linspace": [0.45, 0.55, 3]},
+  "hinge": ["linear", "stop", "rigid"],
+  "k0": {"logspace": [1, 4, 2]},
+  "steps": 48, "transient": 4, "average": 2,
+  "authority_ratio": true
+}"#;
+
+/// Chunks of ≤ 5 cells: (2, 3, 3, 2) → 12 chunks of (1, 1, 2, 2); the rigid
+/// (2, 3) → 2 chunks of (1, 3); 14 work units.
+const CHUNK: &str = "5";
+const UNITS: u64 = 14;
+
+fn spec_file(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    fs::write(&p, text).unwrap();
+    p
+}
+
+fn sweep_cmd(spec: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = bin();
+    c.args(["sweep", "--backend", "cpu", "--chunk", CHUNK])
+        .arg(spec)
+        .arg("--out")
+        .arg(out)
+        .args(extra);
+    c
+}
+
+fn run(spec: &Path, out: &Path, extra: &[&str]) -> Output {
+    sweep_cmd(spec, out, extra).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn assert_ok(o: &Output) {
+    assert!(o.status.success(), "exit {:?}: {}", o.status, stderr(o));
+}
+
+fn assert_refused(o: &Output, needle: &str) {
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
+    assert!(
+        stderr(o).contains(needle),
+        "wanted {needle:?} in: {}",
+        stderr(o)
+    );
+}
+
+/// Every file of the store's arrays (chunks and array metadata), by path;
+/// not the group attributes (timings) nor `.flapscape/` (receipts).
+fn array_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<(String, Vec<u8>)>) {
+        for e in fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            if rel.starts_with(".flapscape") {
+                continue;
+            }
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else if !(rel == "zarr.json" || rel == "rigid/zarr.json") {
+                out.push((rel, fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(dir, dir, &mut files);
+    files.sort();
+    files
+}
+
+fn assert_same_arrays(reference: &Path, b: &Path) {
+    let (x, y) = (array_files(reference), array_files(b));
+    let names = |v: &[(String, Vec<u8>)]| v.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&x), names(&y), "the same files");
+    assert!(x.len() > 12 * 14, "every array's chunks are there");
+    for (f, g) in x.iter().zip(&y) {
+        assert!(f.1 == g.1, "{} differs from the single-process run", f.0);
+    }
+    // And the store reads back as the same dataset.
+    let (p, q) = (
+        store::read(reference, "").unwrap(),
+        store::read(b, "").unwrap(),
+    );
+    assert_eq!(p.vars, q.vars);
+    assert_eq!(p.status, q.status);
+}
+
+/// One uninterrupted single-process run of `text`.
+fn reference(d: &Path, text: &str) -> PathBuf {
+    let spec = spec_file(d, "reference.json", text);
+    let out = d.join("reference");
+    assert_ok(&run(&spec, &out, &[]));
+    out
+}
+
+#[test]
+fn reordered_keys_other_arithmetic_or_numerics_cannot_resume() {
+    let d = tempfile::tempdir().unwrap();
+    let full = reference(d.path(), SPEC);
+    let spec = spec_file(d.path(), "spec.json", SPEC);
+    let part = d.path().join("part");
+    // Half the chunks, then a resume with the axes in another order.
+    assert_ok(&run(&spec, &part, &["--shard", "0/2"]));
+    let moved = spec_file(d.path(), "moved.json", SPEC_AXES_MOVED);
+    assert_refused(
+        &run(&moved, &part, &["--resume"]),
+        "axes (in file order): stored [freq, kappa, hinge, k0], this spec [kappa, freq, hinge, k0]",
+    );
+    // A shard of it is refused just the same.
+    assert_refused(
+        &run(&moved, &part, &["--shard", "1/2"]),
+        "holds a different sweep",
+    );
+    // Other CPU arithmetic would mix f64 and f32 cells.
+    assert_refused(
+        &run(&spec, &part, &["--resume", "--precision", "f32x8"]),
+        "arithmetic: stored \"cpu_f64\", this run \"cpu_f32x8\"",
+    );
+    // Other numerics.
+    let steps = spec_file(
+        d.path(),
+        "steps.json",
+        &SPEC.replace("\"steps\": 48", "\"steps\": 64"),
+    );
+    assert_refused(
+        &run(&steps, &part, &["--resume"]),
+        "numerics.steps: stored 48, this run 64",
+    );
+    // Moving only the scalar keys changes nothing: the resume completes.
+    let scalars = spec_file(d.path(), "scalars.json", SPEC_SCALARS_MOVED);
+    let o = run(&scalars, &part, &["--resume"]);
+    assert_ok(&o);
+    assert!(
+        stderr(&o).contains(&format!("resume: 7 of {UNITS} chunks")),
+        "{}",
+        stderr(&o)
+    );
+    assert_same_arrays(&full, &part);
+    // A finished store: a plain run is refused, a resume is a no-op.
+    assert_refused(&run(&spec, &part, &[]), "already holds a finished sweep");
+    assert_ok(&run(&spec, &part, &["--resume"]));
+    assert_refused(
+        &run(&moved, &part, &["--resume"]),
+        "holds a different sweep",
+    );
+}
+
+#[test]
+fn two_concurrent_specs_cannot_both_write() {
+    let d = tempfile::tempdir().unwrap();
+    let ref_a = reference(d.path(), SPEC);
+    let dir_b = d.path().join("b");
+    fs::create_dir(&dir_b).unwrap();
+    let ref_b = reference(&dir_b, SPEC_OTHER);
+    let a = spec_file(d.path(), "a.json", SPEC);
+    let b = spec_file(d.path(), "b.json", SPEC_OTHER);
+    for round in 0..4 {
+        let out = d.path().join(format!("race{round}"));
+        let spawn = |s: &Path| -> Child {
+            sweep_cmd(s, &out, &[])
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        };
+        let (ca, cb) = (spawn(&a), spawn(&b));
+        let (oa, ob) = (
+            ca.wait_with_output().unwrap(),
+            cb.wait_with_output().unwrap(),
+        );
+        let (wa, wb) = (oa.status.success(), ob.status.success());
+        assert!(
+            wa != wb,
+            "exactly one writer wins: {} / {}",
+            stderr(&oa),
+            stderr(&ob)
+        );
+        let (loser, winner_ref) = if wa { (&ob, &ref_a) } else { (&oa, &ref_b) };
+        assert_refused(loser, "holds a different sweep");
+        assert_same_arrays(winner_ref, &out);
+    }
+    // The same spec twice at once without --resume: one is refused.
+    let out = d.path().join("twice");
+    let spawn = || -> Child {
+        sweep_cmd(&a, &out, &[])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (c1, c2) = (spawn(), spawn());
+    let (o1, o2) = (
+        c1.wait_with_output().unwrap(),
+        c2.wait_with_output().unwrap(),
+    );
+    assert!(
+        o1.status.success() != o2.status.success(),
+        "{} / {}",
+        stderr(&o1),
+        stderr(&o2)
+    );
+    let loser = if o1.status.success() { &o2 } else { &o1 };
+    assert_eq!(loser.status.code(), Some(2), "{}", stderr(loser));
+    assert!(
+        stderr(loser).contains("holds an unfinished sweep")
+            || stderr(loser).contains("finished sweep")
+    );
+    assert_same_arrays(&ref_a, &out);
+}
+
+#[test]
+fn shards_from_flags_and_job_arrays_give_one_process_arrays() {
+    let d = tempfile::tempdir().unwrap();
+    let full = reference(d.path(), SPEC);
+    let spec = spec_file(d.path(), "spec.json", SPEC);
+    let out = d.path().join("sharded");
+    // Three shards at once: an explicit one, a Slurm array task whose ids
+    // start at 10, a Kubernetes Indexed Job.
+    let mut s0 = sweep_cmd(&spec, &out, &["--shard", "0/3"]);
+    let mut s1 = sweep_cmd(&spec, &out, &[]);
+    s1.env("SLURM_ARRAY_TASK_ID", "12")
+        .env("SLURM_ARRAY_TASK_MIN", "10")
+        .env("SLURM_ARRAY_TASK_STEP", "2")
+        .env("SLURM_ARRAY_TASK_COUNT", "3");
+    let mut s2 = sweep_cmd(&spec, &out, &["--shards", "3"]);
+    s2.env("JOB_COMPLETION_INDEX", "2");
+    let children: Vec<Child> = [&mut s0, &mut s1, &mut s2]
+        .into_iter()
+        .map(|c| {
+            c.stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let outs: Vec<Output> = children
+        .into_iter()
+        .map(|c| c.wait_with_output().unwrap())
+        .collect();
+    for (o, who) in outs.iter().zip(["shard 0/3", "shard 1/3", "shard 2/3"]) {
+        assert_ok(o);
+        assert!(stderr(o).contains(who), "{}", stderr(o));
+    }
+    assert!(
+        matches!(store::read(&out, ""), Err(StoreError::Unfinished { .. })),
+        "shards leave finishing to --resume"
+    );
+    let o = run(&spec, &out, &["--resume"]);
+    assert_ok(&o);
+    assert!(
+        stderr(&o).contains(&format!("resume: {UNITS} of {UNITS} chunks were finished by earlier runs or shards; computed the other 0")),
+        "{}",
+        stderr(&o)
+    );
+    assert_same_arrays(&full, &out);
+
+    // Two of three shards, in reverse order; the resume computes the third's
+    // 5 chunks (units 1, 4, 7, 10, 13).
+    let out2 = d.path().join("two_of_three");
+    assert_ok(&run(&spec, &out2, &["--shard", "2/3"]));
+    assert_ok(&run(&spec, &out2, &["--shard", "0/3"]));
+    let o = run(&spec, &out2, &["--resume"]);
+    assert_ok(&o);
+    assert!(
+        stderr(&o).contains("computed the other 5"),
+        "{}",
+        stderr(&o)
+    );
+    assert_same_arrays(&full, &out2);
+
+    // A task id off the array's step, or a missing count, is bad input.
+    let mut bad = sweep_cmd(&spec, &d.path().join("bad"), &[]);
+    bad.env("SLURM_ARRAY_TASK_ID", "11")
+        .env("SLURM_ARRAY_TASK_MIN", "10")
+        .env("SLURM_ARRAY_TASK_STEP", "2")
+        .env("SLURM_ARRAY_TASK_COUNT", "3");
+    assert_refused(&bad.output().unwrap(), "SLURM_ARRAY_TASK_ID = 11");
+    let mut bad = sweep_cmd(&spec, &d.path().join("bad"), &[]);
+    bad.env("JOB_COMPLETION_INDEX", "0");
+    assert_refused(&bad.output().unwrap(), "--shards N");
+    assert_refused(
+        &run(&spec, &d.path().join("bad"), &["--shard", "3/3"]),
+        "--shard 3/3",
+    );
+}
+
+/// Flip one bit in the middle of a file.
+fn flip_bit(p: &Path) {
+    let mut b = fs::read(p).unwrap();
+    let i = b.len() / 2;
+    b[i] ^= 0x04;
+    fs::write(p, b).unwrap();
+}
+
+#[test]
+fn damaged_truncated_and_foreign_chunks_are_recomputed_never_assembled() {
+    let d = tempfile::tempdir().unwrap();
+    let full = reference(d.path(), SPEC);
+    let other = d.path().join("other");
+    assert_ok(&run(
+        &spec_file(d.path(), "other.json", SPEC_OTHER),
+        &other,
+        &[],
+    ));
+    let spec = spec_file(d.path(), "spec.json", SPEC);
+    let out = d.path().join("damaged");
+    // Every chunk computed by one shard; nothing finished yet.
+    assert_ok(&run(&spec, &out, &["--shard", "0/1"]));
+    flip_bit(&out.join("yaw/c/0/1/0/0"));
+    let lift = out.join("lift/c/1/2/1/0");
+    let n = fs::metadata(&lift).unwrap().len();
+    fs::OpenOptions::new()
+        .write(true)
+        .open(&lift)
+        .unwrap()
+        .set_len(n - 3)
+        .unwrap();
+    // A valid chunk (good checksum, right size) of another sweep, with
+    // other numbers.
+    assert_ne!(
+        fs::read(other.join("rigid/yaw/c/1/0")).unwrap(),
+        fs::read(out.join("rigid/yaw/c/1/0")).unwrap()
+    );
+    fs::copy(other.join("rigid/yaw/c/1/0"), out.join("rigid/yaw/c/1/0")).unwrap();
+    let o = run(&spec, &out, &["--resume"]);
+    assert_ok(&o);
+    let err = stderr(&o);
+    for name in ["yaw/c/0/1/0/0", "lift/c/1/2/1/0", "rigid/yaw/c/1/0"] {
+        assert!(
+            err.contains(&format!(
+                "recomputed a chunk: {name} is damaged, truncated or from another sweep"
+            )),
+            "{name}: {err}"
+        );
+    }
+    assert_same_arrays(&full, &out);
+
+    // In a finished store a damaged chunk fails its crc32c when read: it is
+    // named, never used.
+    flip_bit(&out.join("yaw/c/1/1/0/0"));
+    let o = bin().arg("reduce").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("yaw/c/1/1/0/0: the checksum is invalid"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(matches!(
+        store::read(&out, ""),
+        Err(StoreError::Zarr { .. })
+    ));
+    let nc = d.path().join("x.nc");
+    let o = bin()
+        .arg("export")
+        .arg(&out)
+        .arg("--netcdf")
+        .arg(&nc)
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && !nc.exists(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_kill_at_any_moment_leaves_a_store_resume_completes() {
+    let d = tempfile::tempdir().unwrap();
+    let full = reference(d.path(), SPEC);
+    let spec = spec_file(d.path(), "spec.json", SPEC);
+
+    // Killed before it claimed the directory: only bookkeeping temporaries.
+    let early = d.path().join("early");
+    fs::create_dir_all(early.join(".flapscape")).unwrap();
+    fs::write(early.join(".flapscape/identity.json.77.0.tmp"), b"{\"iden").unwrap();
+    assert_ok(&run(&spec, &early, &[]));
+    assert_same_arrays(&full, &early);
+
+    // Killed right after the claim: a live directory; resume completes it.
+    let claimed = d.path().join("claimed");
+    assert_ok(&run(&spec, &claimed, &["--shard", "0/1"]));
+    for entry in fs::read_dir(&claimed).unwrap() {
+        let p = entry.unwrap().path();
+        if p.file_name().unwrap() != ".flapscape" {
+            if p.is_dir() {
+                fs::remove_dir_all(&p).unwrap();
+            } else {
+                fs::remove_file(&p).unwrap();
+            }
+        }
+    }
+    fs::remove_dir_all(claimed.join(".flapscape/done")).unwrap();
+    assert_refused(&run(&spec, &claimed, &[]), "pass --resume");
+    assert_ok(&run(&spec, &claimed, &["--resume"]));
+    assert_same_arrays(&full, &claimed);
+
+    // SIGKILL after a range of delays: during start-up, creation, mid-run,
+    // finalisation. Whatever is left, --resume completes it identically.
+    for (i, ms) in [0u64, 1, 2, 4, 8, 12, 16, 25, 40, 60, 90, 130]
+        .iter()
+        .enumerate()
+    {
+        let out = d.path().join(format!("killed{i}"));
+        let mut child = sweep_cmd(&spec, &out, &[])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(*ms));
+        let _ = child.kill();
+        child.wait().unwrap();
+        if !out.exists() {
+            continue;
+        }
+        let o = run(&spec, &out, &["--resume"]);
+        assert_ok(&o);
+        assert_same_arrays(&full, &out);
+    }
+}
