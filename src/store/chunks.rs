@@ -86,11 +86,11 @@ impl ChunkLayout {
         if self.split >= d {
             return (0, 1);
         }
-        let mut start = 0u64;
-        for k in 0..d {
-            let origin = idx[k] * self.chunk[k];
-            start = start * self.shape[k] + origin;
-        }
+        let start = idx
+            .iter()
+            .zip(&self.chunk)
+            .zip(&self.shape)
+            .fold(0u64, |acc, ((&i, &c), &n)| acc * n + i * c);
         let s = self.split;
         let rows = self.chunk[s].min(self.shape[s] - idx[s] * self.chunk[s]);
         (start, rows * self.inner)

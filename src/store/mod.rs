@@ -65,7 +65,7 @@ pub enum StoreError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{dir}: no group `{group}` (groups: {known})")]
+    #[error("{dir}: no group `{group}` in this store (groups: {known}); a sweep directory is made by `flapscape sweep`")]
     NoGroup {
         dir: PathBuf,
         group: String,
