@@ -244,7 +244,8 @@ fn now_unix() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// UDUNITS spelling of the crate's ASCII units ("uN*m/rad" → "uN m rad-1").
+/// UDUNITS spelling of the summary fields' ASCII units ("uN*m" → "uN m");
+/// axes take theirs from the parameter table.
 pub fn udunits(unit: &str) -> String {
     match unit {
         "deg" => "degree".into(),
@@ -253,29 +254,6 @@ pub fn udunits(unit: &str) -> String {
         "mm^2" => "mm2".into(),
         "mg*mm^2" => "mg mm2".into(),
         u => u.to_string(),
-    }
-}
-
-/// In words, for a spec key.
-pub fn axis_long_name(key: &str) -> &'static str {
-    match key {
-        "freq" => "drive frequency",
-        "kappa" => "split-cycle parameter",
-        "stop" => "hinge stop angle",
-        "stop_ratio" => "stiffness ratio beyond the stop",
-        "stop_width" => "width of the stop transition",
-        "k0" => "hinge stiffness",
-        "mmax" => "peak actuator torque",
-        "kt" => "stroke spring stiffness",
-        "crd" => "rotational damping coefficient",
-        "root_offset" => "wing root offset",
-        "area" => "wing area",
-        "span" => "wing span",
-        "inertia_stroke" => "stroke moment of inertia",
-        "inertia_pitch" => "pitch moment of inertia",
-        "inertia_cross" => "stroke-pitch product of inertia",
-        "hinge" => "hinge model",
-        _ => "swept parameter",
     }
 }
 
@@ -301,12 +279,8 @@ pub fn field_long_name(name: &str) -> &'static str {
 pub fn axis_dim(a: &Axis) -> Dim {
     Dim {
         name: a.key.clone(),
-        units: if a.key == "hinge" {
-            String::new()
-        } else {
-            udunits(a.unit())
-        },
-        long_name: axis_long_name(&a.key).to_string(),
+        units: a.unit().to_string(),
+        long_name: a.def().map_or("hinge model", |d| d.doc).to_string(),
         spacing: a.spacing,
         coord: match &a.values {
             AxisValues::Number(v) => Coord::Number(v.clone()),
