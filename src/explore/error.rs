@@ -142,4 +142,6 @@ pub enum ExploreError {
     },
     #[error(transparent)]
     Sweep(#[from] crate::sweep::SweepError),
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
 }
