@@ -356,8 +356,9 @@ physical_params! {
         symbol: "f", unit: "Hz", text: "Hz", value_name: "HZ", scale: HzToKhz,
         default: 120.0, range: Range::closed(0.1, 1.0e4), rigid: true,
         doc: "Drive frequency",
-        why: "insects and robots flap at 1–1000 Hz; beyond the range the step \
-              sizes and rates leave f32's comfortable range",
+        why: "insects and robots flap at 1–1000 Hz; far below, 256 steps per \
+              cycle are too coarse (runs come out diverged), far above, stroke \
+              amplitudes vanish in f32",
     },
     kappa {
         symbol: "κ", unit: "1", text: "", value_name: "K", scale: One,
@@ -387,7 +388,7 @@ physical_params! {
         symbol: "ψ₀", unit: "degree", text: "°", value_name: "DEG", scale: DegToRad,
         default: 40.0, range: Range::open(0.0, 180.0), rigid: false,
         doc: "Stop angle of the two-slope hinge, implies --hinge stop",
-        why: "a pitch angle",
+        why: "a stop at or beyond 180° never engages",
     },
     stop_ratio {
         symbol: "r_k", unit: "1", text: "", value_name: "R", scale: One,
@@ -458,6 +459,8 @@ pub struct NumericDef {
     pub default: f64,
     pub range: Range,
     pub doc: &'static str,
+    /// Why the range ends where it does.
+    pub why: &'static str,
     pub get: fn(&Numerics) -> f64,
     /// Store a value that [`NumericDef::check`] accepted.
     pub set: fn(&mut Numerics, f64),
@@ -512,7 +515,8 @@ macro_rules! numerics_table {
             integer: $integer:literal,
             default: $default:expr,
             range: $range:expr,
-            doc: $doc:literal $(,)?
+            doc: $doc:literal,
+            why: $why:literal $(,)?
         }
     ),* $(,)?) => {
         /// Batch-wide numerical settings (MODEL.md §6). Every simulation
@@ -535,6 +539,7 @@ macro_rules! numerics_table {
                 default: $default,
                 range: $range,
                 doc: $doc,
+                why: $why,
                 get: |n| n.$field as f64,
                 set: |n, v| n.$field = v as $ty,
             },
@@ -553,22 +558,64 @@ numerics_table! {
         symbol: "N", value_name: "N", integer: true, default: 256.0,
         range: Range::closed(8.0, 1.0e6),
         doc: "RK4 steps per drive cycle",
+        why: "fewer than 8 cannot resolve a split cycle; (transient + average)·steps ≤ 10⁹ per simulation",
     },
     transient: u32 {
         symbol: "n_tr", value_name: "N", integer: true, default: 12.0,
         range: Range::closed(0.0, 1.0e6),
         doc: "Transient cycles discarded before averaging",
+        why: "(transient + average)·steps ≤ 10⁹ per simulation",
     },
     average: u32 {
         symbol: "n_avg", value_name: "N", integer: true, default: 4.0,
         range: Range::closed(1.0, 1.0e6),
         doc: "Cycles averaged",
+        why: "at least one cycle to average; (transient + average)·steps ≤ 10⁹ per simulation",
     },
     periodic_tol: f64 {
         symbol: "ε_p", value_name: "TOL", integer: false, default: 1e-3,
         range: Range::left_open(0.0, 1.0e30),
-        doc: "Periodicity threshold above which a run is not_periodic (≥ 1: accept every finite run; ≤ 1e30 stays finite in f32)",
+        doc: "Periodicity threshold above which a run is not_periodic",
+        why: "≥ 1 accepts every finite run; ≤ 10³⁰ stays finite in f32",
     },
+}
+
+/// The parameter table as Markdown (README.md's "Parameters" section is
+/// this text; a test keeps them equal).
+pub fn markdown_table() -> String {
+    let mut s = String::from(
+        "| flag / spec key | symbol | meaning | unit | default | range | rigid twin | why the range ends there |\n\
+         |---|---|---|---|---|---|---|---|\n",
+    );
+    for d in PARAMS {
+        s.push_str(&format!(
+            "| `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
+            d.name,
+            d.symbol,
+            d.doc,
+            if d.unit_text.is_empty() {
+                "1"
+            } else {
+                d.unit_text
+            },
+            fmt_number(d.default),
+            d.range.describe(d.unit_text),
+            if d.rigid { "depends" } else { "ignores" },
+            d.why
+        ));
+    }
+    for d in NUMERICS {
+        s.push_str(&format!(
+            "| `{}` | {} | {} | 1 | {} | {} | depends | {} |\n",
+            d.name,
+            d.symbol,
+            d.doc,
+            fmt_number(d.default),
+            d.allowed().trim_start_matches("in "),
+            d.why
+        ));
+    }
+    s
 }
 
 /// The table row for numerical setting `name`.

@@ -222,3 +222,15 @@ fn dickinson_fits_run_on_the_cpu_and_are_refused_on_the_gpu() {
     assert_eq!(gpu.status.code(), Some(2));
     assert!(stderr(&gpu).contains("dickinson1999"));
 }
+
+/// README.md's parameter table is the one in `src/params.rs`, verbatim.
+#[test]
+fn readme_lists_the_parameter_table() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let table = flapscape::params::markdown_table();
+    assert!(
+        readme.contains(&table),
+        "README.md's parameter table is stale; replace it with:\n{table}"
+    );
+}

@@ -243,52 +243,47 @@ fn sweeps_containing_such_cells() {
     }
 }
 
-/// At every corner of the table's ranges a run is either `ok` with finite
-/// fields or honestly not (`diverged`, `not_periodic`): never `ok` with a
-/// NaN (JSON `null`).
+/// At every corner of the table's ranges, in f64 and in the f32 SIMD path,
+/// a run is either `ok` with finite fields or honestly not (`diverged`,
+/// `not_periodic`): never `ok` with a NaN (JSON `null`).
 #[test]
 fn range_corners_never_report_ok_with_non_finite_fields() {
     for d in PARAMS {
         for end in [d.range.min, d.range.max] {
             // Open ends: just inside.
-            let v = if (end == d.range.min && d.range.min_open)
-                || (end == d.range.max && d.range.max_open)
-            {
-                if end == d.range.min {
-                    end + 1e-6
-                } else {
-                    end - 1e-6
-                }
-            } else {
-                end
+            let v = match (end == d.range.min, d.range.min_open, d.range.max_open) {
+                (true, true, _) => end + 1e-6,
+                (false, _, true) => end - 1e-6,
+                _ => end,
             };
-            let mut args = vec![
-                format!("--{}", d.name.replace('_', "-")),
-                v.to_string(),
-                "--json".into(),
-            ];
-            if d.name.starts_with("inertia") {
-                args.extend(["--inertia-cross".into(), "0".into()]);
-            }
-            if d.name == "inertia_cross" {
-                args.truncate(3);
-                args.extend([
-                    "--inertia-stroke".into(),
-                    "1e5".into(),
-                    "--inertia-pitch".into(),
-                    "1e4".into(),
-                ]);
-            }
-            let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            let o = simulate(&args);
-            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
-            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-            if v["status"] == "ok" {
-                for (k, x) in v.as_object().unwrap() {
-                    assert!(
-                        k == "status" || x.as_f64().is_some_and(f64::is_finite),
-                        "{args:?}: {k} = {x} with status ok"
-                    );
+            for precision in ["f64", "f32x8"] {
+                let mut args = vec![
+                    format!("--{}", d.name.replace('_', "-")),
+                    v.to_string(),
+                    "--json".into(),
+                    "--precision".into(),
+                    precision.into(),
+                ];
+                if d.name.starts_with("stop") {
+                    args.extend(["--hinge".into(), "stop".into()]);
+                }
+                if d.name == "inertia_cross" {
+                    args.extend(["--inertia-stroke".into(), "1e5".into()]);
+                    args.extend(["--inertia-pitch".into(), "1e4".into()]);
+                } else if d.name.starts_with("inertia") {
+                    args.extend(["--inertia-cross".into(), "0".into()]);
+                }
+                let args: Vec<&str> = args.iter().map(String::as_str).collect();
+                let o = simulate(&args);
+                assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+                let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+                if v["status"] == "ok" {
+                    for (k, x) in v.as_object().unwrap() {
+                        assert!(
+                            k == "status" || x.as_f64().is_some_and(f64::is_finite),
+                            "{args:?}: {k} = {x} with status ok"
+                        );
+                    }
                 }
             }
         }

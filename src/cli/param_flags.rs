@@ -136,7 +136,7 @@ impl FromArgMatches for NumericFlags {
 impl clap::Args for NumericFlags {
     fn augment_args(cmd: Command) -> Command {
         NUMERICS.iter().fold(cmd, |cmd, d| {
-            cmd.arg(number_arg(d.name, d.value_name, d.help(), ""))
+            cmd.arg(number_arg(d.name, d.value_name, d.help(), d.why))
         })
     }
 
