@@ -535,6 +535,26 @@ proptest! {
 }
 
 proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Every speed `quasi-steady` accepts gives finite ψ, C_L, C_D, L/D and
+    /// authority ratio (log-uniform over the range, plus 0 and subnormals).
+    #[test]
+    fn quasi_steady_is_finite_over_its_range(v in prop_oneof![
+        (-320.0..3.0f64).prop_map(|e| 10f64.powf(e)),
+        Just(0.0), Just(5e-324), Just(1e3),
+    ]) {
+        use flapscape::quasi_steady as qs;
+        prop_assert!(qs::SPEED_RANGE.contains(v));
+        let (psi, cl, cd) = (qs::psi_of_speed(v), qs::cl_of_speed(v), qs::cd_of_speed(v));
+        let ratio = qs::authority_ratio(v);
+        for x in [psi, cl, cd, cl / cd, ratio] {
+            prop_assert!(x.is_finite(), "v = {v}: {psi} {cl} {cd} {ratio}");
+        }
+    }
+}
+
+proptest! {
     #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// The binary on random flag values: exit 0 or 2, never 101; an `ok`
