@@ -18,5 +18,6 @@ pub mod real;
 pub mod reduce;
 pub mod reference;
 pub mod reproduce;
+pub mod slurm;
 pub mod summary;
 pub mod sweep;

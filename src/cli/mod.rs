@@ -11,6 +11,7 @@ pub mod quasi;
 pub mod reduce;
 pub mod reproduce;
 pub mod simulate;
+pub mod slurm;
 pub mod sweep;
 pub mod validate;
 
@@ -46,6 +47,8 @@ pub enum Command {
     Plot(plot::Args),
     /// Regenerate the paper's figures from the model.
     Reproduce(reproduce::Args),
+    /// Run a sweep on a Slurm cluster: an array job of shards, then a finalising job.
+    Slurm(slurm::Args),
 }
 
 /// Bad input that is not a single parameter (a file, a flag combination…).
@@ -70,6 +73,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Reduce(a) => reduce::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Slurm(a) => slurm::run(a),
     }
 }
 
