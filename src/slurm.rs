@@ -5,7 +5,8 @@
 //!
 //! [`Plan`] renders the two batch scripts (pure, so `--dry-run` and the tests
 //! need no Slurm), [`submit`] writes them with a frozen copy of the spec into
-//! `DIR/slurm/` and submits them, [`wait`] follows the jobs through
+//! `DIR.slurm/` beside the store (inside it, zarr-python would warn about a
+//! folder that is no Zarr node on every open) and submits them, [`wait`] follows the jobs through
 //! `scontrol show job` (no accounting database needed) until the finalising
 //! job ended or can never start, and names the tasks that failed.
 //!
@@ -20,9 +21,9 @@ use std::time::Duration;
 
 use crate::fsutil::write_atomic;
 
-/// Name of the folder inside the sweep directory that holds the scripts,
-/// the spec copy the tasks read and the tasks' logs.
-pub const SCRIPTS_DIR: &str = "slurm";
+/// Suffix of the folder beside the sweep directory (`DIR.slurm`) that holds
+/// the scripts, the spec copy the tasks read and the tasks' logs.
+pub const SCRIPTS_SUFFIX: &str = ".slurm";
 
 /// Failures of a Slurm submission or of waiting for it.
 #[derive(Debug, thiserror::Error)]
@@ -60,6 +61,8 @@ pub struct Plan {
     pub program: PathBuf,
     /// The sweep directory (absolute).
     pub out: PathBuf,
+    /// `DIR.slurm` beside it: scripts, the spec copy, logs.
+    pub scripts: PathBuf,
     /// Number of array tasks, one shard each.
     pub tasks: u64,
     /// Flags given to every `sweep` (`--chunk`, `--backend`, …).
@@ -127,6 +130,20 @@ impl Plan {
                 reason: "contains a space, quote, backslash or '%', which Slurm's log-file patterns do not take; pick a plainer directory name",
             });
         }
+        let scripts = match (out.parent(), out.file_name()) {
+            (Some(parent), Some(name)) => {
+                let mut name = name.to_os_string();
+                name.push(SCRIPTS_SUFFIX);
+                parent.join(name)
+            }
+            _ => {
+                return Err(SlurmError::BadPath {
+                    field: "--out",
+                    path: out,
+                    reason: "has no directory name (the scripts go beside it, in NAME.slurm)",
+                })
+            }
+        };
         if tasks == 0 {
             return Err(SlurmError::Tasks {
                 value: 0,
@@ -150,6 +167,7 @@ impl Plan {
         Ok(Plan {
             program,
             out,
+            scripts,
             tasks,
             sweep_args,
             sbatch_args,
@@ -157,9 +175,9 @@ impl Plan {
         })
     }
 
-    /// `DIR/slurm`: scripts, the spec copy, logs.
+    /// `DIR.slurm`: scripts, the spec copy, logs.
     pub fn scripts_dir(&self) -> PathBuf {
-        self.out.join(SCRIPTS_DIR)
+        self.scripts.clone()
     }
 
     /// The copy of the spec every task reads (frozen at submission, so an
@@ -313,6 +331,23 @@ impl Plan {
     }
 }
 
+/// Whether an executable file `name` is in a directory of `PATH`.
+fn on_path(name: &str) -> bool {
+    std::env::var_os("PATH").is_some_and(|paths| {
+        std::env::split_paths(&paths).any(|d| {
+            let p = d.join(name);
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                p.metadata()
+                    .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+            }
+            #[cfg(not(unix))]
+            p.is_file()
+        })
+    })
+}
+
 /// Run a Slurm client command, returning its stdout.
 fn slurm_command(program: &str, args: &[String]) -> Result<String, SlurmError> {
     let shown = format!("{program} {}", args.join(" "));
@@ -386,6 +421,13 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), SlurmError> {
 /// finalising job cannot be submitted the array job is cancelled, so no
 /// half-submitted sweep is left queued.
 pub fn submit(plan: &Plan, spec_bytes: &[u8]) -> Result<Submitted, SlurmError> {
+    for program in ["sbatch", "scontrol"] {
+        if !on_path(program) {
+            return Err(SlurmError::Missing {
+                program: program.to_string(),
+            });
+        }
+    }
     if let Some(max) = max_array_size()? {
         if plan.tasks > max {
             return Err(SlurmError::Tasks {
@@ -667,9 +709,9 @@ mod tests {
         // sbatch stops reading directives at the first command.
         let first_command = s.find("\nset ").unwrap();
         assert!(s.rfind("#SBATCH").unwrap() < first_command);
-        assert!(s.contains("#SBATCH --output=/shared/sweeps/run1/slurm/logs/sweep-%A_%a.log\n"));
+        assert!(s.contains("#SBATCH --output=/shared/sweeps/run1.slurm/logs/sweep-%A_%a.log\n"));
         assert!(s.contains(
-            "exec '/opt/flap scape/bin/flapscape' sweep /shared/sweeps/run1/slurm/spec.json \
+            "exec '/opt/flap scape/bin/flapscape' sweep /shared/sweeps/run1.slurm/spec.json \
              --out /shared/sweeps/run1 --chunk 64 --backend cpu --shard \"$shard/3\"\n"
         ));
         assert!(!s.contains("FLAPSCAPE_ADAPTER"));
@@ -692,13 +734,13 @@ mod tests {
                 "--parsable",
                 "--dependency=afterok:41",
                 "--partition=gpu",
-                "/shared/sweeps/run1/slurm/finalise.sbatch"
+                "/shared/sweeps/run1.slurm/finalise.sbatch"
             ]
         );
         assert_eq!(p.array_sbatch_args()[0], "--parsable");
         assert_eq!(
             p.task_log("41", 2),
-            Path::new("/shared/sweeps/run1/slurm/logs/sweep-41_2.log")
+            Path::new("/shared/sweeps/run1.slurm/logs/sweep-41_2.log")
         );
     }
 

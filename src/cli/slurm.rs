@@ -17,14 +17,14 @@ use crate::slurm::{self, Outcome, Plan, SlurmError};
   flapscape slurm spec.json --out /shared/sweeps/run1 --tasks 8 \\
       --sbatch-arg=--partition=gpu --sbatch-arg=--time=2:00:00 --wait
 
-DIR/slurm/ receives the two scripts (sweep.sbatch, finalise.sbatch), the copy
+DIR.slurm/ beside DIR receives the two scripts (sweep.sbatch, finalise.sbatch), the copy
 of the spec the tasks read and one log per task (logs/). DIR must be on a file
 system every node sees. When a task fails, the finalising job never runs; fix
-the cause, then `flapscape sweep DIR/slurm/spec.json --out DIR --resume` (with
+the cause, then `flapscape sweep DIR.slurm/spec.json --out DIR --resume` (with
 the same sweep flags) computes what is missing and finalises.")]
 pub struct Args {
     /// Sweep spec (JSON), as for `sweep`. It is checked now, and the tasks
-    /// read a copy of it (DIR/slurm/spec.json), so later edits cannot give
+    /// read a copy of it (DIR.slurm/spec.json), so later edits cannot give
     /// tasks different specs.
     pub spec: PathBuf,
     /// The sweep directory (a Zarr store), on a file system all nodes share.
