@@ -38,9 +38,12 @@ install_packages() {
     ((${#missing[@]} == 0)) && return
     log "installing slurmctld slurmd slurm-client munge (missing: ${missing[*]})"
     export DEBIAN_FRONTEND=noninteractive
-    apt-get update -qq
-    apt-get install -y -qq --no-install-recommends \
-        slurmctld slurmd slurm-client munge >/dev/null
+    local pkgs=(slurmctld slurmd slurm-client munge)
+    # Refresh the package lists only when they are too old to install from.
+    apt-get install -y -qq --no-install-recommends "${pkgs[@]}" >/dev/null 2>&1 || {
+        apt-get update -qq
+        apt-get install -y -qq --no-install-recommends "${pkgs[@]}" >/dev/null
+    }
 }
 
 write_config() {

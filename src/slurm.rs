@@ -69,9 +69,36 @@ pub struct Plan {
     pub sweep_args: Vec<String>,
     /// Extra arguments for both `sbatch` calls (`--partition=…`, `--time=…`).
     pub sbatch_args: Vec<String>,
-    /// Export `FLAPSCAPE_ADAPTER=$SLURM_LOCALID` in each task, so tasks that
-    /// share a multi-GPU node take different adapters.
-    pub adapter_from_localid: bool,
+    /// How each task picks its GPU adapter, if the script sets one.
+    pub adapter_map: Option<AdapterMap>,
+}
+
+/// How array tasks that share a multi-GPU node spread over its adapters:
+/// the script exports `FLAPSCAPE_ADAPTER` (an index into `flapscape
+/// devices`), which Vulkan needs because it ignores `CUDA_VISIBLE_DEVICES`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AdapterMap {
+    /// `SLURM_LOCALID`, the task's rank on its node (for job steps with
+    /// several tasks per node; 0 in a one-task array job).
+    LocalId,
+    /// The array task id modulo K: K GPUs on a node shared by the tasks.
+    Cycle(u32),
+}
+
+impl std::str::FromStr for AdapterMap {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<AdapterMap, String> {
+        if s == "localid" {
+            return Ok(AdapterMap::LocalId);
+        }
+        match s.strip_prefix("cycle:").map(str::parse::<u32>) {
+            Some(Ok(k)) if k >= 1 => Ok(AdapterMap::Cycle(k)),
+            _ => Err(format!(
+                "{s:?}: expected `localid` or `cycle:K` with K ≥ 1 GPUs per node"
+            )),
+        }
+    }
 }
 
 /// Characters that Slurm's `#SBATCH` parser or its `%` file-name patterns
@@ -119,7 +146,7 @@ impl Plan {
         tasks: u64,
         sweep_args: Vec<String>,
         sbatch_args: Vec<String>,
-        adapter_from_localid: bool,
+        adapter_map: Option<AdapterMap>,
     ) -> Result<Plan, SlurmError> {
         let program = absolute("--program", program)?;
         let out = absolute("--out", out)?;
@@ -171,7 +198,7 @@ impl Plan {
             tasks,
             sweep_args,
             sbatch_args,
-            adapter_from_localid,
+            adapter_map,
         })
     }
 
@@ -272,9 +299,22 @@ impl Plan {
         // task resubmitted by hand (`sbatch --array=I sweep.sbatch`) redoes
         // shard I.
         let _ = writeln!(s, "shard=$SLURM_ARRAY_TASK_ID");
-        if self.adapter_from_localid {
-            let _ = writeln!(s, "# Tasks sharing a node take different GPU adapters.");
-            let _ = writeln!(s, "export FLAPSCAPE_ADAPTER=\"${{SLURM_LOCALID:-0}}\"");
+        match self.adapter_map {
+            None => {}
+            Some(AdapterMap::LocalId) => {
+                let _ = writeln!(s, "# The task's rank on its node picks the GPU adapter.");
+                let _ = writeln!(s, "export FLAPSCAPE_ADAPTER=\"${{SLURM_LOCALID:-0}}\"");
+            }
+            Some(AdapterMap::Cycle(k)) => {
+                let _ = writeln!(
+                    s,
+                    "# {k} GPU adapters per node, dealt to the tasks in turn."
+                );
+                let _ = writeln!(
+                    s,
+                    "export FLAPSCAPE_ADAPTER=$(( SLURM_ARRAY_TASK_ID % {k} ))"
+                );
+            }
         }
         let _ = writeln!(
             s,
@@ -695,7 +735,7 @@ mod tests {
                 "cpu".into(),
             ],
             vec!["--partition=gpu".into()],
-            false,
+            None,
         )
         .unwrap()
     }
@@ -747,14 +787,7 @@ mod tests {
     #[test]
     fn refuses_what_would_break_the_scripts() {
         let mk = |out: &str, tasks, sb: Vec<String>| {
-            Plan::new(
-                Path::new("/bin/f"),
-                Path::new(out),
-                tasks,
-                vec![],
-                sb,
-                false,
-            )
+            Plan::new(Path::new("/bin/f"), Path::new(out), tasks, vec![], sb, None)
         };
         assert!(matches!(
             mk("/a b", 2, vec![]),
@@ -779,12 +812,20 @@ mod tests {
     }
 
     #[test]
-    fn adapter_mapping_exports_the_local_id() {
+    fn adapter_maps_export_flapscape_adapter() {
         let mut p = plan();
-        p.adapter_from_localid = true;
+        p.adapter_map = Some("localid".parse().unwrap());
         assert!(p
             .array_script()
             .contains("export FLAPSCAPE_ADAPTER=\"${SLURM_LOCALID:-0}\"\n"));
+        p.adapter_map = Some("cycle:4".parse().unwrap());
+        assert!(p
+            .array_script()
+            .contains("export FLAPSCAPE_ADAPTER=$(( SLURM_ARRAY_TASK_ID % 4 ))\n"));
+        assert!(!p.finalise_script().contains("FLAPSCAPE_ADAPTER"));
+        for bad in ["cycle:0", "cycle:", "cycle:-1", "rank", ""] {
+            assert!(bad.parse::<AdapterMap>().is_err(), "{bad}");
+        }
     }
 
     #[test]

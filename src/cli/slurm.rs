@@ -56,10 +56,12 @@ pub struct Args {
     /// Passed to every task's `sweep`: simulations per chunk [default: sweep's].
     #[arg(long)]
     pub chunk: Option<u64>,
-    /// Give each task FLAPSCAPE_ADAPTER=$SLURM_LOCALID, so tasks sharing a
-    /// multi-GPU node take different GPU adapters.
-    #[arg(long)]
-    pub adapter_per_task: bool,
+    /// Spread tasks that share a multi-GPU node over its adapters (each task
+    /// exports FLAPSCAPE_ADAPTER, an index into `flapscape devices`):
+    /// `cycle:K` = array task id mod K for K GPUs per node, `localid` =
+    /// SLURM_LOCALID. [default: every task takes the sweep's default adapter]
+    #[arg(long, value_name = "localid|cycle:K")]
+    pub adapter_map: Option<slurm::AdapterMap>,
     /// The flapscape binary the tasks run, as the nodes see it
     /// [default: this executable].
     #[arg(long)]
@@ -140,7 +142,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.tasks,
         sweep_args,
         args.sbatch_args.clone(),
-        args.adapter_per_task,
+        args.adapter_map,
     )
     .map_err(slurm_error)?;
 
