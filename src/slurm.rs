@@ -630,6 +630,9 @@ pub struct Progress {
     pub finalise: String,
 }
 
+/// Failed `scontrol` queries in a row that [`wait`] tolerates.
+const QUERY_RETRIES: u32 = 5;
+
 /// Follow the two jobs until the finalising job ended, or can never run
 /// because a task failed (then it is cancelled, once every task has ended,
 /// and the failed tasks are returned). `on_progress` sees each change.
@@ -640,8 +643,22 @@ pub fn wait(
     on_progress: &mut dyn FnMut(&Progress),
 ) -> Result<Outcome, SlurmError> {
     let mut last = None;
+    // A busy controller may time out a query now and then: retry a few
+    // times before giving up.
+    let show = |id: &str| {
+        let mut tries = 0;
+        loop {
+            match show_job(id) {
+                Err(SlurmError::Failed { .. }) if tries < QUERY_RETRIES => {
+                    tries += 1;
+                    std::thread::sleep(poll);
+                }
+                r => return r,
+            }
+        }
+    };
     loop {
-        let fin = show_job(&sub.finalise_job)?.ok_or_else(|| SlurmError::Vanished {
+        let fin = show(&sub.finalise_job)?.ok_or_else(|| SlurmError::Vanished {
             job: sub.finalise_job.clone(),
             logs: plan.logs_dir(),
         })?;
@@ -652,7 +669,7 @@ pub fn wait(
                 command: format!("scontrol show job {}", sub.finalise_job),
                 output: String::new(),
             })?;
-        let tasks = show_job(&sub.array_job)?.unwrap_or_default();
+        let tasks = show(&sub.array_job)?.unwrap_or_default();
         let mut p = Progress {
             finalise: if fin.reason.is_empty() || fin.reason == "None" {
                 fin.state.clone()
