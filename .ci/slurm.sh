@@ -22,12 +22,14 @@ MUNGE_SOCKET=/run/munge/munge.socket.2
 log() { echo "slurm.sh: $*" >&2; }
 die() { log "error: $*"; exit 1; }
 
-# The pid in FILE if that process is alive.
+# The pid in FILE if that process is alive (not a zombie) and is NAME.
 live_pid() {
-    local f=$1 pid
+    local f=$1 name=$2 pid stat comm
     [[ -s $f ]] || return 1
     pid=$(<"$f")
-    [[ $pid =~ ^[0-9]+$ ]] && kill -0 "$pid" 2>/dev/null && echo "$pid"
+    [[ $pid =~ ^[0-9]+$ ]] || return 1
+    read -r stat comm < <(ps -o stat=,comm= -p "$pid" 2>/dev/null) || return 1
+    [[ $stat != Z* && $comm == "$name"* ]] && echo "$pid"
 }
 
 install_packages() {
@@ -123,12 +125,12 @@ start() {
     install_packages
     write_config
     start_munge
-    if ! live_pid "$DIR/slurmctld.pid" >/dev/null; then
+    if ! live_pid "$DIR/slurmctld.pid" slurmctld >/dev/null; then
         log "starting slurmctld"
         # -c: a fresh controller, no jobs recovered from an earlier run.
         slurmctld -c -i
     fi
-    if ! live_pid "$DIR/slurmd.pid" >/dev/null; then
+    if ! live_pid "$DIR/slurmd.pid" slurmd >/dev/null; then
         log "starting slurmd"
         slurmd -N "$(hostname -s)"
     fi
@@ -150,10 +152,10 @@ start() {
 
 stop_daemon() {
     local name=$1 pidfile=$2 pid
-    pid=$(live_pid "$pidfile") || return 0
+    pid=$(live_pid "$pidfile" "$name") || return 0
     kill "$pid"
     for _ in $(seq 100); do
-        kill -0 "$pid" 2>/dev/null || { log "stopped $name"; return 0; }
+        live_pid "$pidfile" "$name" >/dev/null || { log "stopped $name"; return 0; }
         sleep 0.1
     done
     log "$name ($pid) did not stop on TERM; sending KILL"
@@ -161,7 +163,7 @@ stop_daemon() {
 }
 
 stop() {
-    if live_pid "$DIR/slurmctld.pid" >/dev/null; then
+    if live_pid "$DIR/slurmctld.pid" slurmctld >/dev/null; then
         # Cancel what is still queued or running, so no job step outlives slurmd.
         scancel --full --quiet --user="$(id -un)" 2>/dev/null || true
         for _ in $(seq 50); do
