@@ -28,10 +28,10 @@ pub struct Args {
     /// tasks different specs.
     pub spec: PathBuf,
     /// The sweep directory (a Zarr store), on a file system all nodes share.
-    #[arg(long)]
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Number of array tasks; task I computes shard I of N.
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub tasks: u64,
     /// One extra argument for both sbatch calls (repeatable), e.g.
     /// --sbatch-arg=--partition=gpu --sbatch-arg=--time=1:00:00
@@ -54,7 +54,7 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub precision: Option<Precision>,
     /// Passed to every task's `sweep`: simulations per chunk [default: sweep's].
-    #[arg(long)]
+    #[arg(long, value_name = "SIMS")]
     pub chunk: Option<u64>,
     /// Spread tasks that share a multi-GPU node over its adapters (each task
     /// exports FLAPSCAPE_ADAPTER, an index into `flapscape devices`):
@@ -64,7 +64,7 @@ pub struct Args {
     pub adapter_map: Option<slurm::AdapterMap>,
     /// The flapscape binary the tasks run, as the nodes see it
     /// [default: this executable].
-    #[arg(long)]
+    #[arg(long, value_name = "PATH")]
     pub program: Option<PathBuf>,
 }
 
