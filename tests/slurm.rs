@@ -142,12 +142,16 @@ fn slurm_wait(args: &[&str], limit: Duration) -> (Output, Jobs) {
 }
 
 /// Every file of a store by relative path, except group metadata (whose
-/// attributes hold timings and the run's history): the arrays' metadata and
-/// chunks, which must be byte-identical between runs.
+/// attributes hold timings and the run's history) and the store's hidden
+/// bookkeeping (`.flapscape/`: claims, chunk receipts): the arrays' metadata
+/// and chunks, which must be byte-identical between runs.
 fn array_files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
         for e in fs::read_dir(dir).unwrap() {
             let p = e.unwrap().path();
+            if p.file_name().unwrap().to_string_lossy().starts_with('.') {
+                continue;
+            }
             if p.is_dir() {
                 walk(root, &p, out);
                 continue;
@@ -183,6 +187,16 @@ fn assert_same_arrays(single: &Path, sharded: &Path) {
     for (k, v) in &a {
         assert!(&b[k] == v, "{} differs between the runs", k.display());
     }
+}
+
+/// N in a sweep log's `flapscape: N simulated in this run` line.
+fn simulated_in(log: &str) -> Option<u64> {
+    log.lines().find_map(|l| {
+        let (n, _) = l
+            .strip_prefix("flapscape: ")?
+            .split_once(" simulated in this run")?;
+        n.parse().ok()
+    })
 }
 
 fn single_process(dir: &Path, spec: &Path) -> PathBuf {
@@ -233,13 +247,25 @@ fn three_array_tasks_give_the_bytes_of_one_process() {
         text(&out)
     );
     // Each task really ran as a Slurm array task, and computed a shard.
+    // All the work was done by the tasks, each its own shard: their
+    // simulations add up to the 12 cells and 6 rigid twins, and the
+    // finalising job computed nothing.
     let logs = dir.path().join("sharded.slurm/logs");
+    let mut simulated = 0;
     for i in 0..3 {
-        let log = logs.join(format!("sweep-{array}_{i}.log"));
-        assert!(log.is_file(), "no log {}", log.display());
+        let log = fs::read_to_string(logs.join(format!("sweep-{array}_{i}.log"))).unwrap();
+        assert!(
+            log.contains(&format!("shard {i}/3: computed")),
+            "task {i}: {log}"
+        );
+        simulated += simulated_in(&log).unwrap_or_else(|| panic!("task {i}: no count in {log}"));
     }
-    assert!(logs.join(format!("finalise-{fin}.log")).is_file());
+    assert_eq!(simulated, 18);
+    let fin_log = fs::read_to_string(logs.join(format!("finalise-{fin}.log"))).unwrap();
+    assert!(fin_log.contains("computed the other 0"), "{fin_log}");
     assert_same_arrays(&single, &sharded);
+    let ds = flapscape::store::read(&sharded, "").unwrap();
+    assert!(ds.status.iter().all(|&s| s == 0));
 }
 
 #[test]
@@ -316,6 +342,8 @@ fn a_failing_task_keeps_the_finalise_job_from_running_and_is_named() {
         .unwrap();
     let show = String::from_utf8_lossy(&show.stdout);
     assert!(show.contains("JobState=CANCELLED"), "{show}");
+    // Not a finished store: readers refuse it.
+    assert!(flapscape::store::read(&sharded, "").is_err());
     // Tasks 0 and 2 did their shards; the hint's resume completes the rest
     // and gives the single-process bytes.
     let o = flapscape(&[
@@ -334,6 +362,8 @@ fn a_failing_task_keeps_the_finalise_job_from_running_and_is_named() {
         "--resume",
     ]);
     assert!(o.status.success(), "{}", text(&o));
+    let resumed = String::from_utf8_lossy(&o.stderr);
+    assert!(!resumed.contains("computed the other 0"), "{resumed}");
     let single = single_process(dir.path(), &spec);
     assert_same_arrays(&single, &sharded);
 }
