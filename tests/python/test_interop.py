@@ -132,6 +132,15 @@ def test_reduced_group_is_the_central_difference_of_the_sweep(sweep):
     np.testing.assert_allclose(red.authority.values, slope.values, rtol=1e-9, atol=0)
     l2d = ds.lift_to_drag.sel(kappa=0.5, method="nearest")
     np.testing.assert_array_equal(red.lift_to_drag.values, l2d.values)
+    # The rigid twins are their own group (no k0 axis: a rigid wing has no
+    # hinge); the ratio divides by their slope, broadcast over k0.
+    rigid = xr.open_zarr(store, group="rigid", consolidated=False)
+    assert list(rigid.yaw.dims) == ["freq", "kappa"]
+    rslope = (rigid.yaw.sel(kappa=0.55, method="nearest") - rigid.yaw.sel(kappa=0.45, method="nearest")) / 0.1
+    rslope = rslope.broadcast_like(red.authority).transpose(*red.authority.dims)
+    np.testing.assert_allclose(red.rigid_authority.values, rslope.values, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(red.authority_ratio.values, (slope / rslope).values, rtol=1e-9, atol=0)
+    assert (red.status.values == 0).all()
 
 
 def test_netcdf_export_matches_the_store(sweep):
