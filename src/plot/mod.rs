@@ -69,9 +69,13 @@ pub fn with_suffix(base: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Units as people write them: UDUNITS "uN m rad-1" → "µN·m/rad",
-/// "mm2" → "mm²", "degree" → "°" (the crate's ASCII "uN*m", "deg" too).
+/// Units as people write them: the parameter table's UDUNITS spellings
+/// ("uN m rad-1" → "µN·m/rad", "degree" → "°"), the store's field units
+/// ("uN m" → "µN·m") and the crate's ASCII ones ("uN*m", "mm^2", "deg").
 pub fn pretty_unit(u: &str) -> String {
+    if let Some(d) = crate::params::PARAMS.iter().find(|d| d.unit == u) {
+        return d.unit_text.to_string();
+    }
     match u {
         "uN m rad-1" | "uN*m/rad" => "µN·m/rad".into(),
         "uN m" | "uN*m" => "µN·m".into(),
