@@ -19,6 +19,7 @@ pub mod real;
 pub mod reduce;
 pub mod reference;
 pub mod reproduce;
+pub mod slurm;
 pub mod store;
 pub mod summary;
 pub mod sweep;

@@ -6,14 +6,15 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod devices;
+pub mod explore;
 pub mod export;
 pub mod param_flags;
-pub mod explore;
 pub mod plot;
 pub mod quasi;
 pub mod reduce;
 pub mod reproduce;
 pub mod simulate;
+pub mod slurm;
 pub mod sweep;
 pub mod validate;
 
@@ -51,6 +52,8 @@ pub enum Command {
     Plot(plot::Args),
     /// Regenerate the paper's figures from the model.
     Reproduce(reproduce::Args),
+    /// Run a sweep on a Slurm cluster: an array job of shards, then a finalising job.
+    Slurm(slurm::Args),
     /// Explore a finished sweep in the browser: heatmaps, hover, click to simulate.
     Explore(explore::Args),
 }
@@ -78,6 +81,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Reduce(a) => reduce::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Slurm(a) => slurm::run(a),
         Command::Explore(a) => explore::run(a),
     }
 }

@@ -70,16 +70,20 @@ pub fn with_suffix(base: &Path, ext: &str) -> PathBuf {
 }
 
 /// Units as people write them: the parameter table's UDUNITS spellings
-/// ("uN m rad-1" → "µN·m/rad", "degree" → "°"), and "uN*m" → "µN·m",
-/// "mm^2" → "mm²", "deg" → "°".
+/// ("uN m rad-1" → "µN·m/rad", "degree" → "°"), the store's field units
+/// ("uN m" → "µN·m") and the crate's ASCII ones ("uN*m", "mm^2", "deg").
 pub fn pretty_unit(u: &str) -> String {
     if let Some(d) = crate::params::PARAMS.iter().find(|d| d.unit == u) {
         return d.unit_text.to_string();
     }
-    u.replace("uN*m", "µN·m")
-        .replace("mg*mm^2", "mg·mm²")
-        .replace("mm^2", "mm²")
-        .replace("deg", "°")
+    match u {
+        "uN m rad-1" | "uN*m/rad" => "µN·m/rad".into(),
+        "uN m" | "uN*m" => "µN·m".into(),
+        "mg mm2" | "mg*mm^2" => "mg·mm²".into(),
+        "mm2" | "mm^2" => "mm²".into(),
+        "degree" | "deg" => "°".into(),
+        other => other.to_string(),
+    }
 }
 
 /// "name [unit]" (no brackets for dimensionless).
