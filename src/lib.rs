@@ -11,6 +11,7 @@ pub mod engine;
 pub mod fsutil;
 pub mod gpu;
 pub mod model;
+pub mod operating_point;
 pub mod params;
 pub mod plot;
 pub mod quasi_steady;
