@@ -2,7 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
+type BackendCoord = (i32, i32);
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::{ensure_fonts, PlotError, FONT};
@@ -21,14 +23,81 @@ pub const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// How a curve's line is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Dash {
+    #[default]
+    Solid,
+    Dashed,
+    Dotted,
+    /// Markers only, no line.
+    None,
+}
+
+/// The symbol at each point of a curve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Marker {
+    #[default]
+    None,
+    Circle,
+    Triangle,
+    Square,
+    Cross,
+}
+
 /// One curve. NaN points break the line.
 #[derive(Clone, Debug)]
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     pub color: RGBColor,
-    /// Mark each point (for simulated data) as well as joining them.
-    pub markers: bool,
+    pub dash: Dash,
+    pub marker: Marker,
+    /// Line width in pixels.
+    pub width: u32,
+}
+
+impl Default for Series {
+    fn default() -> Series {
+        Series {
+            name: String::new(),
+            points: Vec::new(),
+            color: PALETTE[0],
+            dash: Dash::Solid,
+            marker: Marker::None,
+            width: 2,
+        }
+    }
+}
+
+/// A vertical marker line.
+#[derive(Clone, Debug)]
+pub struct VLine {
+    pub x: f64,
+    /// Legend text (empty: no legend entry).
+    pub label: String,
+    pub color: RGBColor,
+    pub dash: Dash,
+}
+
+impl VLine {
+    /// A grey dotted line.
+    pub fn new(x: f64, label: impl Into<String>) -> VLine {
+        VLine {
+            x,
+            label: label.into(),
+            color: RGBColor(120, 120, 120),
+            dash: Dash::Dotted,
+        }
+    }
+}
+
+/// A labelled point (a star) drawn over the curves.
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+    pub label: String,
 }
 
 /// Where a panel's legend sits.
@@ -52,8 +121,12 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Draw y = 0.
     pub zero_line: bool,
-    /// Vertical dotted lines (x, label).
-    pub vlines: Vec<(f64, String)>,
+    /// Vertical marker lines.
+    pub vlines: Vec<VLine>,
+    /// Labelled points.
+    pub points: Vec<Point>,
+    /// Fixed y range (else the data's, padded).
+    pub y_range: Option<(f64, f64)>,
 }
 
 fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
@@ -61,10 +134,12 @@ fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
 }
 
 fn bounds(p: &Panel) -> ((f64, f64), (f64, f64)) {
+    let extra: Vec<(f64, f64)> = p.points.iter().map(|q| (q.x, q.y)).collect();
     let pts = p
         .series
         .iter()
         .flat_map(|s| s.points.iter())
+        .chain(extra.iter())
         .filter(|(x, y)| x.is_finite() && y.is_finite());
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
@@ -93,7 +168,91 @@ fn bounds(p: &Panel) -> ((f64, f64), (f64, f64)) {
         };
         (a - d, b + d)
     };
-    (pad(x0, x1, 0.0), pad(y0, y1, 0.06))
+    let y = p.y_range.unwrap_or_else(|| pad(y0, y1, 0.06));
+    let marked = !p.points.is_empty() || p.series.iter().any(|s| s.marker != Marker::None);
+    (pad(x0, x1, if marked { 0.02 } else { 0.0 }), y)
+}
+
+/// The outline of a marker around (0, 0), in pixels (empty for none).
+fn marker_shape(m: Marker) -> Vec<BackendCoord> {
+    let ring = |n: usize, r: f64, phase: f64| -> Vec<BackendCoord> {
+        (0..n)
+            .map(|k| {
+                let t = phase + std::f64::consts::TAU * k as f64 / n as f64;
+                ((r * t.cos()).round() as i32, (r * t.sin()).round() as i32)
+            })
+            .collect()
+    };
+    match m {
+        Marker::None => Vec::new(),
+        Marker::Circle => ring(12, 3.5, 0.0),
+        Marker::Triangle => ring(3, 5.5, -std::f64::consts::FRAC_PI_2),
+        Marker::Square => vec![(-3, -3), (3, -3), (3, 3), (-3, 3)],
+        Marker::Cross => vec![
+            (-1, -5),
+            (1, -5),
+            (1, -1),
+            (5, -1),
+            (5, 1),
+            (1, 1),
+            (1, 5),
+            (-1, 5),
+            (-1, 1),
+            (-5, 1),
+            (-5, -1),
+            (-1, -1),
+        ],
+    }
+}
+
+/// The marker's polygon and fill (an invisible dot for none).
+fn marker_poly(m: Marker, c: RGBColor, dx: i32) -> (Vec<BackendCoord>, ShapeStyle) {
+    let shape = marker_shape(m);
+    if shape.is_empty() {
+        (vec![(dx, 0)], c.mix(0.0).filled())
+    } else {
+        (
+            shape.into_iter().map(|(x, y)| (x + dx, y)).collect(),
+            c.filled(),
+        )
+    }
+}
+
+/// (dash length, gap) in pixels of a line style.
+fn pattern(d: Dash) -> (u32, u32) {
+    match d {
+        Dash::Solid | Dash::None => (1000, 0),
+        Dash::Dashed => (9, 6),
+        Dash::Dotted => (2, 5),
+    }
+}
+
+/// The pieces of a legend swatch: line style, dash pattern, marker.
+struct Swatch {
+    line: ShapeStyle,
+    size: u32,
+    gap: u32,
+    poly: Vec<BackendCoord>,
+    fill: ShapeStyle,
+}
+
+impl Swatch {
+    fn new(c: RGBColor, dash: Dash, marker: Marker, width: u32) -> Swatch {
+        let (size, gap) = pattern(dash);
+        let line = if dash == Dash::None {
+            c.mix(0.0).stroke_width(width)
+        } else {
+            c.stroke_width(width)
+        };
+        let (poly, fill) = marker_poly(marker, c, 12);
+        Swatch {
+            line,
+            size,
+            gap,
+            poly,
+            fill,
+        }
+    }
 }
 
 fn draw_panel<DB: DrawingBackend>(
@@ -125,21 +284,26 @@ fn draw_panel<DB: DrawingBackend>(
             )))
             .map_err(draw_err)?;
     }
-    for (x, label) in &p.vlines {
-        let grey = RGBColor(120, 120, 120);
-        let anno = chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![(*x, y0), (*x, y1)],
-                grey.stroke_width(1),
-            )))
-            .map_err(draw_err)?;
-        if !label.is_empty() {
-            anno.label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+    for v in &p.vlines {
+        let style = v.color.stroke_width(2);
+        let pts = vec![(v.x, y0), (v.x, y1)];
+        let anno = match v.dash {
+            Dash::Dashed => chart.draw_series(DashedLineSeries::new(pts, 8, 6, style)),
+            Dash::Dotted => chart.draw_series(DashedLineSeries::new(pts, 2, 4, style)),
+            _ => chart.draw_series(LineSeries::new(pts, style)),
+        }
+        .map_err(draw_err)?;
+        if !v.label.is_empty() {
+            let sw = Swatch::new(v.color, v.dash, Marker::None, 2);
+            anno.label(v.label.clone()).legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + DashedPathElement::new(vec![(0, 0), (24, 0)], sw.size, sw.gap, sw.line)
+                    + Polygon::new(sw.poly.clone(), sw.fill)
+            });
         }
     }
     for s in &p.series {
-        let style = s.color.stroke_width(2);
+        let style = s.color.stroke_width(s.width);
         // Split at NaN so gaps show as gaps.
         let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
         for &(x, y) in &s.points {
@@ -149,24 +313,44 @@ fn draw_panel<DB: DrawingBackend>(
                 runs.push(Vec::new());
             }
         }
-        let mut first = true;
+        let mut first = !s.name.is_empty();
         for run in runs.into_iter().filter(|r| !r.is_empty()) {
-            let anno = chart
-                .draw_series(LineSeries::new(run.clone(), style))
-                .map_err(draw_err)?;
+            let anno = match s.dash {
+                Dash::Solid => chart.draw_series(LineSeries::new(run.clone(), style)),
+                Dash::Dashed => chart.draw_series(DashedLineSeries::new(run.clone(), 9, 6, style)),
+                Dash::Dotted => chart.draw_series(DashedLineSeries::new(run.clone(), 2, 5, style)),
+                Dash::None => chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>()),
+            }
+            .map_err(draw_err)?;
             if first {
-                let c = s.color;
+                let sw = Swatch::new(s.color, s.dash, s.marker, s.width);
                 anno.label(s.name.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    EmptyElement::at((x, y))
+                        + DashedPathElement::new(vec![(0, 0), (24, 0)], sw.size, sw.gap, sw.line)
+                        + Polygon::new(sw.poly.clone(), sw.fill)
                 });
                 first = false;
             }
-            if s.markers {
+            if s.marker != Marker::None {
+                let (poly, fill) = marker_poly(s.marker, s.color, 0);
                 chart
-                    .draw_series(run.iter().map(|&pt| Circle::new(pt, 3, s.color.filled())))
+                    .draw_series(
+                        run.iter()
+                            .map(|&pt| EmptyElement::at(pt) + Polygon::new(poly.clone(), fill)),
+                    )
                     .map_err(draw_err)?;
             }
         }
+    }
+    for q in &p.points {
+        let star = RGBColor(0, 0, 0);
+        chart
+            .draw_series(std::iter::once(
+                EmptyElement::at((q.x, q.y))
+                    + TriangleMarker::new((0, 0), 8, star.filled())
+                    + Text::new(q.label.clone(), (8, -18), (FONT, 13).into_font()),
+            ))
+            .map_err(draw_err)?;
     }
     if p.series.iter().any(|s| !s.name.is_empty()) {
         chart
@@ -186,16 +370,35 @@ fn draw_panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Pixel height of one caption line.
+const CAPTION_LINE: u32 = 19;
+
 fn draw_all<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     panels: &[Panel],
     cols: usize,
+    caption: &[String],
 ) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(draw_err)?;
+    let (_, h) = root.dim_in_pixel();
+    let cap_h = if caption.is_empty() {
+        0
+    } else {
+        CAPTION_LINE * caption.len() as u32 + 14
+    };
+    let (plots, cap) = root.split_vertically(h - cap_h);
     let rows = panels.len().div_ceil(cols);
-    let areas = root.split_evenly((rows, cols));
+    let areas = plots.split_evenly((rows, cols));
     for (a, p) in areas.iter().zip(panels) {
         draw_panel(a, p)?;
+    }
+    for (i, line) in caption.iter().enumerate() {
+        cap.draw(&Text::new(
+            line.clone(),
+            (16, 4 + (i as u32 * CAPTION_LINE) as i32),
+            (FONT, 14).into_font().color(&RGBColor(40, 40, 40)),
+        ))
+        .map_err(draw_err)?;
     }
     root.present().map_err(draw_err)?;
     Ok(())
@@ -204,20 +407,37 @@ fn draw_all<DB: DrawingBackend>(
 /// Draw `panels` in a grid `cols` wide to `base.png` and `base.svg`
 /// (each panel 620 × 460 px); returns both paths.
 pub fn render(panels: &[Panel], cols: usize, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    render_captioned(panels, cols, &[], base)
+}
+
+/// [`render`] with caption lines under the panels.
+pub fn render_captioned(
+    panels: &[Panel],
+    cols: usize,
+    caption: &[String],
+    base: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
     ensure_fonts();
     let rows = panels.len().div_ceil(cols) as u32;
-    let size = (620 * cols as u32, 460 * rows);
+    let cap_h = if caption.is_empty() {
+        0
+    } else {
+        CAPTION_LINE * caption.len() as u32 + 14
+    };
+    let size = (620 * cols as u32, 460 * rows + cap_h);
     let png = super::with_suffix(base, "png");
     let svg = super::with_suffix(base, "svg");
     draw_all(
         BitMapBackend::new(&png, size).into_drawing_area(),
         panels,
         cols,
+        caption,
     )?;
     draw_all(
         SVGBackend::new(&svg, size).into_drawing_area(),
         panels,
         cols,
+        caption,
     )?;
     Ok(vec![png, svg])
 }

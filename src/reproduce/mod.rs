@@ -6,6 +6,7 @@
 //! * The design-space map: a ≥ 10⁶-simulation sweep ([`design_map`]).
 
 pub mod design_map;
+pub mod in_memory;
 pub mod translational;
 pub mod wing3d;
 
@@ -38,6 +39,12 @@ pub enum ReproduceError {
     Spec(#[from] SpecError),
     #[error(transparent)]
     Reduce(#[from] ReduceError),
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
+    #[error(transparent)]
+    OperatingPoint(#[from] crate::operating_point::OperatingPointError),
+    #[error("the linear hinge's L/D has no maximum inside {range} (status code {status}); the operating point needs one")]
+    NoOperatingPoint { range: String, status: u8 },
 }
 
 impl ReproduceError {
@@ -108,8 +115,9 @@ pub fn reproduce(
     let f2 = translational::fig2(out, quick, &mut w)?;
     let f3 = translational::fig3(out, quick, &mut w)?;
     let f4 = translational::fig4(out, quick, &mut w)?;
-    let f5 = wing3d::fig5(out, quick, &num, backend, &mut w)?;
-    let f7 = wing3d::fig7(out, quick, &num, backend, &mut w)?;
+    let op = wing3d::find_operating_point(out, quick, &num, backend, &mut w)?;
+    let f5 = wing3d::fig5(out, quick, &num, &op, backend, &mut w)?;
+    let f7 = wing3d::fig7(out, quick, &num, &op, backend, &mut w)?;
     let dm = design_map::design_map(out, quick, backend, progress, &mut w)?;
     let summary = serde_json::json!({
         "quick": quick,

@@ -8,7 +8,7 @@ use std::path::Path;
 use serde_json::json;
 
 use super::{csv, ReproduceError, Written};
-use crate::plot::lines::{render, Legend, Panel, Series, PALETTE};
+use crate::plot::lines::{render_captioned, Dash, Legend, Marker, Panel, Series, VLine, PALETTE};
 use crate::quasi_steady as qs;
 
 /// Centre of pressure behind the hinge for β (mm): c/4 of the default wing.
@@ -29,8 +29,79 @@ fn line(name: &str, k: usize, pts: Vec<(f64, f64)>) -> Series {
         name: name.to_string(),
         points: pts,
         color: PALETTE[k % PALETTE.len()],
-        markers: false,
+        ..Series::default()
     }
+}
+
+/// A generalised (Richards) logistic with shape γ:
+/// C_D = 3[1 − (1 + γ·exp(−(εẋ − ln 99)))^(−1/γ)] + 0.4. γ = 1 is the
+/// paper's printed formula; for any γ, C_D(0) ≈ 3.4 and C_D(∞) = 0.4.
+pub fn generalised_logistic_cd(xdot: f64, epsilon: f64, gamma: f64) -> f64 {
+    let e = (-(epsilon * xdot - qs::LN_99)).exp();
+    3.0 * (1.0 - (1.0 + gamma * e).powf(-1.0 / gamma)) + 0.4
+}
+
+/// Golden-section minimum of `f` over [a, b].
+fn golden(a: f64, b: f64, iters: usize, f: &dyn Fn(f64) -> f64) -> f64 {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (a, b);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..iters {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Least-squares (ε, γ) of the generalised logistic to the passive C_D(βẋ)
+/// over ẋ ∈ [0, xdot_max] (401 points), and the rms errors of it and of the
+/// plain logistic with ε = `eps_plain`.
+pub fn fit_generalised_logistic(beta: f64, xdot_max: f64, eps_plain: f64) -> (f64, f64, f64, f64) {
+    let xs: Vec<f64> = (0..=400).map(|i| xdot_max * i as f64 / 400.0).collect();
+    let t: Vec<f64> = xs.iter().map(|&x| qs::cd_of_speed(beta * x)).collect();
+    let rms = |m: &dyn Fn(f64) -> f64| {
+        (xs.iter()
+            .zip(&t)
+            .map(|(&x, &y)| (m(x) - y).powi(2))
+            .sum::<f64>()
+            / xs.len() as f64)
+            .sqrt()
+    };
+    let best_eps = |g: f64| {
+        golden(
+            (eps_plain * 0.05).ln(),
+            (eps_plain * 20.0).ln(),
+            80,
+            &|le| rms(&|x| generalised_logistic_cd(x, le.exp(), g)),
+        )
+        .exp()
+    };
+    let gamma = golden(0.01f64.ln(), 20f64.ln(), 60, &|lg| {
+        let g = lg.exp();
+        let e = best_eps(g);
+        rms(&|x| generalised_logistic_cd(x, e, g))
+    })
+    .exp();
+    let eps = best_eps(gamma);
+    (
+        eps,
+        gamma,
+        rms(&|x| generalised_logistic_cd(x, eps, gamma)),
+        rms(&|x| qs::logistic_cd(x, eps_plain)),
+    )
 }
 
 /// Fig. 2: ψ, C_D, C_L against dimensionless speed; passive C_D against the
@@ -88,28 +159,47 @@ pub fn fig2(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
     )?);
 
     let xd = linspace(0.0, XDOT_MAX, if quick { 81 } else { 201 });
+    // The generalised logistic, fitted at the default k0 (C_D depends on ẋ
+    // only through βẋ, so γ is the same for every k0 and ε/β is too).
+    let b_def = qs::beta(AREA, R_CP, 1.5);
+    let (eps_g, gamma, rms_g, rms_plain) =
+        fit_generalised_logistic(b_def, XDOT_MAX, qs::fit_logistic_epsilon(b_def, XDOT_MAX));
+    let eps_g_over_beta = eps_g / b_def;
     let mut fit_series = Vec::new();
-    for (i, r) in fits
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| *i % (fits.len() / 3).max(1) == 0)
-        .take(3)
-    {
-        let (k0, b, eps) = (r[0], r[1], r[2]);
+    let shown: Vec<usize> = if fits.len() >= 3 {
+        vec![0, fits.len() / 2, fits.len() - 1]
+    } else {
+        (0..fits.len()).collect()
+    };
+    for (n, &i) in shown.iter().enumerate() {
+        let (k0, b, eps) = (fits[i][0], fits[i][1], fits[i][2]);
+        let colour = [0, 3, 2][n % 3];
         fit_series.push(line(
-            &format!("passive, k0 = {k0:.2}"),
-            2 * (i % 5),
+            &format!("k0 = {k0:.2} µN·m/rad: ε = {eps:.3} s/m"),
+            colour,
             xd.iter().map(|&x| (x, qs::cd_of_speed(b * x))).collect(),
         ));
         fit_series.push(Series {
-            markers: false,
+            dash: Dash::Dashed,
             ..line(
-                &format!("logistic, ε = {eps:.3}"),
-                2 * (i % 5) + 1,
+                "",
+                colour,
                 xd.iter().map(|&x| (x, qs::logistic_cd(x, eps))).collect(),
             )
         });
+        fit_series.push(Series {
+            dash: Dash::Dotted,
+            width: 3,
+            ..line(
+                "",
+                colour,
+                xd.iter()
+                    .map(|&x| (x, generalised_logistic_cd(x, eps_g_over_beta * b, gamma)))
+                    .collect(),
+            )
+        });
     }
+    let xmax_c = 6.0 / qs::beta(AREA, R_CP, fits[shown[shown.len() - 1]][0]).max(1e-9);
     let bmax = fits.iter().map(|r| r[1]).fold(0.0, f64::max);
     let panels = [
         Panel {
@@ -117,7 +207,7 @@ pub fn fig2(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
             x_label: "dimensionless speed v = βẋ".into(),
             y_label: "ψ [°]".into(),
             series: vec![line("ψ(v)", 0, rows.iter().map(|r| (r[0], r[1])).collect())],
-            vlines: vec![(v_star, format!("max L/D, v* = {v_star:.3}"))],
+            vlines: vec![VLine::new(v_star, format!("max L/D, v* = {v_star:.3}"))],
             legend: Legend::LowerRight,
             ..Panel::default()
         },
@@ -129,14 +219,20 @@ pub fn fig2(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
                 line("C_D", 3, rows.iter().map(|r| (r[0], r[2])).collect()),
                 line("C_L", 0, rows.iter().map(|r| (r[0], r[3])).collect()),
             ],
-            vlines: vec![(v_star, "v*".into())],
+            vlines: vec![VLine::new(v_star, "v*")],
             ..Panel::default()
         },
         Panel {
-            title: "(c) passive C_D and its logistic fit".into(),
+            title: "(c) passive C_D (solid), logistic (dashed), generalised (dotted)".into(),
             x_label: "speed ẋ [m/s]".into(),
             y_label: "C_D".into(),
-            series: fit_series,
+            series: fit_series
+                .into_iter()
+                .map(|mut s| {
+                    s.points.retain(|p| p.0 <= xmax_c.min(XDOT_MAX));
+                    s
+                })
+                .collect(),
             ..Panel::default()
         },
         Panel {
@@ -145,16 +241,49 @@ pub fn fig2(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
             y_label: "ε [s/m]".into(),
             series: vec![
                 Series {
-                    markers: true,
-                    ..line("fit", 0, fits.iter().map(|r| (r[1], r[2])).collect())
+                    marker: Marker::Circle,
+                    dash: Dash::None,
+                    ..line(
+                        &format!("least-squares ε, {} values of k0", fits.len()),
+                        0,
+                        fits.iter().map(|r| (r[1], r[2])).collect(),
+                    )
                 },
-                line("ε = c·β", 3, vec![(0.0, 0.0), (bmax, c * bmax)]),
+                Series {
+                    dash: Dash::Dashed,
+                    ..line(
+                        &format!("ε = {c:.3}·β"),
+                        3,
+                        vec![(0.0, 0.0), (bmax * 1.04, c * bmax * 1.04)],
+                    )
+                },
             ],
             ..Panel::default()
         },
     ];
-    w.extend(render(&panels, 2, &out.join("fig2_coefficients"))?);
+    let caption = [
+        "Translational quasi-steady model (MODEL.md §8), linear hinge. The paper prints C_D(ẋ) = 3[1 − 1/(1 + exp(−ε(ẋ − 4.5951/ε)))] + 0.4 with ε alone,".to_string(),
+        "although its text names a second free parameter, γ = 0.3093, for the shape. (c) also fits a generalised (Richards) logistic with shape γ,".to_string(),
+        format!(
+            "C_D = 3[1 − (1 + γ e^(−(εẋ − ln 99)))^(−1/γ)] + 0.4 (γ = 1: the printed form): γ = {gamma:.4}, ε = {eps_g_over_beta:.3}·β, rms error {rms_g:.4} against {rms_plain:.4} for the printed form:"
+        ),
+        format!("{} the paper's γ = 0.3093 is not recovered in this form.", if rms_g > 0.8 * rms_plain { "the shape parameter barely improves the fit, and" } else { "a better fit, but" }),
+    ];
+    w.extend(render_captioned(
+        &panels,
+        2,
+        &caption,
+        &out.join("fig2_coefficients"),
+    )?);
     Ok(json!({
+        "generalised_logistic": {
+            "form": "C_D = 3[1 - (1 + gamma exp(-(eps xdot - ln 99)))^(-1/gamma)] + 0.4",
+            "gamma": gamma,
+            "epsilon_over_beta": eps_g_over_beta,
+            "rms_error": rms_g,
+            "rms_error_printed_logistic": rms_plain,
+            "paper_gamma": 0.3093,
+        },
         "psi_star_deg": psi_star.to_degrees(),
         "max_lift_to_drag": ld_max,
         "v_star": v_star,
@@ -165,53 +294,80 @@ pub fn fig2(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
 }
 
 /// Fig. 3: τ(κ) with constant C_D (equation 14) and with passive pitch at
-/// the max-L/D speed (U = v*), each divided by its |τ(0.25)|.
+/// the max-L/D speed (U = v*), both in the same dimensionless units (speed
+/// v = βẋ: one common factor, so their magnitudes compare).
 pub fn fig3(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Value, ReproduceError> {
     let (_, _, v_star) = qs::max_lift_to_drag();
     let u = v_star;
     let ks = linspace(0.1, 0.9, if quick { 33 } else { 161 });
     let cst = |k: f64| qs::mean_drag_constant_closed_form(k, u, qs::CD_RIGID);
     let pas = |k: f64| qs::mean_drag_passive(k, u);
-    let (nc, np) = (cst(0.25).abs(), pas(0.25).abs());
-    let rows: Vec<Vec<f64>> = ks
-        .iter()
-        .map(|&k| vec![k, cst(k), pas(k), cst(k) / nc, pas(k) / np])
-        .collect();
+    let rows: Vec<Vec<f64>> = ks.iter().map(|&k| vec![k, cst(k), pas(k)]).collect();
     w.push(csv(
         out,
         "fig3_torque_vs_kappa.csv",
-        &[
-            "kappa",
-            "tau_constant_cd",
-            "tau_passive",
-            "tau_constant_cd_norm",
-            "tau_passive_norm",
-        ],
+        &["kappa", "tau_constant_cd", "tau_passive"],
         &rows,
     )?);
-    let panels = [Panel {
-        title: format!("τ(κ) at U = v* = {u:.3} (max L/D), normalised by |τ(0.25)|"),
-        x_label: "split-cycle parameter κ".into(),
-        y_label: "τ / |τ(0.25)|".into(),
-        series: vec![
-            line(
-                "constant C_D = 3.4 (eq. 14)",
-                3,
-                rows.iter().map(|r| (r[0], r[3])).collect(),
-            ),
-            line(
-                "passive pitch, linear hinge",
-                0,
-                rows.iter().map(|r| (r[0], r[4])).collect(),
-            ),
-        ],
-        zero_line: true,
-        ..Panel::default()
-    }];
-    w.extend(render(&panels, 1, &out.join("fig3_torque_vs_kappa"))?);
     let slope_c = qs::kappa_slope(u, &|_| qs::CD_RIGID);
     let slope_p = qs::kappa_slope(u, &qs::cd_of_speed);
-    Ok(json!({ "u": u, "slope_constant_cd": slope_c, "slope_passive": slope_p }))
+    let pas_only: Vec<(f64, f64)> = rows.iter().map(|r| (r[0], r[2])).collect();
+    let panels = [
+        Panel {
+            title: format!("(a) F̄(κ) at U = v* = {u:.3} (max L/D), common scale"),
+            x_label: "split-cycle parameter κ".into(),
+            y_label: "mean drag F̄ (dimensionless, v = βẋ)".into(),
+            series: vec![
+                line(
+                    &format!("constant C_D = 3.4 (eq. 14), slope {slope_c:.1}"),
+                    3,
+                    rows.iter().map(|r| (r[0], r[1])).collect(),
+                ),
+                Series {
+                    dash: Dash::Dashed,
+                    width: 3,
+                    ..line(
+                        &format!("passive pitch, linear hinge, slope {slope_p:+.2}"),
+                        0,
+                        pas_only.clone(),
+                    )
+                },
+            ],
+            zero_line: true,
+            legend: Legend::UpperRight,
+            ..Panel::default()
+        },
+        Panel {
+            title: "(b) the passive curve alone (same units)".into(),
+            x_label: "split-cycle parameter κ".into(),
+            y_label: "mean drag F̄ (dimensionless, v = βẋ)".into(),
+            series: vec![Series {
+                dash: Dash::Dashed,
+                width: 3,
+                ..line("passive pitch, linear hinge", 0, pas_only)
+            }],
+            zero_line: true,
+            vlines: vec![VLine::new(0.5, "κ = 0.5")],
+            legend: Legend::UpperRight,
+            ..Panel::default()
+        },
+    ];
+    let caption = [
+        "Split-cycle mean drag of a translating plate (MODEL.md §8, equations 11–14); slopes are ∂F̄/∂κ at κ = 0.5. Near κ = 0.5 the passive slope is".to_string(),
+        "opposite to the constant-C_D one: the fast half-stroke pitches the wing further and loses more drag than its speed adds. Signs: F̄ counts the".to_string(),
+        "first (κT) half-stroke's drag as positive, so the constant-C_D law falls with κ; the 2-DOF wing's τ_yaw counts drag with the sign of φ̇, and its".to_string(),
+        "first half-stroke has φ̇ < 0, so there a rigid wing's τ rises with κ (Figs. 5, 7). Same physics, opposite sign conventions: compare each model's".to_string(),
+        "passive slope with its own rigid (constant-C_D) slope.".to_string(),
+    ];
+    w.extend(render_captioned(
+        &panels,
+        2,
+        &caption,
+        &out.join("fig3_torque_vs_kappa"),
+    )?);
+    Ok(
+        json!({ "u": u, "slope_constant_cd": slope_c, "slope_passive": slope_p, "units": "mean drag in units of rho A / (2 beta^2), speed v = beta xdot" }),
+    )
 }
 
 /// Fig. 4: L/D against speed; the authority ratio against U and against
@@ -232,10 +388,19 @@ pub fn fig4(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
     // Where the ratio is negative (reversed yaw).
     let neg: Vec<f64> = rows.iter().filter(|r| r[2] < 0.0).map(|r| r[0]).collect();
     let band = (neg.first().copied(), neg.last().copied());
-    let mut vl = vec![(v_star, format!("v* = {v_star:.3}"))];
+    let mut vl = vec![VLine {
+        color: plotters::style::RGBColor(200, 0, 0),
+        dash: Dash::Dashed,
+        ..VLine::new(v_star, format!("max L/D, v* = {v_star:.3}"))
+    }];
     if let (Some(a), Some(b)) = band {
-        vl.push((a, format!("reversal band {a:.2}–{b:.2}")));
-        vl.push((b, String::new()));
+        let edge = |x: f64, label: String| VLine {
+            color: plotters::style::RGBColor(60, 60, 60),
+            dash: Dash::Dotted,
+            ..VLine::new(x, label)
+        };
+        vl.push(edge(a, format!("reversal band U = {a:.2}–{b:.2}")));
+        vl.push(edge(b, String::new()));
     }
     let panels = [
         Panel {
@@ -243,7 +408,11 @@ pub fn fig4(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
             x_label: "dimensionless speed v".into(),
             y_label: "C_L / C_D".into(),
             series: vec![line("L/D", 0, rows.iter().map(|r| (r[0], r[1])).collect())],
-            vlines: vec![(v_star, format!("max {ld_max:.4} at v* = {v_star:.3}"))],
+            vlines: vec![VLine {
+                color: plotters::style::RGBColor(200, 0, 0),
+                dash: Dash::Dashed,
+                ..VLine::new(v_star, format!("max {ld_max:.4} at v* = {v_star:.3}"))
+            }],
             ..Panel::default()
         },
         Panel {
@@ -258,13 +427,14 @@ pub fn fig4(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
             zero_line: true,
             vlines: vl,
             legend: Legend::LowerRight,
+            ..Panel::default()
         },
         Panel {
             title: "(c) authority ratio against L/D (parametric in U)".into(),
             x_label: "C_L / C_D at U".into(),
             y_label: "authority ratio".into(),
             series: vec![Series {
-                markers: true,
+                marker: Marker::Circle,
                 ..line(
                     "U = 0.05 … 8",
                     4,
@@ -275,9 +445,10 @@ pub fn fig4(out: &Path, quick: bool, w: &mut Written) -> Result<serde_json::Valu
             ..Panel::default()
         },
     ];
-    w.extend(render(
+    w.extend(render_captioned(
         &panels,
         3,
+        &[],
         &out.join("fig4_lift_to_drag_authority"),
     )?);
     Ok(json!({
