@@ -1,6 +1,9 @@
 //! One heatmap (PNG and SVG): cells coloured by value, masked cells grey,
-//! a colour bar, log axes where the sweep axis was log-spaced, and the zero
-//! contour (marching squares on the cell centres) where asked.
+//! a colour bar, log axes where the sweep axis was log-spaced, the zero
+//! contour (marching squares on the cell centres, by the `contour` crate)
+//! where asked, labelled points, and an optional one-row strip above the
+//! map (a design that has no value on the y axis, e.g. the linear hinge
+//! over stop angles).
 
 use std::path::{Path, PathBuf};
 
@@ -9,6 +12,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::colormap::{ColorMap, MASKED};
+
+/// Colour of cells flagged as `edge` (e.g. no operating point inside the
+/// scanned frequencies).
+pub const EDGE: RGBColor = RGBColor(222, 200, 150);
 use super::{ensure_fonts, PlotError, FONT};
 
 /// One plotted axis.
@@ -21,8 +28,30 @@ pub struct PlotAxis {
     pub log: bool,
 }
 
-/// A 2-D field to draw.
+/// A labelled point drawn over the map (data coordinates).
 #[derive(Clone, Debug)]
+pub struct MapPoint {
+    pub x: f64,
+    pub y: f64,
+    pub label: String,
+}
+
+/// One extra row drawn above the map over the same x axis and colours.
+#[derive(Clone, Debug)]
+pub struct Strip {
+    /// Row label ("linear hinge").
+    pub label: String,
+    /// One value per x cell.
+    pub z: Vec<f64>,
+    pub masked: Vec<bool>,
+    /// Cells drawn in the [`EDGE`] colour (empty: none).
+    pub edge: Vec<bool>,
+    /// Points on the strip (their x).
+    pub points: Vec<MapPoint>,
+}
+
+/// A 2-D field to draw.
+#[derive(Clone, Debug, Default)]
 pub struct Heatmap {
     pub title: String,
     pub x: PlotAxis,
@@ -40,6 +69,24 @@ pub struct Heatmap {
     /// Upper bound on the diverging map's limit |z| (colours saturate
     /// beyond it); None: the 95th percentile of |z|.
     pub limit: Option<f64>,
+    /// Cells drawn in the [`EDGE`] colour, same layout as `z` (empty: none).
+    pub edge: Vec<bool>,
+    /// What the edge colour means ("L/D still rising at 300 Hz").
+    pub edge_label: String,
+    pub points: Vec<MapPoint>,
+    pub strip: Option<Strip>,
+    /// A line of text under the map (the colour scale's saturation, …).
+    pub note: String,
+}
+
+impl Default for PlotAxis {
+    fn default() -> PlotAxis {
+        PlotAxis {
+            label: String::new(),
+            values: vec![0.0, 1.0],
+            log: false,
+        }
+    }
 }
 
 /// Tick values 1, 2, 5 × 10ⁿ inside [lo, hi] (with 3 added when few fit),
@@ -87,12 +134,26 @@ impl Heatmap {
         let (ix, iy) = (pick(nx), pick(ny));
         let mut z = Vec::with_capacity(ix.len() * iy.len());
         let mut masked = Vec::with_capacity(z.capacity());
+        let mut edge = Vec::new();
         for &j in &iy {
             for &i in &ix {
                 z.push(self.z[j * nx + i]);
                 masked.push(self.masked[j * nx + i]);
+                if !self.edge.is_empty() {
+                    edge.push(self.edge[j * nx + i]);
+                }
             }
         }
+        let strip = self.strip.as_ref().map(|s| Strip {
+            z: ix.iter().map(|&i| s.z[i]).collect(),
+            masked: ix.iter().map(|&i| s.masked[i]).collect(),
+            edge: if s.edge.is_empty() {
+                Vec::new()
+            } else {
+                ix.iter().map(|&i| s.edge[i]).collect()
+            },
+            ..s.clone()
+        });
         Heatmap {
             x: PlotAxis {
                 values: ix.iter().map(|&i| self.x.values[i]).collect(),
@@ -104,6 +165,8 @@ impl Heatmap {
             },
             z,
             masked,
+            edge,
+            strip,
             ..self.clone()
         }
     }
@@ -125,56 +188,111 @@ pub fn cell_edges(v: &[f64], log: bool) -> Vec<f64> {
     e
 }
 
-/// Segments of the z = 0 contour through cell centres, in data coordinates.
-/// Masked or NaN corners leave their squares out.
-pub fn zero_contour(h: &Heatmap) -> Vec<[(f64, f64); 2]> {
+/// Polylines of the z = 0 contour through the cell centres, in data
+/// coordinates (log axes interpolated in log space). Marching squares by
+/// the `contour` crate; pieces on the grid's border or touching a masked
+/// or non-finite cell are cut out, so no line runs along a mask.
+pub fn zero_contour(h: &Heatmap) -> Vec<Vec<(f64, f64)>> {
     let (nx, ny) = (h.x.values.len(), h.y.values.len());
-    let tx = |i: usize| {
-        if h.x.log {
-            h.x.values[i].ln()
+    let bad = |k: usize| h.masked[k] || !h.z[k].is_finite();
+    // Masked cells get a finite stand-in; every piece next to them is cut.
+    let values: Vec<f64> = (0..nx * ny)
+        .map(|k| if bad(k) { -1.0 } else { h.z[k] })
+        .collect();
+    let Ok(lines) = contour::ContourBuilder::new(nx, ny, true).lines(&values, &[0.0]) else {
+        return Vec::new();
+    };
+    let t = |a: &PlotAxis, i: usize| {
+        if a.log {
+            a.values[i].ln()
         } else {
-            h.x.values[i]
+            a.values[i]
         }
     };
-    let ty = |j: usize| {
-        if h.y.log {
-            h.y.values[j].ln()
+    // Pixel coordinates (cell (i, j) centred at (i + ½, j + ½)) → data, or
+    // None when the point is not between two good cell centres.
+    let to_data = |px: f64, py: f64| -> Option<(f64, f64)> {
+        let (u, v) = (px - 0.5, py - 0.5);
+        let on_row = (v - v.round()).abs() < 1e-9;
+        let on_col = (u - u.round()).abs() < 1e-9;
+        let (i0, j0, i1, j1) = if on_row {
+            let j = v.round();
+            (u.floor(), j, u.floor() + 1.0, j)
+        } else if on_col {
+            let i = u.round();
+            (i, v.floor(), i, v.floor() + 1.0)
         } else {
-            h.y.values[j]
+            return None;
+        };
+        let inside = |i: f64, j: f64| i >= 0.0 && j >= 0.0 && i < nx as f64 && j < ny as f64;
+        if !inside(i0, j0) || !inside(i1, j1) {
+            return None;
         }
-    };
-    let back = |v: f64, log: bool| if log { v.exp() } else { v };
-    let mut segs = Vec::new();
-    for j in 0..ny.saturating_sub(1) {
-        for i in 0..nx.saturating_sub(1) {
-            // Corners counter-clockwise: (i,j), (i+1,j), (i+1,j+1), (i,j+1).
-            let c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
-            let z: Vec<f64> = c.iter().map(|&(a, b)| h.z[b * nx + a]).collect();
-            if c.iter().any(|&(a, b)| h.masked[b * nx + a]) || z.iter().any(|v| !v.is_finite()) {
-                continue;
+        let (i0, j0, i1, j1) = (i0 as usize, j0 as usize, i1 as usize, j1 as usize);
+        if bad(j0 * nx + i0) || bad(j1 * nx + i1) {
+            return None;
+        }
+        let lerp = |a: &PlotAxis, lo: usize, hi: usize, f: f64| {
+            let x = if lo == hi {
+                t(a, lo)
+            } else {
+                t(a, lo) + f * (t(a, hi) - t(a, lo))
+            };
+            if a.log {
+                x.exp()
+            } else {
+                x
             }
-            let mut pts = Vec::new();
-            for k in 0..4 {
-                let (p, q) = (k, (k + 1) % 4);
-                if (z[p] > 0.0) != (z[q] > 0.0) {
-                    let f = z[p] / (z[p] - z[q]);
-                    let (xa, ya) = (tx(c[p].0), ty(c[p].1));
-                    let (xb, yb) = (tx(c[q].0), ty(c[q].1));
-                    pts.push((
-                        back(xa + f * (xb - xa), h.x.log),
-                        back(ya + f * (yb - ya), h.y.log),
-                    ));
+        };
+        Some((
+            lerp(&h.x, i0, i1, u - i0 as f64),
+            lerp(&h.y, j0, j1, v - j0 as f64),
+        ))
+    };
+    // A square (lower-left cell (i, j)) with a bad corner carries no line.
+    let square_ok = |a: (f64, f64), b: (f64, f64)| {
+        let (u, v) = (0.5 * (a.0 + b.0) - 0.5, 0.5 * (a.1 + b.1) - 0.5);
+        let (i, j) = (u.floor(), v.floor());
+        if i < 0.0 || j < 0.0 || i + 1.0 >= nx as f64 || j + 1.0 >= ny as f64 {
+            return false;
+        }
+        let (i, j) = (i as usize, j as usize);
+        ![(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
+            .iter()
+            .any(|&(a, b)| bad(b * nx + a))
+    };
+    let mut out = Vec::new();
+    for line in lines {
+        for ls in line.geometry().0.iter() {
+            let mut cur: Vec<(f64, f64)> = Vec::new();
+            let mut prev: Option<(f64, f64)> = None;
+            for c in ls.0.iter() {
+                let here = (c.x, c.y);
+                let p = to_data(c.x, c.y);
+                let joined = match (prev, p) {
+                    (Some(q), Some(_)) => square_ok(q, here),
+                    _ => false,
+                };
+                if !joined && cur.len() >= 2 {
+                    out.push(std::mem::take(&mut cur));
+                }
+                if !joined {
+                    cur.clear();
+                }
+                match p {
+                    Some(d) => {
+                        cur.push(d);
+                        prev = Some(here);
+                    }
+                    None => prev = None,
                 }
             }
-            if pts.len() >= 2 {
-                segs.push([pts[0], pts[1]]);
-            }
-            if pts.len() == 4 {
-                segs.push([pts[2], pts[3]]);
+            if cur.len() >= 2 {
+                out.push(cur);
             }
         }
     }
-    segs
+    out
 }
 
 fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
@@ -218,7 +336,9 @@ where
     let ye = cell_edges(&h.y.values, h.y.log);
     // One rectangle per run of equal colour along x.
     let colour = |k: usize| {
-        if h.masked[k] || !h.z[k].is_finite() {
+        if h.edge.get(k).copied().unwrap_or(false) {
+            EDGE
+        } else if h.masked[k] || !h.z[k].is_finite() {
             MASKED
         } else {
             map.color(h.z[k])
@@ -244,10 +364,123 @@ where
             .draw_series(
                 zero_contour(h)
                     .into_iter()
-                    .map(|s| PathElement::new(s.to_vec(), BLACK.stroke_width(2))),
+                    .map(|s| PathElement::new(s, BLACK.stroke_width(2))),
             )
             .map_err(draw_err)?;
     }
+    draw_points(&mut chart, &h.points)?;
+    Ok(())
+}
+
+/// Labelled points: a black-rimmed white star-like diamond and its text.
+fn draw_points<DB, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    points: &[MapPoint],
+) -> Result<(), PlotError>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    for p in points {
+        let diamond = vec![(0, -8), (8, 0), (0, 8), (-8, 0)];
+        chart
+            .draw_series(std::iter::once(
+                EmptyElement::at((p.x, p.y))
+                    + Polygon::new(diamond.clone(), WHITE.filled())
+                    + PathElement::new(
+                        diamond
+                            .iter()
+                            .chain(diamond.first())
+                            .copied()
+                            .collect::<Vec<_>>(),
+                        BLACK.stroke_width(2),
+                    )
+                    + Text::new(
+                        p.label.clone(),
+                        (11, -7),
+                        (FONT, 15).into_font().color(&BLACK),
+                    ),
+            ))
+            .map_err(draw_err)?;
+    }
+    Ok(())
+}
+
+/// The one-row strip above the map: same x cells and colours.
+fn draw_strip<DB, X>(
+    area: &DrawingArea<DB, Shift>,
+    xr: X,
+    h: &Heatmap,
+    s: &Strip,
+    map: &ColorMap,
+) -> Result<(), PlotError>
+where
+    DB: DrawingBackend,
+    X: AsRangedCoord<Value = f64>,
+    X::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(12)
+        .margin_right(12)
+        .margin_top(4)
+        .x_label_area_size(0)
+        .y_label_area_size(75)
+        .build_cartesian_2d(xr, 0.0..1.0)
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(0)
+        .y_desc(&s.label)
+        .axis_desc_style((FONT, 14))
+        .draw()
+        .map_err(draw_err)?;
+    let xe = cell_edges(&h.x.values, h.x.log);
+    let rects = (0..s.z.len()).map(|i| {
+        let c = if s.edge.get(i).copied().unwrap_or(false) {
+            EDGE
+        } else if s.masked[i] || !s.z[i].is_finite() {
+            MASKED
+        } else {
+            map.color(s.z[i])
+        };
+        Rectangle::new([(xe[i], 0.0), (xe[i + 1], 1.0)], c.filled())
+    });
+    chart.draw_series(rects).map_err(draw_err)?;
+    // Zero crossings along the strip, as short vertical ticks.
+    let mut ticks = Vec::new();
+    for i in 0..s.z.len().saturating_sub(1) {
+        let (a, b) = (s.z[i], s.z[i + 1]);
+        if s.masked[i] || s.masked[i + 1] || !a.is_finite() || !b.is_finite() {
+            continue;
+        }
+        if (a > 0.0) != (b > 0.0) {
+            let f = a / (a - b);
+            let (ta, tb) = if h.x.log {
+                (h.x.values[i].ln(), h.x.values[i + 1].ln())
+            } else {
+                (h.x.values[i], h.x.values[i + 1])
+            };
+            let x = ta + f * (tb - ta);
+            let x = if h.x.log { x.exp() } else { x };
+            ticks.push(PathElement::new(
+                vec![(x, 0.0), (x, 1.0)],
+                BLACK.stroke_width(2),
+            ));
+        }
+    }
+    chart.draw_series(ticks).map_err(draw_err)?;
+    let pts: Vec<MapPoint> = s
+        .points
+        .iter()
+        .map(|p| MapPoint {
+            y: 0.5,
+            ..p.clone()
+        })
+        .collect();
+    draw_points(&mut chart, &pts)?;
     Ok(())
 }
 
@@ -292,8 +525,29 @@ fn draw_all<DB: DrawingBackend>(
     h: &Heatmap,
 ) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(draw_err)?;
-    let (w, _) = root.dim_in_pixel();
-    let (main, bar) = root.split_horizontally(w.saturating_sub(130));
+    let is_edge = |k: usize| h.edge.get(k).copied().unwrap_or(false);
+    let n_edge = (0..h.z.len()).filter(|&k| is_edge(k)).count();
+    let n_masked = (0..h.z.len())
+        .filter(|&k| h.masked[k] && !is_edge(k))
+        .count();
+    let mut notes = Vec::new();
+    if n_masked > 0 {
+        notes.push(format!("grey: not ok ({n_masked} cells)"));
+    }
+    if n_edge > 0 {
+        notes.push(format!("beige: {} ({n_edge} cells)", h.edge_label));
+    }
+    if !h.note.is_empty() {
+        notes.push(h.note.clone());
+    }
+    let (w, hgt) = root.dim_in_pixel();
+    let notes_h = if notes.is_empty() {
+        0
+    } else {
+        20 * notes.len() as u32 + 8
+    };
+    let (body, notes_area) = root.split_vertically(hgt - notes_h);
+    let (main, bar) = body.split_horizontally(w.saturating_sub(130));
     let visible: Vec<f64> =
         h.z.iter()
             .zip(&h.masked)
@@ -312,6 +566,38 @@ fn draw_all<DB: DrawingBackend>(
         lo..hi
     };
     let (xr, yr) = (range(&h.x), range(&h.y));
+    let (strip_area, main) = if h.strip.is_some() {
+        let (a, b) = main.split_vertically(70);
+        (Some(a), b)
+    } else {
+        (None, main)
+    };
+    if let (Some(area), Some(s)) = (&strip_area, &h.strip) {
+        // The strip carries the title; the map below it none.
+        let titled = area.titled(&h.title, (FONT, 20)).map_err(draw_err)?;
+        if h.x.log {
+            let xt = log_ticks(xr.start, xr.end);
+            draw_strip(
+                &titled,
+                xr.clone().log_scale().with_key_points(xt),
+                h,
+                s,
+                &map,
+            )?;
+        } else {
+            draw_strip(&titled, xr.clone(), h, s, &map)?;
+        }
+    }
+    let untitled;
+    let h = if h.strip.is_some() {
+        untitled = Heatmap {
+            title: String::new(),
+            ..h.clone()
+        };
+        &untitled
+    } else {
+        h
+    };
     match (h.x.log, h.y.log) {
         (false, false) => draw_cells(&main, xr, yr, h, &map)?,
         (true, false) => {
@@ -334,15 +620,14 @@ fn draw_all<DB: DrawingBackend>(
         }
     }
     draw_bar(&bar, h, &map)?;
-    let n_masked = h.masked.iter().filter(|&&m| m).count();
-    if n_masked > 0 {
-        let (_, hgt) = main.dim_in_pixel();
-        main.draw(&Text::new(
-            format!("grey: not ok ({n_masked} cells)"),
-            (90, hgt as i32 - 18),
-            (FONT, 14).into_font().color(&RGBColor(90, 90, 90)),
-        ))
-        .map_err(draw_err)?;
+    for (i, n) in notes.iter().enumerate() {
+        notes_area
+            .draw(&Text::new(
+                n.clone(),
+                (14, 20 * i as i32),
+                (FONT, 14).into_font().color(&RGBColor(70, 70, 70)),
+            ))
+            .map_err(draw_err)?;
     }
     root.present().map_err(draw_err)?;
     Ok(())
@@ -356,7 +641,7 @@ pub fn render(h: &Heatmap, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
     assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
     let png = super::with_suffix(base, "png");
     let svg = super::with_suffix(base, "svg");
-    let size = (900, 680);
+    let size = (900, 700 + if h.strip.is_some() { 70 } else { 0 });
     draw_all(BitMapBackend::new(&png, size).into_drawing_area(), h)?;
     let small = h.decimated(SVG_MAX_CELLS_PER_AXIS);
     draw_all(SVGBackend::new(&svg, size).into_drawing_area(), &small)?;
@@ -398,6 +683,7 @@ mod tests {
             diverging: false,
             zero_contour: false,
             limit: None,
+            ..Heatmap::default()
         };
         let d = h.decimated(160);
         assert_eq!(d.x.values.len(), 160);
@@ -412,32 +698,86 @@ mod tests {
         assert_eq!(log_ticks(0.25, 0.8), vec![0.3, 0.5, 0.7]);
     }
 
-    #[test]
-    fn contour_of_a_plane_is_a_line() {
-        // z = x − 1.5 on x ∈ {0..3}: the zero crosses at x = 1.5 in every row.
-        let h = Heatmap {
-            title: String::new(),
+    fn plane(nx: usize, ny: usize, log_x: bool) -> Heatmap {
+        // z = x − 1.5 on x ∈ {0..nx}: the zero crosses at x = 1.5 in every row.
+        Heatmap {
             x: PlotAxis {
                 label: String::new(),
-                values: vec![0.0, 1.0, 2.0, 3.0],
-                log: false,
+                values: (0..nx)
+                    .map(|i| {
+                        if log_x {
+                            10f64.powi(i as i32)
+                        } else {
+                            i as f64
+                        }
+                    })
+                    .collect(),
+                log: log_x,
             },
             y: PlotAxis {
                 label: String::new(),
-                values: vec![0.0, 1.0, 2.0],
+                values: (0..ny).map(|j| j as f64).collect(),
                 log: false,
             },
-            z: (0..3)
-                .flat_map(|_| (0..4).map(|i| i as f64 - 1.5))
+            z: (0..ny)
+                .flat_map(|_| (0..nx).map(|i| i as f64 - 1.5))
                 .collect(),
-            masked: vec![false; 12],
-            bar_label: String::new(),
+            masked: vec![false; nx * ny],
             diverging: true,
             zero_contour: true,
-            limit: None,
-        };
-        let segs = zero_contour(&h);
-        assert_eq!(segs.len(), 2);
-        assert!(segs.iter().flatten().all(|p| (p.0 - 1.5).abs() < 1e-12));
+            ..Heatmap::default()
+        }
+    }
+
+    #[test]
+    fn contour_of_a_plane_is_one_line_across_the_rows() {
+        let h = plane(4, 3, false);
+        let lines = zero_contour(&h);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert!(
+            lines[0].iter().all(|p| (p.0 - 1.5).abs() < 1e-12),
+            "{lines:?}"
+        );
+        let ys: Vec<f64> = lines[0].iter().map(|p| p.1).collect();
+        let (lo, hi) = ys
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, &y| (a.0.min(y), a.1.max(y)));
+        assert_eq!((lo, hi), (0.0, 2.0));
+    }
+
+    #[test]
+    fn contour_on_a_log_axis_is_interpolated_in_log_space() {
+        // Cells at 1, 10, 100, 1000; the zero between 10 and 100 halfway
+        // in log: √1000 ≈ 31.6.
+        let h = plane(4, 3, true);
+        let lines = zero_contour(&h);
+        assert!(
+            lines
+                .iter()
+                .flatten()
+                .all(|p| (p.0 - 1000f64.sqrt()).abs() < 1e-9),
+            "{lines:?}"
+        );
+    }
+
+    #[test]
+    fn masked_cells_cut_the_contour() {
+        // Mask the cell right of the crossing in the middle row: the
+        // squares around it carry no line, so what is left lies in no
+        // square that touches it.
+        let mut h = plane(4, 5, false);
+        h.masked[2 * 4 + 2] = true;
+        let lines = zero_contour(&h);
+        let pts: Vec<(f64, f64)> = lines.iter().flatten().copied().collect();
+        assert!(!pts.is_empty());
+        assert!(pts.iter().all(|p| (p.0 - 1.5).abs() < 1e-12));
+        assert!(pts.iter().all(|p| p.1 <= 1.0 || p.1 >= 3.0), "{lines:?}");
+        // NaN behaves as masked.
+        let mut h = plane(4, 5, false);
+        h.z[2 * 4 + 1] = f64::NAN;
+        assert!(zero_contour(&h)
+            .iter()
+            .flatten()
+            .all(|p| p.1 <= 1.0 || p.1 >= 3.0));
     }
 }

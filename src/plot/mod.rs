@@ -343,6 +343,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         } else {
             None
         }),
+        ..Heatmap::default()
     };
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots).map_err(io_at(&plots))?;
