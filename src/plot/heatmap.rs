@@ -540,6 +540,7 @@ fn draw_all<DB: DrawingBackend>(
     if !h.note.is_empty() {
         notes.push(h.note.clone());
     }
+    notes.push(String::new()); // the colour scale, filled in below
     let (w, hgt) = root.dim_in_pixel();
     let notes_h = if notes.is_empty() {
         0
@@ -548,17 +549,42 @@ fn draw_all<DB: DrawingBackend>(
     };
     let (body, notes_area) = root.split_vertically(hgt - notes_h);
     let (main, bar) = body.split_horizontally(w.saturating_sub(130));
+    let strip_vals = h.strip.iter().flat_map(|s| {
+        s.z.iter()
+            .zip(&s.masked)
+            .map(|(&v, &m)| if m { f64::NAN } else { v })
+    });
     let visible: Vec<f64> =
         h.z.iter()
             .zip(&h.masked)
             .map(|(&v, &m)| if m { f64::NAN } else { v })
+            .chain(strip_vals)
             .collect();
     let mut map = ColorMap::fit(&visible, h.diverging);
+    let mut capped = false;
     if let (true, Some(l)) = (h.diverging, h.limit) {
         if l > 0.0 && l < map.hi {
             (map.lo, map.hi) = (-l, l);
+            capped = true;
         }
     }
+    let last = notes.len() - 1;
+    notes[last] = if h.diverging {
+        format!(
+            "Colour scale ±{:.3} ({}); colours saturate beyond it.",
+            map.hi,
+            if capped {
+                "the cap"
+            } else {
+                "95th percentile of |value|"
+            }
+        )
+    } else {
+        format!(
+            "Colour scale {:.3} to {:.3} (full range of the cells shown).",
+            map.lo, map.hi
+        )
+    };
     let range = |a: &PlotAxis| {
         let e = cell_edges(&a.values, a.log);
         let lo = e.iter().copied().fold(f64::INFINITY, f64::min);
@@ -567,14 +593,17 @@ fn draw_all<DB: DrawingBackend>(
     };
     let (xr, yr) = (range(&h.x), range(&h.y));
     let (strip_area, main) = if h.strip.is_some() {
-        let (a, b) = main.split_vertically(70);
+        let (a, b) = main.split_vertically(100);
         (Some(a), b)
     } else {
         (None, main)
     };
     if let (Some(area), Some(s)) = (&strip_area, &h.strip) {
         // The strip carries the title; the map below it none.
-        let titled = area.titled(&h.title, (FONT, 20)).map_err(draw_err)?;
+        let titled = area
+            .margin(8, 0, 0, 0)
+            .titled(&h.title, (FONT, 20))
+            .map_err(draw_err)?;
         if h.x.log {
             let xt = log_ticks(xr.start, xr.end);
             draw_strip(
@@ -641,7 +670,7 @@ pub fn render(h: &Heatmap, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
     assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
     let png = super::with_suffix(base, "png");
     let svg = super::with_suffix(base, "svg");
-    let size = (900, 700 + if h.strip.is_some() { 70 } else { 0 });
+    let size = (900, 700 + if h.strip.is_some() { 100 } else { 0 });
     draw_all(BitMapBackend::new(&png, size).into_drawing_area(), h)?;
     let small = h.decimated(SVG_MAX_CELLS_PER_AXIS);
     draw_all(SVGBackend::new(&svg, size).into_drawing_area(), &small)?;

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::{ReproduceError, Written};
 use crate::engine::Backend;
-use crate::plot::{plot_dir, PlotRequest};
+use crate::plot::heatmap::{render, Heatmap, MapPoint, PlotAxis};
 use crate::reduce::reduce_dir;
 use crate::sweep::store::{read_npy_f64, read_npy_u8};
 use crate::sweep::{self, spec, Options};
@@ -41,6 +41,7 @@ pub const QUICK_SPEC: &str = r#"{
 pub fn design_map(
     out: &Path,
     quick: bool,
+    op_freq_hz: f64,
     backend: &mut dyn Backend,
     progress: &mut dyn FnMut(u64, u64),
     w: &mut Written,
@@ -82,24 +83,55 @@ pub fn design_map(
                 "vanishing_fraction_abs_lt_0_2": ok.iter().filter(|&&v| v.abs() < 0.2).count() as f64 / ok.len().max(1) as f64,
             }),
         );
-        let req = PlotRequest {
-            field: Some("authority_ratio".into()),
-            x: Some("freq".into()),
-            y: Some("k0".into()),
-            at: vec![("hinge".into(), name.to_string())],
-            limit: None,
-        };
-        let plotted = plot_dir(&dir, &req)?;
-        for f in plotted.files {
-            let ext = f
-                .extension()
-                .and_then(|e| e.to_str())
-                .unwrap_or("png")
-                .to_string();
-            let dst = out.join(format!("fig_design_map_{name}.{ext}"));
-            fs::copy(&f, &dst).map_err(|e| ReproduceError::io(&dst, e))?;
-            w.push(dst);
+        let axes = &m.sweep.axes;
+        let fx = axes[0].numbers().expect("freq");
+        let ky = axes[1].numbers().expect("k0");
+        let (nf, nk) = (fx.len(), ky.len());
+        // Reduced layout [freq, k0, hinge] → z[k0 * nf + freq].
+        let mut z = Vec::with_capacity(nf * nk);
+        let mut masked = Vec::with_capacity(nf * nk);
+        for j in 0..nk {
+            for i in 0..nf {
+                let c = (i * nk + j) * 2 + h;
+                z.push(ratio.data[c]);
+                masked.push(status.data[c] != 0);
+            }
         }
+        let limit = 1.2;
+        let what = if *name == "linear" {
+            "linear hinge".to_string()
+        } else {
+            "40° stop hinge (k2/k0 = 20)".to_string()
+        };
+        let map = Heatmap {
+            title: format!("Yaw authority ratio A/A_rigid, {what}"),
+            x: PlotAxis {
+                label: "drive frequency [Hz]".into(),
+                values: fx,
+                log: false,
+            },
+            y: PlotAxis {
+                label: "hinge stiffness k0 [µN·m/rad]".into(),
+                values: ky,
+                log: true,
+            },
+            z,
+            masked,
+            bar_label: "authority ratio (1 = rigid-like, < 0 = reversed)".into(),
+            diverging: true,
+            zero_contour: true,
+            limit: Some(limit),
+            points: vec![MapPoint {
+                x: op_freq_hz,
+                y: 1.5,
+                label: format!("operating point, {op_freq_hz:.1} Hz"),
+            }],
+            note: format!(
+                "κ-slope at κ = 0.5 (κ = 0.45, 0.55) over the rigid twin's; black line: ratio = 0; ◇: the operating point."
+            ),
+            ..Heatmap::default()
+        };
+        w.extend(render(&map, &out.join(format!("fig_design_map_{name}")))?);
     }
     let summary = json!({
         "simulations": m.sweep.counts.total,

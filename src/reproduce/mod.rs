@@ -6,6 +6,7 @@
 //! * The design-space map: a ≥ 10⁶-simulation sweep ([`design_map`]).
 
 pub mod design_map;
+pub mod hinge_map;
 pub mod in_memory;
 pub mod translational;
 pub mod wing3d;
@@ -118,13 +119,15 @@ pub fn reproduce(
     let op = wing3d::find_operating_point(out, quick, &num, backend, &mut w)?;
     let f5 = wing3d::fig5(out, quick, &num, &op, backend, &mut w)?;
     let f7 = wing3d::fig7(out, quick, &num, &op, backend, &mut w)?;
-    let dm = design_map::design_map(out, quick, backend, progress, &mut w)?;
+    let dm = design_map::design_map(out, quick, op.freq_hz, backend, progress, &mut w)?;
+    let hm = hinge_map::hinge_map(out, quick, backend, progress, &mut w)?;
     let summary = serde_json::json!({
         "quick": quick,
         "backend": backend.describe(),
         "numerics": num,
         "fig2": f2, "fig3": f3, "fig4": f4, "fig5": f5, "fig7": f7,
         "design_map": dm,
+        "hinge_map": hm,
     });
     let p = out.join("summary.json");
     fs::write(&p, serde_json::to_vec_pretty(&summary).expect("json"))
