@@ -1,0 +1,205 @@
+//! The operating point and `reproduce` against independent truth: the
+//! reduction of a small real sweep against `flapscape simulate` run alone
+//! at the chosen frequency and its neighbours, and `reproduce --quick`
+//! against the committed full `results/paper/summary.json`.
+
+use std::fs;
+use std::path::Path;
+use std::process::{Command, Output};
+
+use flapscape::engine::CpuBackend;
+use flapscape::operating_point::{operating_point, Criterion};
+use flapscape::reference::Precision;
+use flapscape::reproduce::in_memory::run_spec;
+use flapscape::sweep::spec;
+use ndarray::IxDyn;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flapscape"))
+}
+
+fn assert_ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// `flapscape simulate --json` of one wing (CPU, f64: the reference).
+fn simulate(freq: f64, kappa: f64, hinge: &str, k0: f64) -> serde_json::Value {
+    let out = bin()
+        .args([
+            "simulate",
+            "--backend",
+            "cpu",
+            "--precision",
+            "f64",
+            "--json",
+        ])
+        .args(["--freq", &freq.to_string(), "--kappa", &kappa.to_string()])
+        .args(["--hinge", hinge, "--k0", &k0.to_string()])
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn operating_point_of_a_real_sweep_matches_simulate() {
+    // Linear hinges of three stiffnesses, 100–160 Hz in 5 Hz steps: the
+    // default (k0 = 1.5) peaks near 129 Hz (MODEL.md §7), a softer hinge
+    // lower, and k0 = 2.5 still gains L/D at 160 Hz (an edge design).
+    let text = r#"{"freq": {"linspace": [100, 160, 13]}, "k0": [1.2, 1.5, 2.5],
+                   "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "authority_ratio": true}"#;
+    let sp = spec::parse(text).unwrap();
+    let mut cpu = CpuBackend {
+        precision: Precision::F64,
+    };
+    let (ds, rigid) = run_spec(&sp, &mut cpu, &mut |_, _| {}).unwrap();
+    let op = operating_point(&ds, rigid.as_ref(), Criterion::MaxLiftToDrag).unwrap();
+    assert_eq!(op.dim_names(), vec!["k0"]);
+    for (i, k0) in [1.2, 1.5].into_iter().enumerate() {
+        assert_eq!(op.status[IxDyn(&[i])], 0, "k0 = {k0}");
+        let v = |n: &str| op.vars[n].data[IxDyn(&[i])];
+        let f = v("freq");
+        // Independent truth: single runs at f and its neighbours.
+        let ld = |f: f64| {
+            simulate(f, 0.5, "linear", k0)["lift_to_drag"]
+                .as_f64()
+                .unwrap()
+        };
+        let (lo, mid, hi) = (ld(f - 5.0), ld(f), ld(f + 5.0));
+        assert!(
+            mid > lo && mid > hi,
+            "k0 = {k0}: L/D {lo} {mid} {hi} around {f} Hz"
+        );
+        assert!(
+            (mid - v("lift_to_drag")).abs() < 1e-9,
+            "{mid} vs {}",
+            v("lift_to_drag")
+        );
+        let at = |k: f64, h: &str| simulate(f, k, h, k0)["yaw"].as_f64().unwrap();
+        let a = (at(0.55, "linear") - at(0.45, "linear")) / 0.1;
+        let ar = (at(0.55, "rigid") - at(0.45, "rigid")) / 0.1;
+        assert!(
+            (a - v("authority")).abs() < 1e-9 * a.abs().max(1.0),
+            "{a} vs {}",
+            v("authority")
+        );
+        assert!((a / ar - v("authority_ratio")).abs() < 1e-9);
+        let m = simulate(f, 0.5, "linear", k0);
+        assert!((m["phi_pp"].as_f64().unwrap() - v("phi_pp")).abs() < 1e-12);
+        assert!((m["psi_abs_mean"].as_f64().unwrap() - v("psi_abs_mean")).abs() < 1e-12);
+        if k0 == 1.5 {
+            // MODEL.md §7: 128–130 Hz, inside the reversed band.
+            assert!((125.0..=135.0).contains(&f), "{f}");
+            assert!(v("authority") < 0.0, "{}", v("authority"));
+        }
+    }
+    let f = |i: usize| op.vars["freq"].data[IxDyn(&[i])];
+    assert!(f(1) > f(0), "a stiffer hinge peaks at a higher frequency");
+    // The stiff hinge: flagged, not reported as an optimum at 160 Hz.
+    assert_eq!(
+        op.status[IxDyn(&[2])],
+        flapscape::operating_point::STATUS_EDGE
+    );
+    assert_eq!((op.vars["edge"].data[IxDyn(&[2])], f(2)), (1.0, 160.0));
+    assert!(op.vars["authority"].data[IxDyn(&[2])].is_nan());
+    let ld = |f: f64| {
+        simulate(f, 0.5, "linear", 2.5)["lift_to_drag"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(ld(160.0) > ld(155.0), "L/D still rising at the scan's end");
+    assert_eq!(flapscape::operating_point::counts(&op).edge_high, 1);
+}
+
+fn num(s: &serde_json::Value, p: &str) -> f64 {
+    s.pointer(p)
+        .and_then(|v| v.as_f64())
+        .unwrap_or_else(|| panic!("{p} missing in summary.json"))
+}
+
+#[test]
+fn reproduce_quick_regenerates_the_committed_summary() {
+    let committed: serde_json::Value = serde_json::from_slice(
+        &fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("results/paper/summary.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(committed["quick"], false);
+    let d = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args(["reproduce", "--quick", "--backend", "cpu", "--out"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    assert_ok(&out);
+    let quick: serde_json::Value =
+        serde_json::from_slice(&fs::read(d.path().join("summary.json")).unwrap()).unwrap();
+    let close = |p: &str, rel: f64| {
+        let (a, b) = (num(&quick, p), num(&committed, p));
+        assert!(
+            (a - b).abs() <= rel * b.abs(),
+            "{p}: quick {a} vs committed {b} (tolerance {rel} relative)"
+        );
+    };
+    // The translational model: closed forms and quadrature, independent of
+    // the 2-DOF numerics; coarser grids only.
+    close("/fig2/psi_star_deg", 1e-9);
+    close("/fig2/max_lift_to_drag", 1e-9);
+    close("/fig2/v_star", 1e-9);
+    close("/fig2/epsilon_over_beta", 1e-3);
+    close("/fig3/slope_constant_cd", 1e-6);
+    close("/fig3/slope_passive", 1e-6);
+    close("/fig4/authority_ratio_at_v_star", 1e-6);
+    // The band's ends are grid samples: 60 speeds in quick, 320 in full.
+    close("/fig4/reversal_band_u/0", 0.15);
+    close("/fig4/reversal_band_u/1", 0.1);
+    // The operating point: quick scans 100–160 Hz every 2 Hz at 64 steps
+    // per cycle, the full one 80–200 Hz every 0.5 Hz at 256.
+    let (fq, fc) = (
+        num(&quick, "/fig7/freq_hz"),
+        num(&committed, "/fig7/freq_hz"),
+    );
+    assert!((fq - fc).abs() <= 3.0, "operating point {fq} vs {fc} Hz");
+    assert!(
+        (125.0..=135.0).contains(&fc),
+        "MODEL.md §7: 128–130 Hz, got {fc}"
+    );
+    assert_eq!(committed["fig7"]["criterion"], "max_lift_to_drag");
+    for s in [&quick, &committed] {
+        let a = |h: &str| num(s, &format!("/fig7/authority/{h}"));
+        assert!(
+            a("rigid") > 0.0 && a("stop40") > 0.0,
+            "rigid and 40° stop keep normal yaw"
+        );
+        assert!(a("stop40") < a("rigid"), "the stop is shallower than rigid");
+        assert!(
+            a("linear") < 0.0,
+            "the linear hinge reverses at its max-L/D frequency"
+        );
+    }
+    close("/fig7/authority/rigid", 0.05);
+    close("/fig7/authority/stop40", 0.05);
+    close("/fig7/authority/linear", 0.35);
+    close("/fig7/hinges/linear/lift_to_drag", 0.02);
+    close("/fig7/hinges/linear/phi_pp_deg", 0.03);
+    close("/fig7/hinges/linear/psi_abs_mean_deg", 0.03);
+    // The hinge map: every design is counted once.
+    for s in [&quick, &committed] {
+        for k in ["stop_designs", "linear_designs"] {
+            let c = |f: &str| num(s, &format!("/hinge_map/{k}/{f}"));
+            assert_eq!(
+                c("ok") + c("edge_low") + c("edge_high") + c("not_ok"),
+                c("designs"),
+                "{k}"
+            );
+        }
+    }
+    assert!(num(&committed, "/hinge_map/simulations") >= 1e6);
+    assert!(num(&committed, "/design_map/simulations") >= 1e6);
+}
