@@ -417,6 +417,17 @@ pub fn render_captioned(
     caption: &[String],
     base: &Path,
 ) -> Result<Vec<PathBuf>, PlotError> {
+    render_sized(panels, cols, caption, (620, 460), base)
+}
+
+/// [`render_captioned`] with each panel `panel` = (width, height) pixels.
+pub fn render_sized(
+    panels: &[Panel],
+    cols: usize,
+    caption: &[String],
+    panel: (u32, u32),
+    base: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
     ensure_fonts();
     let rows = panels.len().div_ceil(cols) as u32;
     let cap_h = if caption.is_empty() {
@@ -424,7 +435,7 @@ pub fn render_captioned(
     } else {
         CAPTION_LINE * caption.len() as u32 + 14
     };
-    let size = (620 * cols as u32, 460 * rows + cap_h);
+    let size = (panel.0 * cols as u32, panel.1 * rows + cap_h);
     let png = super::with_suffix(base, "png");
     let svg = super::with_suffix(base, "svg");
     draw_all(

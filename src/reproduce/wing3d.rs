@@ -14,7 +14,7 @@ use crate::engine::Backend;
 use crate::operating_point::{operating_point, Criterion};
 use crate::params::{HingeKind, Numerics, Params};
 use crate::plot::lines::{
-    render_captioned, Dash, Legend, Marker, Panel, Point, Series, VLine, PALETTE,
+    render_captioned, render_sized, Dash, Legend, Marker, Panel, Point, Series, VLine, PALETTE,
 };
 use crate::summary::{Status, Summary};
 use crate::sweep::spec;
@@ -195,7 +195,7 @@ pub fn fig5(
         y_label: "∂τ_yaw/∂κ [µN·m]".into(),
         series,
         zero_line: true,
-        legend: Legend::LowerLeft,
+        legend: Legend::UpperRight,
         vlines: vec![VLine {
             color: RGBColor(200, 0, 0),
             ..VLine::new(
@@ -212,10 +212,11 @@ pub fn fig5(
         ),
         "Red dotted: the operating point, the linear hinge's largest L/D at κ = 0.5.".to_string(),
     ];
-    w.extend(render_captioned(
+    w.extend(render_sized(
         &panels,
         1,
         &caption,
+        (1000, 620),
         &out.join("fig5_authority_vs_freq"),
     )?);
     let not_ok = s.iter().filter(|x| x.status != Status::Ok).count();
