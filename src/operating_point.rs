@@ -126,7 +126,7 @@ pub struct EdgeCounts {
 }
 
 /// Numbers of a numeric dimension.
-fn numbers<'a>(ds: &'a Dataset, k: usize) -> Result<&'a [f64], OperatingPointError> {
+fn numbers(ds: &Dataset, k: usize) -> Result<&[f64], OperatingPointError> {
     ds.dims[k]
         .coord
         .numbers()
@@ -178,7 +178,10 @@ pub fn operating_point(
     if freqs.len() < 3 {
         return Err(OperatingPointError::TooFewFrequencies(freqs.len()));
     }
-    if freqs.windows(2).any(|w| !(w[1] > w[0])) {
+    if freqs
+        .windows(2)
+        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(OperatingPointError::FreqNotIncreasing(freqs.to_vec()));
     }
     let kappas = numbers(sweep, ki)?;

@@ -183,10 +183,13 @@ fn reproduce_quick_regenerates_the_committed_summary() {
             "the linear hinge reverses at its max-L/D frequency"
         );
     }
-    close("/fig7/authority/rigid", 0.05);
-    close("/fig7/authority/stop40", 0.05);
-    close("/fig7/authority/linear", 0.35);
-    close("/fig7/hinges/linear/lift_to_drag", 0.02);
+    // Measured: rigid and stop 0.1 %, linear 10 % (its slope is the small
+    // difference of two large contributions, the most sensitive to 64
+    // steps per cycle and to the 0.5 Hz shift of the operating point).
+    close("/fig7/authority/rigid", 0.01);
+    close("/fig7/authority/stop40", 0.01);
+    close("/fig7/authority/linear", 0.2);
+    close("/fig7/hinges/linear/lift_to_drag", 0.005);
     close("/fig7/hinges/linear/phi_pp_deg", 0.03);
     close("/fig7/hinges/linear/psi_abs_mean_deg", 0.03);
     // The hinge map: every design is counted once.

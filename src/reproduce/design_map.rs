@@ -126,9 +126,8 @@ pub fn design_map(
                 y: 1.5,
                 label: format!("operating point, {op_freq_hz:.1} Hz"),
             }],
-            note: format!(
-                "κ-slope at κ = 0.5 (κ = 0.45, 0.55) over the rigid twin's; black line: ratio = 0; ◇: the operating point."
-            ),
+            note: "κ-slope at κ = 0.5 (κ = 0.45, 0.55) over the rigid twin's; black line: ratio = 0; ◇: the operating point."
+                .to_string(),
             ..Heatmap::default()
         };
         w.extend(render(&map, &out.join(format!("fig_design_map_{name}")))?);

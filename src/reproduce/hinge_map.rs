@@ -99,12 +99,12 @@ pub fn hinge_map(
         values(&op_stop, "psi_abs_mean"),
     );
     let st_s: Vec<u8> = op_stop.status.iter().copied().collect();
-    for i in 0..nk {
-        for j in 0..ns {
+    for (i, &k0) in k0s.iter().enumerate() {
+        for (j, &stop) in stops.iter().enumerate() {
             let c = i * ns + j;
             rows.push(vec![
-                k0s[i],
-                stops[j],
+                k0,
+                stop,
                 f_s[c],
                 l_s[c],
                 p_s[c].to_degrees(),
