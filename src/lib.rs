@@ -12,6 +12,7 @@ pub mod explore;
 pub mod fsutil;
 pub mod gpu;
 pub mod model;
+pub mod operating_point;
 pub mod params;
 pub mod plot;
 pub mod quasi_steady;

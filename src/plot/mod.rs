@@ -380,6 +380,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         } else {
             None
         }),
+        ..Heatmap::default()
     };
     let plots = req.out.clone().unwrap_or_else(|| default_plot_dir(dir));
     std::fs::create_dir_all(&plots).map_err(io_at(&plots))?;
