@@ -2,8 +2,9 @@
 // MODEL.md (2-DOF stroke + passive pitch, torque-driven, quasi-steady
 // aerodynamics) with fixed-step RK4, all invocations in lockstep.
 //
-// Twin: src/reference/rk4.rs (`integrate`) and src/model/dynamics.rs
-// (`eval`), written in the same operation order. Host mirrors of the structs
+// A transcription of the one Rust kernel, src/reference/rk4.rs
+// (`integrate`, `summarize`) and src/model/dynamics.rs (`eval`), in the same
+// operation order. Host mirrors of the structs
 // below live in src/gpu/layout.rs; a test parses this file with naga and
 // checks every size and offset against them.
 //
@@ -29,7 +30,8 @@ struct Job {
     periodic_tol: f32,
 }
 
-// Per-simulation constants, WingConstants<f32> + StepGrid<f32> (host: `SimParams`).
+// Per-simulation constants: the one record every kernel reads
+// (host: `model::sim_params::SimParams<f32>`; n1 and rigid are exact f32).
 struct SimParams {
     h1: f32,            // ms
     h2: f32,            // ms
@@ -51,10 +53,10 @@ struct SimParams {
     psi0: f32,          // rad
     inv_width: f32,     // 1/rad
     span: f32,          // mm
-    n1: u32,            // steps in the first part
-    rigid: u32,         // 1: ψ ≡ 0 (1-DOF model)
-    _pad0: u32,
-    _pad1: u32,
+    n1: f32,            // steps in the first part (an integer)
+    rigid: f32,         // 1: ψ ≡ 0 (1-DOF model), else 0
+    _pad0: f32,
+    _pad1: f32,
 }
 
 // What survives between dispatches (host: `SimState`). Zeroed at chunk start.
@@ -158,7 +160,7 @@ fn eval(p: SimParams, y: vec4<f32>, m_act: f32) -> Eval {
     let inv_det = 1.0 / (j * p.inertia_pitch - icc * icc);
     let ddphi_2dof = (p.inertia_pitch * r1 + icc * r2) * inv_det;
     let ddpsi_2dof = (icc * r1 + j * r2) * inv_det;
-    let rigid = p.rigid != 0u;
+    let rigid = p.rigid != 0.0;
     let ddphi = select(ddphi_2dof, r1 / j, rigid);
     let ddpsi = select(ddpsi_2dof, 0.0, rigid);
     let drag = q * cd * p.c_s2;
@@ -224,16 +226,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         var m_start = p.mmax;
         for (var jj = 0u; jj < job.steps; jj++) {
             // Step size and phase from the step index (twin: rk4::step_phase).
-            let first = jj < p.n1;
+            let jf = f32(jj);
+            let first = jf < p.n1;
             let h = select(p.h2, p.h1, first);
             let dtheta = select(p.dtheta2, p.dtheta1, first);
-            let theta0 = select(PI + f32(jj - p.n1) * p.dtheta2, f32(jj) * p.dtheta1, first);
+            let theta0 = select(PI + (jf - p.n1) * p.dtheta2, jf * p.dtheta1, first);
             let m_mid = p.mmax * cos(theta0 + 0.5 * dtheta);
             let m_end = p.mmax * cos(theta0 + dtheta);
             let k1 = eval(p, y, m_start);
             if (stats) {
                 // Periodic trapezoid weight (twin: rk4::sample_weight).
-                let wt = select(h, 0.5 * (p.h1 + p.h2), jj == 0u || jj == p.n1);
+                let wt = select(h, 0.5 * (p.h1 + p.h2), jj == 0u || jf == p.n1);
                 a_lift += wt * k1.lift;
                 a_drag_abs += wt * abs(k1.drag);
                 a_yaw += wt * k1.yaw_moment;
@@ -301,6 +304,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         out.power_aero = s.power_aero * inv_avg;
         out.periodicity = per;
         out.status = select(1u, 0u, per <= job.periodic_tol);
+        // A summary with a non-finite field is never ok (twin: rk4::summarize).
+        let fin = finite(out.lift) && finite(out.drag_abs) && finite(out.lift_to_drag)
+            && finite(out.yaw) && finite(out.phi_pp) && finite(out.phi_mean)
+            && finite(out.psi_max) && finite(out.psi_abs_mean) && finite(out.power)
+            && finite(out.power_aero) && finite(per);
+        if (!fin) {
+            out.status = STATUS_DIVERGED;
+        }
         summaries[i] = out;
     }
 }

@@ -6,9 +6,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use crate::engine::BackendChoice;
-use crate::model::dynamics::WingConstants;
 use crate::params::{AeroModel, HingeKind, Numerics, Params};
-use crate::reference::rk4::{integrate, Sample, StepGrid};
+use crate::reference::rk4::{trace, TraceSample};
 use crate::reference::Precision;
 use crate::summary::Summary;
 
@@ -284,43 +283,24 @@ fn write_trace(
     precision: Precision,
 ) -> anyhow::Result<()> {
     let mut rows = String::from("t_ms,phi_rad,psi_rad,dphi_rad_per_ms,dpsi_rad_per_ms,m_act_uNm,lift_mN,drag_mN,yaw_moment_uNm\n");
-    fn push<T: crate::real::Real>(rows: &mut String, s: &Sample<T>) {
+    let push = |rows: &mut String, s: &TraceSample| {
         use std::fmt::Write;
-        let f = |x: T| x.to_f64();
-        let l = &s.loads;
         let _ = writeln!(
             rows,
             "{},{},{},{},{},{},{},{},{}",
             s.t,
-            f(s.state[0]),
-            f(s.state[1]),
-            f(s.state[2]),
-            f(s.state[3]),
-            f(s.m_act),
-            f(l.lift),
-            f(l.drag),
-            f(l.yaw_moment)
+            s.state[0],
+            s.state[1],
+            s.state[2],
+            s.state[3],
+            s.m_act,
+            s.lift,
+            s.drag,
+            s.yaw_moment
         );
-    }
-    let g = StepGrid::new(p, num.steps);
-    let w = WingConstants::new(p);
-    match precision {
-        Precision::F64 => {
-            integrate(&w, &g, num, p.span, num.periodic_tol, |s| {
-                push(&mut rows, s)
-            });
-        }
-        Precision::F32 | Precision::F32x8 => {
-            integrate(
-                &w.cast::<f32>(),
-                &g.cast::<f32>(),
-                num,
-                p.span as f32,
-                num.periodic_tol as f32,
-                |s| push(&mut rows, s),
-            );
-        }
-    }
+    };
+    let f32 = !matches!(precision, Precision::F64);
+    trace(p, num, f32, |s| push(&mut rows, s));
     crate::fsutil::write_atomic(path, rows.as_bytes())?;
     Ok(())
 }

@@ -7,9 +7,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::model::dynamics::WingConstants;
-use crate::params::{Numerics, Params};
-use crate::reference::StepGrid;
+use crate::params::Numerics;
+use crate::reference::rk4::first_stats;
 use crate::summary::{Status, Summary};
 
 /// Batch-wide settings of one dispatch. Mirrors WGSL `Job` (uniform, binding 0).
@@ -38,7 +37,6 @@ impl Job {
     /// The job of one dispatch over cycles `[cycle_begin, cycle_end)` of a
     /// chunk of `n` simulations.
     pub fn new(num: &Numerics, n: u32, cycle_begin: u32, cycle_end: u32) -> Job {
-        let cycles = num.cycles();
         Job {
             n,
             steps: num.steps,
@@ -46,95 +44,16 @@ impl Job {
             cycle_end,
             transient: num.transient,
             average: num.average,
-            // Same rule as rk4::integrate.
-            first_stats: num.transient.min(cycles.saturating_sub(2)),
+            first_stats: first_stats(num),
             periodic_tol: num.periodic_tol as f32,
         }
     }
 }
 
-/// Per-simulation constants: `WingConstants<f32>` and `StepGrid<f32>` side
-/// by side. Mirrors WGSL `SimParams` (storage, read, binding 1).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct SimParams {
-    /// Step sizes h₁, h₂ (ms).
-    pub h1: f32,
-    pub h2: f32,
-    /// Phase advance per step π/n₁, π/(N − n₁) (rad).
-    pub dtheta1: f32,
-    pub dtheta2: f32,
-    /// 1/T (1/ms).
-    pub inv_period: f32,
-    /// M_max (µN·m).
-    pub mmax: f32,
-    /// k_t (µN·m/rad).
-    pub kt: f32,
-    /// I_s, I_p, I_c (mg·mm²).
-    pub inertia_stroke: f32,
-    pub inertia_pitch: f32,
-    pub inertia_cross: f32,
-    /// ½ρS₂, ½ρS₃, ½ρP₂, ½ρ·C_rd·Q₄ (see [`WingConstants`]).
-    pub c_s2: f32,
-    pub c_s3: f32,
-    pub c_p2: f32,
-    pub c_q4: f32,
-    /// Root offset d (mm).
-    pub root_offset: f32,
-    /// k₀ (µN·m/rad).
-    pub k0: f32,
-    /// (k₂ − k₀)·w (µN·m); 0 for a linear or rigid hinge.
-    pub stop_coef: f32,
-    /// ψ₀ (rad).
-    pub psi0: f32,
-    /// 1/w (1/rad).
-    pub inv_width: f32,
-    /// R (mm), scales yaw in the periodicity measure.
-    pub span: f32,
-    /// Steps in the first part n₁.
-    pub n1: u32,
-    /// 1: ψ ≡ 0 (1-DOF model).
-    pub rigid: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-}
-const _: () = assert!(size_of::<SimParams>() == 96);
-
-impl SimParams {
-    /// The kernel's constants for `p` at `steps` RK4 steps per cycle, from
-    /// the very f32 numbers the CPU twin uses (`WingConstants::new(p).cast()`,
-    /// `StepGrid::new(p, steps).cast()`).
-    pub fn new(p: &Params, steps: u32) -> SimParams {
-        let w = WingConstants::new(p).cast::<f32>();
-        let g = StepGrid::new(p, steps).cast::<f32>();
-        SimParams {
-            h1: g.h1,
-            h2: g.h2,
-            dtheta1: g.dtheta1,
-            dtheta2: g.dtheta2,
-            inv_period: g.inv_period,
-            mmax: w.mmax,
-            kt: w.kt,
-            inertia_stroke: w.inertia_stroke,
-            inertia_pitch: w.inertia_pitch,
-            inertia_cross: w.inertia_cross,
-            c_s2: w.c_s2,
-            c_s3: w.c_s3,
-            c_p2: w.c_p2,
-            c_q4: w.c_q4,
-            root_offset: w.root_offset,
-            k0: w.hinge.k0,
-            stop_coef: w.hinge.stop_coef,
-            psi0: w.hinge.psi0,
-            inv_width: w.hinge.inv_width,
-            span: p.span as f32,
-            n1: g.n1,
-            rigid: w.rigid as u32,
-            _pad0: 0,
-            _pad1: 0,
-        }
-    }
-}
+/// Per-simulation constants: the kernel's one parameter record,
+/// [`SimParams<f32>`](crate::model::sim_params::SimParams), which the CPU
+/// kernels read too. Mirrors WGSL `SimParams` (storage, read, binding 1).
+pub type SimParams = crate::model::sim_params::SimParams<f32>;
 
 /// What survives between dispatches; only the GPU reads and writes it (the
 /// host clears it at chunk start). Mirrors WGSL `SimState` (storage,
@@ -234,6 +153,7 @@ pub const BYTES_PER_SIM: u64 =
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::Params;
     use std::mem::offset_of;
 
     /// The kernel source, as the GPU backend embeds it.
@@ -316,32 +236,7 @@ mod tests {
 
     #[test]
     fn sim_params_matches_wgsl() {
-        layout!(SimParams {
-            h1,
-            h2,
-            dtheta1,
-            dtheta2,
-            inv_period,
-            mmax,
-            kt,
-            inertia_stroke,
-            inertia_pitch,
-            inertia_cross,
-            c_s2,
-            c_s3,
-            c_p2,
-            c_q4,
-            root_offset,
-            k0,
-            stop_coef,
-            psi0,
-            inv_width,
-            span,
-            n1,
-            rigid,
-            _pad0,
-            _pad1
-        });
+        check("SimParams", size_of::<SimParams>(), &SimParams::offsets());
     }
 
     #[test]
@@ -424,16 +319,15 @@ mod tests {
             root_offset: 1.5,
             ..Params::default()
         };
-        let s = SimParams::new(&p, 256);
-        let w = WingConstants::new(&p).cast::<f32>();
-        let g = StepGrid::new(&p, 256).cast::<f32>();
-        assert_eq!(s.h1, g.h1);
-        assert_eq!(s.dtheta2, g.dtheta2);
-        assert_eq!(s.n1, g.n1);
-        assert_eq!(s.c_q4, w.c_q4);
-        assert_eq!(s.stop_coef, w.hinge.stop_coef);
+        let s = SimParams::gpu(&p, 256);
+        let d = crate::model::sim_params::SimParams::new(&p, 256);
+        assert_eq!(s.h1, d.h1 as f32);
+        assert_eq!(s.dtheta2, d.dtheta2 as f32);
+        assert_eq!(s.n1, 95.0);
+        assert_eq!(s.c_q4, d.c_q4 as f32);
         assert_ne!(s.stop_coef, 0.0);
-        assert_eq!(s.rigid, 0);
-        assert_eq!(SimParams::new(&p.rigid_twin(), 256).rigid, 1);
+        assert_eq!(s.rigid, 0.0);
+        assert_eq!(SimParams::gpu(&p.rigid_twin(), 256).rigid, 1.0);
+        assert_eq!(bytemuck::bytes_of(&s).len(), 96);
     }
 }

@@ -165,7 +165,7 @@ impl GpuBackend {
         let n = order.len() as u32;
         let host: Vec<SimParams> = order
             .iter()
-            .map(|&i| SimParams::new(&params[i], num.steps))
+            .map(|&i| SimParams::gpu(&params[i], num.steps))
             .collect();
         let wg = self.ctx.workgroup_size;
         let (gx, gy) = dispatch_size(n, wg, self.ctx.limits.max_compute_workgroups_per_dimension);

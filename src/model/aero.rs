@@ -4,8 +4,8 @@
 //! With the paper's fits the sign s drops out except through q = ½ρφ̇|φ̇|:
 //! C_D(ψ) = 1.9 + 1.5 cos 2ψ, s·C_L = 1.8 sin 2ψ, C_N = s·C_L sin ψ + C_D cos ψ.
 
+use crate::lane::Lane;
 use crate::params::AeroModel;
-use crate::real::Real;
 
 /// Coefficients at one pitch angle, in the forms the equations of motion use.
 #[derive(Clone, Copy, Debug)]
@@ -22,7 +22,7 @@ pub struct Coefficients<T> {
 /// order (`shaders/wing.wgsl`, `aero_paper`): no transcendental beyond the
 /// caller's sin and cos.
 #[inline(always)]
-pub fn paper<T: Real>(sp: T, cp: T) -> Coefficients<T> {
+pub fn paper<T: Lane>(sp: T, cp: T) -> Coefficients<T> {
     let cos2 = cp * cp - sp * sp;
     let cd = T::c(1.9) + T::c(1.5) * cos2;
     let cl_signed = T::c(3.6) * sp * cp;
@@ -33,7 +33,7 @@ pub fn paper<T: Real>(sp: T, cp: T) -> Coefficients<T> {
 /// Dickinson et al. (1999) fits: C_L = 0.225 + 1.58 sin(2.13α − 7.2°),
 /// C_D = 1.92 − 1.55 cos(2.04α − 9.82°), α in degrees inside the sine.
 /// `s` is sign(φ̇) (±1).
-pub fn dickinson<T: Real>(sp: T, cp: T, psi: T, s: T) -> Coefficients<T> {
+pub fn dickinson<T: Lane>(sp: T, cp: T, psi: T, s: T) -> Coefficients<T> {
     let deg = T::c(180.0 / std::f64::consts::PI);
     let rad = T::c(std::f64::consts::PI / 180.0);
     let alpha_deg = (T::c(std::f64::consts::FRAC_PI_2) - s * psi) * deg;
@@ -50,15 +50,11 @@ pub fn dickinson<T: Real>(sp: T, cp: T, psi: T, s: T) -> Coefficients<T> {
 
 /// Coefficients of either model. `dphi` gives the sign s for Dickinson's.
 #[inline(always)]
-pub fn coefficients<T: Real>(model: AeroModel, sp: T, cp: T, psi: T, dphi: T) -> Coefficients<T> {
+pub fn coefficients<T: Lane>(model: AeroModel, sp: T, cp: T, psi: T, dphi: T) -> Coefficients<T> {
     match model {
         AeroModel::Paper => paper(sp, cp),
         AeroModel::Dickinson1999 => {
-            let s = if dphi < T::c(0.0) {
-                T::c(-1.0)
-            } else {
-                T::c(1.0)
-            };
+            let s = T::select(dphi.lt(T::c(0.0)), T::c(-1.0), T::c(1.0));
             dickinson(sp, cp, psi, s)
         }
     }

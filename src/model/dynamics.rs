@@ -11,98 +11,44 @@
 //! ```
 //!
 //! The ½ρ factors are folded into the constants once per simulation
-//! ([`WingConstants`]); the operation order is that of `eval` in
-//! `shaders/wing.wgsl`.
+//! ([`SimParams`]); `shaders/wing.wgsl`'s `eval` is this function
+//! transcribed, in the same operation order.
 
 use super::aero;
-use super::geometry::BladeElement;
-use super::hinge::HingeLaw;
-use crate::params::{AeroModel, HingeKind, Params, RHO};
-use crate::real::Real;
+use super::hinge;
+use super::sim_params::SimParams;
+use crate::lane::{Lane, LaneMask};
+use crate::params::AeroModel;
 
-/// Per-simulation constants of the right-hand side, derived once from
-/// [`Params`] in f64 and rounded to `T`. The GPU's `SimParams` is built from
-/// `WingConstants<f32>`, so the f32 twin and the kernel read the same numbers.
+/// One batch's view of its [`SimParams`]: the record plus what is uniform
+/// over the batch (the coefficient fits) and the per-lane facts the
+/// branches test, derived once instead of at every evaluation.
 #[derive(Clone, Copy, Debug)]
-pub struct WingConstants<T> {
-    /// M_max (µN·m).
-    pub mmax: T,
-    /// k_t (µN·m/rad).
-    pub kt: T,
-    /// I_s, I_p, I_c (mg·mm²).
-    pub inertia_stroke: T,
-    pub inertia_pitch: T,
-    pub inertia_cross: T,
-    /// ½ρS₂ (mg/mm = mN·ms²/mm²·… so that q̂·c_s2 is a force in mN with q̂ = φ̇|φ̇|).
-    pub c_s2: T,
-    /// ½ρS₃: drag torque about the stroke axis per φ̇|φ̇| (µN·m·ms²).
-    pub c_s3: T,
-    /// ½ρP₂: aerodynamic pitch moment per φ̇|φ̇|.
-    pub c_p2: T,
-    /// ½ρ·C_rd·Q₄: rotational damping moment per ψ̇|ψ̇|.
-    pub c_q4: T,
-    /// Lateral root offset d (mm).
-    pub root_offset: T,
-    /// Hinge law (stop_coef = 0 for linear).
-    pub hinge: HingeLaw<T>,
-    /// ψ ≡ 0 (1-DOF model).
-    pub rigid: bool,
-    /// Coefficient fits (the kernel has the paper's only).
+pub struct Wing<L: Lane> {
+    pub p: SimParams<L>,
+    /// Coefficient fits (the GPU and SIMD kernels have the paper's only).
     pub aero: AeroModel,
+    /// Some lane has a stop hinge (stop_coef ≠ 0): evaluate the softplus pair.
+    pub any_stop: bool,
+    /// Some lane has a root offset: evaluate cos φ for the yaw moment.
+    pub any_offset: bool,
+    /// Lanes with d = 0 (their yaw moment is the drag torque alone).
+    pub no_offset: L::Mask,
+    /// Lanes with ψ ≡ 0 (the 1-DOF model).
+    pub rigid: L::Mask,
 }
 
-impl WingConstants<f64> {
-    pub fn new(p: &Params) -> WingConstants<f64> {
-        let be = BladeElement::rectangle(p.span, p.area);
-        let half_rho = 0.5 * RHO;
-        let stop_coef = match p.hinge {
-            HingeKind::Stop => (p.stop_ratio - 1.0) * p.k0 * p.stop_width,
-            HingeKind::Linear | HingeKind::Rigid => 0.0,
-        };
-        WingConstants {
-            mmax: p.mmax,
-            kt: p.kt,
-            inertia_stroke: p.inertia_stroke,
-            inertia_pitch: p.inertia_pitch,
-            inertia_cross: p.inertia_cross,
-            c_s2: half_rho * be.s2,
-            c_s3: half_rho * be.s3,
-            c_p2: half_rho * be.p2,
-            c_q4: half_rho * p.crd * be.q4,
-            root_offset: p.root_offset,
-            hinge: HingeLaw {
-                k0: p.k0,
-                stop_coef,
-                psi0: p.stop,
-                inv_width: 1.0 / p.stop_width,
-            },
-            rigid: p.hinge == HingeKind::Rigid,
-            aero: p.aero,
-        }
-    }
-
-    /// The same constants rounded to `T` (f64 → f32 for the kernel twin).
-    pub fn cast<T: Real>(&self) -> WingConstants<T> {
-        let c = T::c;
-        WingConstants {
-            mmax: c(self.mmax),
-            kt: c(self.kt),
-            inertia_stroke: c(self.inertia_stroke),
-            inertia_pitch: c(self.inertia_pitch),
-            inertia_cross: c(self.inertia_cross),
-            c_s2: c(self.c_s2),
-            c_s3: c(self.c_s3),
-            c_p2: c(self.c_p2),
-            c_q4: c(self.c_q4),
-            root_offset: c(self.root_offset),
-            hinge: HingeLaw {
-                k0: c(self.hinge.k0),
-                stop_coef: c(self.hinge.stop_coef),
-                psi0: c(self.hinge.psi0),
-                inv_width: c(self.hinge.inv_width),
-            },
-            rigid: self.rigid,
-            aero: self.aero,
+impl<L: Lane> Wing<L> {
+    pub fn new(p: SimParams<L>, aero: AeroModel) -> Wing<L> {
+        let zero = L::c(0.0);
+        let no_offset = p.root_offset.eq(zero);
+        Wing {
+            p,
+            aero,
+            any_stop: (!p.stop_coef.eq(zero)).any(),
+            any_offset: (!no_offset).any(),
+            no_offset,
+            rigid: !p.rigid.eq(zero),
         }
     }
 }
@@ -132,43 +78,40 @@ pub struct Eval<T> {
     pub loads: Loads<T>,
 }
 
-/// The right-hand side at state `y` under actuator torque `m_act` (µN·m).
-/// A rigid wing (ψ ≡ 0) takes the 1-DOF model: φ̈ = Q_φ / I_s, ψ̈ = 0.
+/// The right-hand side at state `y` under actuator torque `m_act` (µN·m):
+/// the one definition every backend's Rust kernel instantiates (the WGSL
+/// `eval` is its transcription). A rigid lane (ψ ≡ 0) takes the 1-DOF
+/// model: φ̈ = Q_φ / I_s, ψ̈ = 0 — a select, both arms computed.
 #[inline(always)]
-pub fn eval<T: Real>(w: &WingConstants<T>, y: &State<T>, m_act: T) -> Eval<T> {
+pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
+    let p = &w.p;
     let [phi, psi, dphi, dpsi] = *y;
-    let sp = psi.sin();
-    let cp = psi.cos();
+    let (sp, cp) = psi.sin_cos();
     let k = aero::coefficients(w.aero, sp, cp, psi, dphi);
     let q = dphi * dphi.abs();
-    let drag_torque = q * k.cd * w.c_s3;
-    let q_phi = m_act - w.kt * phi - drag_torque;
-    let pitch_moment = q * k.cn * w.c_p2 - w.c_q4 * dpsi * dpsi.abs();
-    let q_psi = -w.hinge.torque(psi) + pitch_moment;
-    let ip_sc = w.inertia_pitch * sp * cp;
-    let r1 = q_phi - T::c(2.0) * ip_sc * dphi * dpsi - w.inertia_cross * sp * dpsi * dpsi;
+    let drag_torque = q * k.cd * p.c_s3;
+    let q_phi = m_act - p.kt * phi - drag_torque;
+    let pitch_moment = q * k.cn * p.c_p2 - p.c_q4 * dpsi * dpsi.abs();
+    let q_psi = -hinge::torque(p, w.any_stop, psi) + pitch_moment;
+    let ip_sc = p.inertia_pitch * sp * cp;
+    let r1 = q_phi - L::c(2.0) * ip_sc * dphi * dpsi - p.inertia_cross * sp * dpsi * dpsi;
     let r2 = q_psi + ip_sc * dphi * dphi;
-    let j = w.inertia_stroke + w.inertia_pitch * sp * sp;
-    let (ddphi, ddpsi) = if w.rigid {
-        (r1 / j, T::c(0.0))
+    let j = p.inertia_stroke + p.inertia_pitch * sp * sp;
+    let icc = p.inertia_cross * cp;
+    let inv_det = L::c(1.0) / (j * p.inertia_pitch - icc * icc);
+    let ddphi = L::select(w.rigid, r1 / j, (p.inertia_pitch * r1 + icc * r2) * inv_det);
+    let ddpsi = L::select(w.rigid, L::c(0.0), (icc * r1 + j * r2) * inv_det);
+    let drag = q * k.cd * p.c_s2;
+    let yaw_moment = if w.any_offset {
+        let with = drag_torque + p.root_offset * phi.cos() * drag;
+        L::select(w.no_offset, drag_torque, with)
     } else {
-        let icc = w.inertia_cross * cp;
-        let inv_det = T::c(1.0) / (j * w.inertia_pitch - icc * icc);
-        (
-            (w.inertia_pitch * r1 + icc * r2) * inv_det,
-            (icc * r1 + j * r2) * inv_det,
-        )
-    };
-    let drag = q * k.cd * w.c_s2;
-    let yaw_moment = if w.root_offset == T::c(0.0) {
         drag_torque
-    } else {
-        drag_torque + w.root_offset * phi.cos() * drag
     };
     Eval {
         dy: [dphi, dpsi, ddphi, ddpsi],
         loads: Loads {
-            lift: q * k.cl_signed * w.c_s2,
+            lift: q * k.cl_signed * p.c_s2,
             drag,
             yaw_moment,
             power: m_act * dphi,
@@ -180,6 +123,8 @@ pub fn eval<T: Real>(w: &WingConstants<T>, y: &State<T>, m_act: T) -> Eval<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::geometry::BladeElement;
+    use crate::params::{HingeKind, Params, RHO};
 
     /// The explicit 2×2 solve satisfies both Lagrange equations.
     #[test]
@@ -188,7 +133,7 @@ mod tests {
             hinge: HingeKind::Stop,
             ..Params::default()
         };
-        let w = WingConstants::new(&p);
+        let w = Wing::new(SimParams::new(&p, 256), AeroModel::Paper);
         let y = [0.3, 0.8, -2.0, 5.0];
         let m = 7.0;
         let e = eval(&w, &y, m);
@@ -199,7 +144,7 @@ mod tests {
         let cn = 1.8 * (2.0 * psi).sin() * sp + cd * cp;
         let be = BladeElement::rectangle(p.span, p.area);
         let qphi = m - p.kt * phi - 0.5 * RHO * q * cd * be.s3;
-        let qpsi = -w.hinge.torque(psi) + 0.5 * RHO * q * cn * be.p2
+        let qpsi = -hinge::torque(&w.p, true, psi) + 0.5 * RHO * q * cn * be.p2
             - 0.5 * RHO * p.crd * dpsi * dpsi.abs() * be.q4;
         let j = p.inertia_stroke + p.inertia_pitch * sp * sp;
         let (a, b) = (e.dy[2], e.dy[3]);
@@ -217,7 +162,10 @@ mod tests {
 
     #[test]
     fn rigid_is_one_dof_with_cd_3_4() {
-        let w = WingConstants::new(&Params::default().rigid_twin());
+        let w = Wing::new(
+            SimParams::new(&Params::default().rigid_twin(), 256),
+            AeroModel::Paper,
+        );
         let y = [0.2, 0.0, 3.0, 0.0];
         let e = eval(&w, &y, 5.0);
         let be = BladeElement::rectangle(15.0, 54.0);

@@ -3,10 +3,10 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::lanes::{integrate_lanes, LaneSim, LANES};
-use super::rk4::{simulate, StepGrid};
-use crate::model::dynamics::WingConstants;
-use crate::params::{kernel_class_order, AeroModel};
+use super::rk4::{simulate, vectorisable};
+use super::simd::{integrate_lanes, SimdLevel};
+use crate::model::sim_params::SimParams;
+use crate::params::kernel_class_order;
 use crate::params::{Numerics, Params};
 use crate::summary::Summary;
 
@@ -18,8 +18,9 @@ pub enum Precision {
     F64,
     /// The twin of the WGSL kernel, one simulation at a time.
     F32,
-    /// The same f32 kernel eight simulations per vector (`wide::f32x8`): the
-    /// fast CPU path. Paper coefficients only (Dickinson falls back to `f32`).
+    /// The same f32 kernel in SIMD lanes (16 per vector with AVX-512, 8 with
+    /// AVX2, 4 with SSE, chosen at run time; `FLAPSCAPE_SIMD` forces one):
+    /// the fast CPU path. Paper coefficients only (Dickinson falls back to `f32`).
     F32x8,
 }
 
@@ -31,28 +32,31 @@ pub fn run_one(p: &Params, num: &Numerics, precision: Precision) -> Summary {
     }
 }
 
-/// Every simulation of `params` on all cores, in order.
+/// Every simulation of `params` on all cores, in order (SIMD at
+/// [`SimdLevel::configured`]).
 pub fn run_batch(params: &[Params], num: &Numerics, precision: Precision) -> Vec<Summary> {
-    let vectorisable = params.iter().all(|p| p.aero == AeroModel::Paper);
-    if precision == Precision::F32x8 && vectorisable {
+    run_batch_at(params, num, precision, SimdLevel::configured())
+}
+
+/// [`run_batch`] with the SIMD level given (`level` must be supported).
+pub fn run_batch_at(
+    params: &[Params],
+    num: &Numerics,
+    precision: Precision,
+    level: SimdLevel,
+) -> Vec<Summary> {
+    if precision == Precision::F32x8 && params.iter().all(vectorisable) {
         // Group by class so that few vectors evaluate terms most lanes skip,
         // then put the results back in the caller's order.
         let order = kernel_class_order(params);
         let sorted: Vec<Summary> = order
-            .par_chunks(LANES)
+            .par_chunks(level.lanes())
             .flat_map_iter(|chunk| {
-                let sims: Vec<LaneSim> = chunk
+                let sims: Vec<SimParams<f64>> = chunk
                     .iter()
-                    .map(|&i| {
-                        let p = &params[i];
-                        (
-                            WingConstants::new(p).cast::<f32>(),
-                            StepGrid::new(p, num.steps).cast::<f32>(),
-                            p.span as f32,
-                        )
-                    })
+                    .map(|&i| SimParams::new(&params[i], num.steps))
                     .collect();
-                integrate_lanes(&sims, num)
+                integrate_lanes(level, &sims, num)
             })
             .collect();
         let mut out = vec![Summary::diverged(); params.len()];

@@ -1,12 +1,14 @@
-//! The CPU reference: the kernel's twin in Rust, generic over f64 (the
-//! reference) and f32 (shader shape, compared closely with the GPU), and a
-//! rayon batch runner that is also the fallback backend.
+//! The CPU side of the one kernel: the generic integrator ([`rk4`]) in f64
+//! (the reference), f32 (the twin of the WGSL) and SIMD f32 lanes at a
+//! run-time-chosen instruction set ([`simd`]), and a rayon batch runner
+//! ([`batch`]) that is the CPU backend.
 //!
 //! Architecture invariant: nothing here depends on wgpu.
 
 pub mod batch;
-pub mod lanes;
 pub mod rk4;
+pub mod simd;
 
-pub use batch::{run_batch, Precision};
-pub use rk4::{integrate, Run, Sample, StepGrid};
+pub use batch::{run_batch, run_batch_at, Precision};
+pub use rk4::{integrate, simulate, trace, Outcome, Run, Sample, TraceSample};
+pub use simd::SimdLevel;

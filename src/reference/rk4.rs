@@ -1,116 +1,42 @@
-//! Fixed-step classic RK4 over whole drive cycles, with the §6 cycle means,
-//! written in the shape of `shaders/wing.wgsl` (`main`, `step_phase`,
-//! `sample_weight`) so the two can be read side by side.
+//! The one integrator: fixed-step classic RK4 over whole drive cycles, the
+//! §6 cycle means, the periodicity test and the summary, generic over the
+//! [`Lane`] type (f64 reference, f32 twin, SIMD packs). `shaders/wing.wgsl`
+//! (`main`, `periodicity`) is its transcription, in the same operation order.
 //!
 //! * The kink of the drive sits on a step boundary (MODEL.md §6): n₁ steps of
 //!   h₁ = κT/n₁, then N − n₁ steps of h₂ = (1 − κ)T/(N − n₁).
 //! * Time never accumulates: the phase at stage c ∈ {0, ½, 1} of step j is
 //!   θ = j·π/n₁ + c·π/n₁ in the first part and π + (j − n₁ + c)·π/(N − n₁) in
-//!   the second.
+//!   the second. Per-lane n₁ differ, so the part is a select on j < n₁.
 //! * M_act at the end of a step is M_act at the start of the next, so a step
 //!   costs two cosines of the drive, not four.
 //! * Cycle means use the periodic trapezoid rule on the step starts: sample j
 //!   has weight (h_{j−1} + h_j)/2 (h₋₁ = h_{N−1}); the weights sum to T, and
 //!   in a periodic state this is the trapezoid rule on step ends exactly. The
 //!   samples come free with the first RK stage.
+//! * A lane that diverges (non-finite state or |ψ| > π) is masked dead and
+//!   keeps computing garbage; the loop ends when every lane is dead. A lane
+//!   whose summary has a non-finite field is reported diverged too.
 #![allow(clippy::needless_range_loop)] // keep the loops comparable with the shader
 
-use std::f64::consts::PI;
-
-use crate::model::drive::first_part_steps;
-use crate::model::dynamics::{eval, Loads, State, WingConstants};
-use crate::params::{Numerics, Params};
-use crate::real::Real;
+use crate::lane::{Lane, LaneMask};
+use crate::model::dynamics::{eval, Loads, State, Wing};
+use crate::model::sim_params::SimParams;
+use crate::params::{AeroModel, Numerics, Params};
 use crate::summary::{Status, Summary};
 
-/// The step grid of one simulation: everything the loop needs from κ, f, N.
-#[derive(Clone, Copy, Debug)]
-pub struct StepGrid<T> {
-    /// Steps per cycle N.
-    pub steps: u32,
-    /// Steps in the first part n₁.
-    pub n1: u32,
-    /// Step sizes h₁ = κT/n₁ and h₂ = (1 − κ)T/(N − n₁) (ms).
-    pub h1: T,
-    pub h2: T,
-    /// Phase advance per step, π/n₁ and π/(N − n₁) (rad).
-    pub dtheta1: T,
-    pub dtheta2: T,
-    /// 1/T (1/ms), turns weighted sums into cycle means.
-    pub inv_period: T,
-}
-
-impl StepGrid<f64> {
-    pub fn new(p: &Params, steps: u32) -> StepGrid<f64> {
-        let n1 = first_part_steps(p.kappa, steps);
-        let n2 = steps - n1;
-        let t = p.period();
-        StepGrid {
-            steps,
-            n1,
-            h1: p.kappa * t / n1 as f64,
-            h2: (1.0 - p.kappa) * t / n2 as f64,
-            dtheta1: PI / n1 as f64,
-            dtheta2: PI / n2 as f64,
-            inv_period: p.freq,
-        }
-    }
-
-    pub fn cast<T: Real>(&self) -> StepGrid<T> {
-        StepGrid {
-            steps: self.steps,
-            n1: self.n1,
-            h1: T::c(self.h1),
-            h2: T::c(self.h2),
-            dtheta1: T::c(self.dtheta1),
-            dtheta2: T::c(self.dtheta2),
-            inv_period: T::c(self.inv_period),
-        }
-    }
-}
-
-impl<T: Real> StepGrid<T> {
-    /// Time of the start of step j within the cycle (ms), for traces.
-    pub fn step_start_time(&self, j: u32) -> f64 {
-        let (h1, h2) = (self.h1.to_f64(), self.h2.to_f64());
-        if j <= self.n1 {
-            j as f64 * h1
-        } else {
-            self.n1 as f64 * h1 + (j - self.n1) as f64 * h2
-        }
-    }
-}
-
-/// Step size, phase at the step start and phase advance over the step.
-#[inline(always)]
-pub fn step_phase<T: Real>(g: &StepGrid<T>, j: u32) -> (T, T, T) {
-    if j < g.n1 {
-        (g.h1, T::c(j as f64) * g.dtheta1, g.dtheta1)
-    } else {
-        (
-            g.h2,
-            T::c(PI) + T::c((j - g.n1) as f64) * g.dtheta2,
-            g.dtheta2,
-        )
-    }
-}
-
-/// Periodic-trapezoid weight of the sample at the start of step j (ms).
-#[inline(always)]
-pub fn sample_weight<T: Real>(g: &StepGrid<T>, j: u32) -> T {
-    if j == 0 || j == g.n1 {
-        T::c(0.5) * (g.h1 + g.h2)
-    } else if j < g.n1 {
-        g.h1
-    } else {
-        g.h2
-    }
+/// The first cycle whose samples are accumulated: the averaged ones, and
+/// the one before them when a single cycle is averaged (periodicity needs
+/// two). The GPU's `Job::first_stats` is this.
+pub fn first_stats(num: &Numerics) -> u32 {
+    let cycles = num.transient + num.average;
+    num.transient.min(cycles.saturating_sub(2))
 }
 
 /// One sample of the averaged cycles, handed to a trace observer.
 #[derive(Clone, Copy, Debug)]
 pub struct Sample<T> {
-    /// Time since the start of the averaging window (ms).
+    /// Time since the start of the averaging window (ms), of lane 0.
     pub t: f64,
     pub state: State<T>,
     /// M_act (µN·m).
@@ -133,7 +59,8 @@ struct CycleAcc<T> {
     psi_max: T,
 }
 
-impl<T: Real> CycleAcc<T> {
+impl<T: Lane> CycleAcc<T> {
+    #[inline(always)]
     fn new() -> Self {
         let z = T::c(0.0);
         CycleAcc {
@@ -151,10 +78,10 @@ impl<T: Real> CycleAcc<T> {
     }
 }
 
-/// The outcome of one integration: the summary and the final state.
-#[derive(Clone, Copy, Debug)]
+/// The outcome of one integration: a summary per lane and the final state.
+#[derive(Clone, Debug)]
 pub struct Run<T> {
-    pub summary: Summary,
+    pub summaries: Vec<Summary>,
     pub state: State<T>,
 }
 
@@ -163,7 +90,7 @@ pub struct Run<T> {
 /// Lift is scaled by max(|lift|, drag_abs) because a rigid or stiff wing has
 /// lift ≈ 0; yaw, a torque, by drag_abs·R.
 #[inline(always)]
-pub fn periodicity<T: Real>(prev: [T; 4], last: [T; 4], span: T) -> T {
+pub fn periodicity<T: Lane>(prev: [T; 4], last: [T; 4], span: T) -> T {
     let tiny = T::c(1e-30);
     let d = last[1].abs().max(tiny);
     let r_lift = (last[0] - prev[0]).abs() / last[0].abs().max(d);
@@ -173,41 +100,54 @@ pub fn periodicity<T: Real>(prev: [T; 4], last: [T; 4], span: T) -> T {
     r_lift.max(r_drag).max(r_yaw).max(r_phi)
 }
 
-/// Integrate one simulation from rest through n_tr + n_avg cycles and reduce
-/// the averaged cycles to a [`Summary`]. `observe` sees every sample of the
-/// averaged cycles (pass `|_| {}` when no trace is wanted).
-pub fn integrate<T: Real>(
-    w: &WingConstants<T>,
-    g: &StepGrid<T>,
+/// Integrate `n` simulations (lanes 0..n of `w`) from rest through
+/// n_tr + n_avg cycles and reduce the averaged cycles to a [`Summary`] each.
+/// `observe` sees every sample of the averaged cycles (pass `|_| {}` when
+/// no trace is wanted).
+#[inline(always)]
+pub fn integrate<L: Lane>(
+    w: &Wing<L>,
+    n: usize,
     num: &Numerics,
-    span: T,
-    periodic_tol: T,
-    mut observe: impl FnMut(&Sample<T>),
-) -> Run<T> {
-    let zero = T::c(0.0);
-    let half = T::c(0.5);
-    let sixth = T::c(1.0 / 6.0);
-    let pi = T::c(PI);
-    let mut y: State<T> = [zero; 4];
+    mut observe: impl FnMut(&Sample<L>),
+) -> Run<L> {
+    debug_assert!(n >= 1 && n <= L::LANES);
+    let p = &w.p;
+    let zero = L::c(0.0);
+    let half = L::c(0.5);
+    let sixth = L::c(1.0 / 6.0);
+    let two = L::c(2.0);
+    let pi = L::c(std::f64::consts::PI);
+    let half_h12 = half * (p.h1 + p.h2);
+    let mut y: State<L> = [zero; 4];
     let cycles = num.transient + num.average;
-    // Cycles whose samples are accumulated: the averaged ones, and the one
-    // before them when a single cycle is averaged (periodicity needs two).
-    let first_stats = num.transient.min(cycles.saturating_sub(2));
-    let mut total = CycleAcc::<T>::new();
+    let first_stats = first_stats(num);
+    let mut dead = L::Mask::splat(false);
+    let mut total = CycleAcc::<L>::new();
     let mut prev_sig = [zero; 4];
     let mut last_sig = [zero; 4];
-    for cycle in 0..cycles {
-        let mut m_start = w.mmax; // cos θ(0) = 1, exactly, at every cycle start
+    'cycles: for cycle in 0..cycles {
+        let mut m_start = p.mmax; // cos θ(0) = 1, exactly, at every cycle start
         let stats = cycle >= first_stats;
         let averaged = cycle >= num.transient;
-        let mut acc = CycleAcc::<T>::new();
-        for j in 0..g.steps {
-            let (h, theta0, dtheta) = step_phase(g, j);
-            let m_mid = w.mmax * (theta0 + half * dtheta).cos();
-            let m_end = w.mmax * (theta0 + dtheta).cos();
+        let mut acc = CycleAcc::<L>::new();
+        for j in 0..num.steps {
+            // Step size and phase from the step index, per lane's n₁.
+            let jf = L::c(j as f64);
+            let first = jf.lt(p.n1);
+            let h = L::select(first, p.h1, p.h2);
+            let dtheta = L::select(first, p.dtheta1, p.dtheta2);
+            let theta0 = L::select(first, jf * p.dtheta1, pi + (jf - p.n1) * p.dtheta2);
+            let m_mid = p.mmax * (theta0 + half * dtheta).cos();
+            let m_end = p.mmax * (theta0 + dtheta).cos();
             let k1 = eval(w, &y, m_start);
             if stats {
-                let wt = sample_weight(g, j);
+                // Periodic trapezoid weight of the sample at the step start.
+                let wt = if j == 0 {
+                    half_h12
+                } else {
+                    L::select(jf.eq(p.n1), half_h12, h)
+                };
                 let l = &k1.loads;
                 acc.lift += wt * l.lift;
                 acc.drag_abs += wt * l.drag.abs();
@@ -220,8 +160,8 @@ pub fn integrate<T: Real>(
                 acc.phi_min = acc.phi_min.min(y[0]);
                 acc.psi_max = acc.psi_max.max(y[1].abs());
                 if averaged {
-                    let t = (cycle - num.transient) as f64 / g.inv_period.to_f64()
-                        + g.step_start_time(j);
+                    let t = (cycle - num.transient) as f64 / p.inv_period.lane(0)
+                        + p.step_start_time(j);
                     observe(&Sample {
                         t,
                         state: y,
@@ -230,14 +170,15 @@ pub fn integrate<T: Real>(
                     });
                 }
             }
+            let hh = half * h;
             let mut y2 = y;
             for i in 0..4 {
-                y2[i] = y[i] + half * h * k1.dy[i];
+                y2[i] = y[i] + hh * k1.dy[i];
             }
             let k2 = eval(w, &y2, m_mid).dy;
             let mut y3 = y;
             for i in 0..4 {
-                y3[i] = y[i] + half * h * k2[i];
+                y3[i] = y[i] + hh * k2[i];
             }
             let k3 = eval(w, &y3, m_mid).dy;
             let mut y4 = y;
@@ -245,28 +186,30 @@ pub fn integrate<T: Real>(
                 y4[i] = y[i] + h * k3[i];
             }
             let k4 = eval(w, &y4, m_end).dy;
+            let h6 = sixth * h;
             for i in 0..4 {
-                y[i] += sixth * h * (k1.dy[i] + T::c(2.0) * (k2[i] + k3[i]) + k4[i]);
+                y[i] += h6 * (k1.dy[i] + two * (k2[i] + k3[i]) + k4[i]);
             }
             m_start = m_end;
-            let finite = y.iter().all(|v| v.is_finite());
-            if !finite || y[1].abs() > pi {
-                return Run {
-                    summary: Summary::diverged(),
-                    state: y,
-                };
+            let ok = y[0].is_finite()
+                & y[1].is_finite()
+                & y[2].is_finite()
+                & y[3].is_finite()
+                & y[1].abs().le(pi);
+            dead = dead | !ok;
+            if dead.all() {
+                break 'cycles;
             }
         }
         if stats {
-            let ip = g.inv_period;
-            let sig = [
+            let ip = p.inv_period;
+            prev_sig = last_sig;
+            last_sig = [
                 acc.lift * ip,
                 acc.drag_abs * ip,
-                T::c(2.0) * acc.yaw_moment * ip,
+                two * acc.yaw_moment * ip,
                 acc.phi_max - acc.phi_min,
             ];
-            prev_sig = last_sig;
-            last_sig = sig;
             if averaged {
                 total.lift += acc.lift * ip;
                 total.drag_abs += acc.drag_abs * ip;
@@ -281,36 +224,146 @@ pub fn integrate<T: Real>(
             }
         }
     }
-    let inv_avg = T::c(1.0 / num.average as f64);
+    let summaries = summarize(&total, prev_sig, last_sig, dead, p.span, n, num);
+    Run {
+        summaries,
+        state: y,
+    }
+}
+
+/// The summary of lanes 0..n from the averaged cycles' totals. A dead lane,
+/// or one with any non-finite field (e.g. L/D = 0/0 without drive, or an
+/// overflow that stayed finite in the state), is [`Summary::diverged`];
+/// otherwise ok when periodicity ≤ the threshold.
+#[inline(always)]
+fn summarize<L: Lane>(
+    total: &CycleAcc<L>,
+    prev_sig: [L; 4],
+    last_sig: [L; 4],
+    dead: L::Mask,
+    span: L,
+    n: usize,
+    num: &Numerics,
+) -> Vec<Summary> {
+    let inv_avg = L::c(1.0 / num.average as f64);
     let lift = total.lift * inv_avg;
     let drag_abs = total.drag_abs * inv_avg;
     let per = periodicity(prev_sig, last_sig, span);
-    let status = if per <= periodic_tol {
-        Status::Ok
-    } else {
-        Status::NotPeriodic
-    };
-    let f = |x: T| x.to_f64();
-    let summary = Summary {
-        lift: f(lift),
-        drag_abs: f(drag_abs),
-        lift_to_drag: f(lift / drag_abs),
-        yaw: f(T::c(2.0) * total.yaw_moment * inv_avg),
-        phi_pp: f(total.phi_max - total.phi_min),
-        phi_mean: f(total.phi * inv_avg),
-        psi_max: f(total.psi_max),
-        psi_abs_mean: f(total.psi_abs * inv_avg),
-        power: f(total.power * inv_avg),
-        power_aero: f(total.power_aero * inv_avg),
-        periodicity: f(per),
-        status,
-    };
-    Run { summary, state: y }
+    let cols = [
+        lift,
+        drag_abs,
+        lift / drag_abs,
+        L::c(2.0) * total.yaw_moment * inv_avg,
+        total.phi_max - total.phi_min,
+        total.phi * inv_avg,
+        total.psi_max,
+        total.psi_abs * inv_avg,
+        total.power * inv_avg,
+        total.power_aero * inv_avg,
+        per,
+    ];
+    let mut finite = !dead;
+    for c in &cols {
+        finite = finite & c.is_finite();
+    }
+    let ok = per.le(L::c(num.periodic_tol));
+    (0..n)
+        .map(|i| {
+            if !finite.lane(i) {
+                return Summary::diverged();
+            }
+            let f = |k: usize| cols[k].lane(i);
+            Summary {
+                lift: f(0),
+                drag_abs: f(1),
+                lift_to_drag: f(2),
+                yaw: f(3),
+                phi_pp: f(4),
+                phi_mean: f(5),
+                psi_max: f(6),
+                psi_abs_mean: f(7),
+                power: f(8),
+                power_aero: f(9),
+                periodicity: f(10),
+                status: if ok.lane(i) {
+                    Status::Ok
+                } else {
+                    Status::NotPeriodic
+                },
+            }
+        })
+        .collect()
 }
 
-/// Integrate one validated parameter set in precision `T`, without a trace.
-pub fn simulate<T: Real>(p: &Params, num: &Numerics) -> Run<T> {
-    let w = WingConstants::new(p).cast::<T>();
-    let g = StepGrid::new(p, num.steps).cast::<T>();
-    integrate(&w, &g, num, T::c(p.span), T::c(num.periodic_tol), |_| {})
+/// One simulation's outcome: its summary and final state.
+#[derive(Clone, Copy, Debug)]
+pub struct Outcome<T> {
+    pub summary: Summary,
+    pub state: State<T>,
+}
+
+/// Integrate one validated parameter set in scalar precision `T` (f64 or
+/// f32).
+pub fn simulate<T: Lane<Mask = bool>>(p: &Params, num: &Numerics) -> Outcome<T> {
+    let w = Wing::new(SimParams::new(p, num.steps).cast::<T>(), p.aero);
+    let run = integrate(&w, 1, num, |_| {});
+    Outcome {
+        summary: run.summaries[0],
+        state: run.state,
+    }
+}
+
+/// One sample of a trace, in f64 whatever the precision.
+#[derive(Clone, Copy, Debug)]
+pub struct TraceSample {
+    /// Time since the start of the averaging window (ms).
+    pub t: f64,
+    /// (φ, ψ, φ̇, ψ̇) in rad and rad/ms.
+    pub state: [f64; 4],
+    /// M_act (µN·m).
+    pub m_act: f64,
+    /// L, D (mN) and M_z (µN·m).
+    pub lift: f64,
+    pub drag: f64,
+    pub yaw_moment: f64,
+}
+
+/// Integrate one simulation in f64 (`f32 = false`) or f32 and hand every
+/// sample of the averaged cycles to `observe`; returns the summary.
+pub fn trace(
+    p: &Params,
+    num: &Numerics,
+    f32: bool,
+    mut observe: impl FnMut(&TraceSample),
+) -> Summary {
+    fn run<T: Lane<Mask = bool>>(
+        p: &Params,
+        num: &Numerics,
+        observe: &mut dyn FnMut(&TraceSample),
+    ) -> Summary {
+        let w = Wing::new(SimParams::new(p, num.steps).cast::<T>(), p.aero);
+        let f = |x: T| x.lane(0);
+        integrate(&w, 1, num, |s: &Sample<T>| {
+            observe(&TraceSample {
+                t: s.t,
+                state: s.state.map(f),
+                m_act: f(s.m_act),
+                lift: f(s.loads.lift),
+                drag: f(s.loads.drag),
+                yaw_moment: f(s.loads.yaw_moment),
+            })
+        })
+        .summaries[0]
+    }
+    if f32 {
+        run::<f32>(p, num, &mut observe)
+    } else {
+        run::<f64>(p, num, &mut observe)
+    }
+}
+
+/// Every simulation of the paper's coefficient fits can run in SIMD lanes;
+/// the Dickinson fits run in the scalar f32 kernel.
+pub fn vectorisable(p: &Params) -> bool {
+    p.aero == AeroModel::Paper
 }

@@ -1,0 +1,176 @@
+//! The number type the one kernel (`model::dynamics::eval`,
+//! `reference::rk4::integrate`) is generic over: a *lane*, i.e. one or more
+//! simulations side by side.
+//!
+//! * `f64`: the reference (one simulation, libm's transcendentals);
+//! * `f32`: the scalar twin of the WGSL kernel (libm's transcendentals);
+//! * [`Pack<N>`]: N simulations per value in f32, every operation
+//!   element-wise and branch-free, with polynomial sin/cos/exp and a cheap
+//!   softplus ([`math`]). Compiled inside `#[target_feature]` functions
+//!   (`reference::simd`) it becomes SSE, AVX2 or AVX-512 code; since it
+//!   never fuses a multiply and an add, every width gives the same bits.
+//!
+//! Per-simulation branches are [`Lane::select`]s on a [`Lane::Mask`]
+//! (`bool` for the scalars), as the WGSL writes them; a term that only some
+//! simulations need is computed when [`LaneMask::any`] lane needs it.
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+pub mod math;
+mod pack;
+
+pub use pack::{Pack, PackMask};
+
+/// A per-lane truth value.
+pub trait LaneMask:
+    Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self>
+{
+    fn splat(b: bool) -> Self;
+    /// Some lane is true.
+    fn any(self) -> bool;
+    /// Every lane is true.
+    fn all(self) -> bool;
+    /// Lane `i`.
+    fn lane(self, i: usize) -> bool;
+}
+
+impl LaneMask for bool {
+    #[inline(always)]
+    fn splat(b: bool) -> Self {
+        b
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn all(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn lane(self, _: usize) -> bool {
+        self
+    }
+}
+
+/// The operations the kernel uses, each with the meaning of its WGSL built-in.
+pub trait Lane:
+    Copy
+    + Debug
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + Send
+    + Sync
+    + 'static
+{
+    type Mask: LaneMask;
+    /// Simulations per value.
+    const LANES: usize;
+    /// An f64 constant rounded to the element type (WGSL: an f32 literal).
+    fn c(x: f64) -> Self;
+    /// Lane i = `f(i)` rounded to the element type (gathering per-simulation values).
+    fn from_fn(f: impl Fn(usize) -> f64) -> Self;
+    /// Lane `i` as f64.
+    fn lane(self, i: usize) -> f64;
+    fn sin(self) -> Self;
+    fn cos(self) -> Self;
+    /// (sin x, cos x).
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
+    fn exp(self) -> Self;
+    fn abs(self) -> Self;
+    fn max(self, o: Self) -> Self;
+    fn min(self, o: Self) -> Self;
+    /// softplus(x) = ln(1 + eˣ) without overflow: max(x, 0) + ln(1 + e^−|x|).
+    fn softplus(self) -> Self;
+    fn lt(self, o: Self) -> Self::Mask;
+    fn le(self, o: Self) -> Self::Mask;
+    fn eq(self, o: Self) -> Self::Mask;
+    /// Neither NaN nor ±∞ (the kernel tests the exponent bits).
+    fn is_finite(self) -> Self::Mask;
+    /// WGSL `select(b, a, m)`: `a` where `m`, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+macro_rules! scalar_lane {
+    ($t:ty) => {
+        impl Lane for $t {
+            type Mask = bool;
+            const LANES: usize = 1;
+            #[inline(always)]
+            fn c(x: f64) -> Self {
+                x as $t
+            }
+            #[inline(always)]
+            fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+                f(0) as $t
+            }
+            #[inline(always)]
+            fn lane(self, _: usize) -> f64 {
+                self as f64
+            }
+            #[inline(always)]
+            fn sin(self) -> Self {
+                <$t>::sin(self)
+            }
+            #[inline(always)]
+            fn cos(self) -> Self {
+                <$t>::cos(self)
+            }
+            #[inline(always)]
+            fn exp(self) -> Self {
+                <$t>::exp(self)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                <$t>::max(self, o)
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                <$t>::min(self, o)
+            }
+            #[inline(always)]
+            fn softplus(self) -> Self {
+                self.max(0.0) + (1.0 + (-self.abs()).exp()).ln()
+            }
+            #[inline(always)]
+            fn lt(self, o: Self) -> bool {
+                self < o
+            }
+            #[inline(always)]
+            fn le(self, o: Self) -> bool {
+                self <= o
+            }
+            #[inline(always)]
+            fn eq(self, o: Self) -> bool {
+                self == o
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline(always)]
+            fn select(m: bool, a: Self, b: Self) -> Self {
+                if m {
+                    a
+                } else {
+                    b
+                }
+            }
+        }
+    };
+}
+
+scalar_lane!(f32);
+scalar_lane!(f64);

@@ -1,0 +1,224 @@
+//! [`Pack<N>`]: N f32 lanes as a plain array, every operation a loop over
+//! the lanes. Inlined into a `#[target_feature]` function the loops become
+//! vector instructions of that function's width (`reference::simd`), so one
+//! type serves SSE (N = 4), AVX2 (8) and AVX-512 (16) from a portable
+//! build; `wide`'s types choose their instructions at compile time and
+//! cannot.
+//!
+//! Masks are all-ones / all-zeros words, so a select is a bitwise blend.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+use super::{math, Lane, LaneMask};
+
+/// N simulations' f32 values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Pack<const N: usize>(pub [f32; N]);
+
+/// N lanes' truth values: `u32::MAX` true, 0 false.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct PackMask<const N: usize>(pub [u32; N]);
+
+#[inline(always)]
+fn map<const N: usize>(a: [f32; N], f: impl Fn(f32) -> f32) -> [f32; N] {
+    let mut o = [0f32; N];
+    for i in 0..N {
+        o[i] = f(a[i]);
+    }
+    o
+}
+
+#[inline(always)]
+fn zip<const N: usize>(a: [f32; N], b: [f32; N], f: impl Fn(f32, f32) -> f32) -> [f32; N] {
+    let mut o = [0f32; N];
+    for i in 0..N {
+        o[i] = f(a[i], b[i]);
+    }
+    o
+}
+
+#[inline(always)]
+fn cmp<const N: usize>(a: [f32; N], b: [f32; N], f: impl Fn(f32, f32) -> bool) -> PackMask<N> {
+    let mut o = [0u32; N];
+    for i in 0..N {
+        o[i] = if f(a[i], b[i]) { u32::MAX } else { 0 };
+    }
+    PackMask(o)
+}
+
+macro_rules! binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const N: usize> $tr for Pack<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Pack(zip(self.0, o.0, |a, b| a $op b))
+            }
+        }
+    };
+}
+binop!(Add, add, +);
+binop!(Sub, sub, -);
+binop!(Mul, mul, *);
+binop!(Div, div, /);
+
+impl<const N: usize> Neg for Pack<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Pack(map(self.0, |a| -a))
+    }
+}
+
+impl<const N: usize> AddAssign for Pack<N> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+macro_rules! maskop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const N: usize> $tr for PackMask<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                let mut r = [0u32; N];
+                for i in 0..N {
+                    r[i] = self.0[i] $op o.0[i];
+                }
+                PackMask(r)
+            }
+        }
+    };
+}
+maskop!(BitAnd, bitand, &);
+maskop!(BitOr, bitor, |);
+
+impl<const N: usize> Not for PackMask<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        let mut r = [0u32; N];
+        for i in 0..N {
+            r[i] = !self.0[i];
+        }
+        PackMask(r)
+    }
+}
+
+impl<const N: usize> LaneMask for PackMask<N> {
+    #[inline(always)]
+    fn splat(b: bool) -> Self {
+        PackMask([if b { u32::MAX } else { 0 }; N])
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        let mut a = 0;
+        for i in 0..N {
+            a |= self.0[i];
+        }
+        a != 0
+    }
+    #[inline(always)]
+    fn all(self) -> bool {
+        let mut a = u32::MAX;
+        for i in 0..N {
+            a &= self.0[i];
+        }
+        a != 0
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> bool {
+        self.0[i] != 0
+    }
+}
+
+impl<const N: usize> Lane for Pack<N> {
+    type Mask = PackMask<N>;
+    const LANES: usize = N;
+    #[inline(always)]
+    fn c(x: f64) -> Self {
+        Pack([x as f32; N])
+    }
+    #[inline(always)]
+    fn from_fn(f: impl Fn(usize) -> f64) -> Self {
+        Pack(std::array::from_fn(|i| f(i) as f32))
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.0[i] as f64
+    }
+    #[inline(always)]
+    fn sin(self) -> Self {
+        Pack(map(self.0, |a| math::sin_cos(a).0))
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        Pack(map(self.0, |a| math::sin_cos(a).1))
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let mut s = [0f32; N];
+        let mut c = [0f32; N];
+        for i in 0..N {
+            (s[i], c[i]) = math::sin_cos(self.0[i]);
+        }
+        (Pack(s), Pack(c))
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        Pack(map(self.0, math::exp))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pack(map(self.0, |a| f32::from_bits(a.to_bits() & 0x7fff_ffff)))
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Pack(zip(self.0, o.0, |a, b| if a > b { a } else { b }))
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        Pack(zip(self.0, o.0, |a, b| if a < b { a } else { b }))
+    }
+    #[inline(always)]
+    fn softplus(self) -> Self {
+        Pack(map(self.0, math::softplus))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> PackMask<N> {
+        cmp(self.0, o.0, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> PackMask<N> {
+        cmp(self.0, o.0, |a, b| a <= b)
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> PackMask<N> {
+        cmp(self.0, o.0, |a, b| a == b)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> PackMask<N> {
+        let mut r = [0u32; N];
+        for i in 0..N {
+            r[i] = if self.0[i].to_bits() & 0x7f80_0000 != 0x7f80_0000 {
+                u32::MAX
+            } else {
+                0
+            };
+        }
+        PackMask(r)
+    }
+    #[inline(always)]
+    fn select(m: PackMask<N>, a: Self, b: Self) -> Self {
+        let mut r = [0f32; N];
+        for i in 0..N {
+            let (x, y) = (a.0[i].to_bits(), b.0[i].to_bits());
+            r[i] = f32::from_bits((x & m.0[i]) | (y & !m.0[i]));
+        }
+        Pack(r)
+    }
+}
