@@ -1,7 +1,13 @@
 //! `flapscape bench`: throughput in simulation-steps per second (N × cycles ×
-//! steps per cycle / seconds) of the GPU, the CPU f32 twin on all cores (one
-//! simulation at a time, and eight per vector) and the CPU f64 reference, at
-//! N = 2^a … 2^b side by side.
+//! steps per cycle / seconds) of the GPU, the CPU SIMD lanes (at the level
+//! chosen at run time, and at each forced level), the CPU f32 twin one
+//! simulation at a time and the CPU f64 reference, at N = 2^a … 2^b side by
+//! side, for the linear-hinge and the stop-hinge sweep cases.
+//!
+//! Each row also gives the rate per CPU-second of the process times the
+//! cores (`cpu_rate`): on a machine shared with other work the wall rate
+//! falls with the load, the CPU-time rate does not (it is what an idle
+//! machine would do, as long as the threads never wait on each other).
 //!
 //! Only measured numbers are printed. Each backend has a time budget
 //! (`--max-seconds`): a size whose predicted time (the previous size's,
@@ -13,10 +19,11 @@ use std::time::Instant;
 use anyhow::Context;
 
 use crate::compare::{random_params, sweep_cases};
-use crate::engine::{Backend, CpuBackend};
+use crate::engine::{Backend, EngineError};
 use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
-use crate::params::{Numerics, Params};
-use crate::reference::Precision;
+use crate::params::{HingeKind, Numerics, Params};
+use crate::reference::{run_batch_at, Precision, SimdLevel};
+use crate::summary::Summary;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -42,12 +49,18 @@ pub struct Args {
     /// RK4 steps per simulation per dispatch.
     #[arg(long)]
     pub steps_per_dispatch: Option<u32>,
-    /// Backends to run, comma-separated: gpu, cpu_f32x8, cpu_f32, cpu_f64.
+    /// Backends to run, comma-separated: gpu, cpu_f32x8 (SIMD lanes at the
+    /// run-time level), cpu_simd_avx512, cpu_simd_avx2, cpu_simd_sse,
+    /// cpu_simd_scalar (forced levels), cpu_f32, cpu_f64.
     #[arg(long, default_value = "gpu,cpu_f32x8,cpu_f32,cpu_f64")]
     pub backends: String,
+    /// Hinge kinds of the sweep-like cases, comma-separated: linear, stop
+    /// (each a table of its own).
+    #[arg(long, default_value = "linear,stop")]
+    pub hinge: String,
     /// Wings from the validation domain (`compare::random_params`: all hinge
-    /// kinds mixed) instead of the default sweep-like batch (linear hinge,
-    /// κ 0.3–0.7 and f 80–240 Hz varied, as `benches/peers/peers.py` times).
+    /// kinds mixed) instead of the default sweep-like batches (κ 0.3–0.7 and
+    /// f 80–240 Hz varied, as `benches/peers/peers.py` times; `--hinge`).
     #[arg(long)]
     pub random: bool,
     /// Print JSON ({"adapter", "rows": [{n, backend, seconds, sim_steps_per_s}]}).
@@ -57,10 +70,16 @@ pub struct Args {
 
 #[derive(Clone, Debug, serde::Serialize)]
 struct Row {
+    /// "linear" or "stop" (sweep cases), "random" (`--random`).
+    case: &'static str,
     n: u64,
     backend: &'static str,
     seconds: f64,
     sim_steps_per_s: f64,
+    /// CPU seconds of the whole process during the run (user + system).
+    cpu_seconds: f64,
+    /// n × steps / cpu_seconds × cores: the idle-machine rate.
+    cpu_rate: f64,
 }
 
 #[derive(serde::Serialize)]
@@ -70,6 +89,8 @@ struct Report {
     adapter: Option<String>,
     workgroup_size: Option<u32>,
     cpu_threads: usize,
+    /// The SIMD level `cpu_f32x8` ran at.
+    simd_level: &'static str,
     numerics: Numerics,
     max_seconds: f64,
     rows: Vec<Row>,
@@ -93,7 +114,49 @@ fn parse_sizes(s: &str) -> anyhow::Result<Vec<u32>> {
     Ok((a..=b).collect())
 }
 
-const NAMES: [&str; 4] = ["gpu", "cpu_f32x8", "cpu_f32", "cpu_f64"];
+const NAMES: [&str; 8] = [
+    "gpu",
+    "cpu_f32x8",
+    "cpu_simd_avx512",
+    "cpu_simd_avx2",
+    "cpu_simd_sse",
+    "cpu_simd_scalar",
+    "cpu_f32",
+    "cpu_f64",
+];
+
+/// A CPU backend of `bench`: a precision, and for SIMD lanes the level.
+struct CpuLanes {
+    precision: Precision,
+    level: Option<SimdLevel>,
+}
+
+impl Backend for CpuLanes {
+    fn describe(&self) -> String {
+        "cpu".into()
+    }
+    fn arithmetic(&self) -> &'static str {
+        "cpu"
+    }
+    fn run(
+        &mut self,
+        params: &[Params],
+        num: &Numerics,
+        _: &mut dyn FnMut(u64),
+    ) -> Result<Vec<Summary>, EngineError> {
+        let level = self.level.unwrap_or_else(SimdLevel::configured);
+        Ok(run_batch_at(params, num, self.precision, level))
+    }
+}
+
+/// CPU seconds (user + system) of this process so far.
+fn process_cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes into the zeroed struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let sizes = parse_sizes(&args.sizes)?;
@@ -103,9 +166,37 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let wanted: Vec<&str> = args.backends.split(',').map(str::trim).collect();
     if let Some(b) = wanted.iter().find(|b| !NAMES.contains(b)) {
         return Err(super::input_error(format!(
-            "--backends: unknown backend {b:?} (gpu, cpu_f32x8, cpu_f32, cpu_f64)"
+            "--backends: unknown backend {b:?} ({})",
+            NAMES.join(", ")
         )));
     }
+    for b in &wanted {
+        if let Some(l) = b.strip_prefix("cpu_simd_").and_then(SimdLevel::parse) {
+            if !l.supported() {
+                return Err(super::input_error(format!(
+                    "--backends {b}: this CPU does not support {} (best: {})",
+                    l.name(),
+                    SimdLevel::best().name()
+                )));
+            }
+        }
+    }
+    let mut cases: Vec<&'static str> = Vec::new();
+    for h in args.hinge.split(',').map(str::trim) {
+        match h {
+            "linear" => cases.push("linear"),
+            "stop" => cases.push("stop"),
+            _ => {
+                return Err(super::input_error(format!(
+                    "--hinge: unknown hinge kind {h:?} (linear, stop)"
+                )))
+            }
+        }
+    }
+    if args.random {
+        cases = vec!["random"];
+    }
+    SimdLevel::from_env().map_err(|e| super::input_error(e.to_string()))?;
     let num = Numerics {
         steps: args.steps,
         transient: args.transient,
@@ -114,10 +205,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     num.validate()?;
     let largest = 1usize << sizes.last().copied().unwrap_or(0);
-    let params = if args.random {
-        random_params(largest, 1)
-    } else {
-        sweep_cases(largest)
+    let case_params = |case: &str| -> Vec<Params> {
+        match case {
+            "random" => random_params(largest, 1),
+            "stop" => sweep_cases(largest)
+                .into_iter()
+                .map(|p| Params {
+                    hinge: HingeKind::Stop,
+                    ..p
+                })
+                .collect(),
+            _ => sweep_cases(largest),
+        }
     };
 
     let mut gpu = None;
@@ -142,39 +241,53 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let mut rows = Vec::new();
     let mut skipped = false;
-    for name in NAMES.iter().copied().filter(|n| wanted.contains(n)) {
-        let mut cpu;
-        let backend: &mut dyn Backend = match name {
-            "gpu" => gpu.as_mut().expect("opened above"),
-            cpu_name => {
-                let precision = match cpu_name {
-                    "cpu_f32x8" => Precision::F32x8,
-                    "cpu_f32" => Precision::F32,
-                    _ => Precision::F64,
-                };
-                cpu = CpuBackend { precision };
-                &mut cpu
-            }
-        };
-        // Warm-up (threads, pipeline caches, page faults) on the smallest size.
-        backend.run(&params[..1 << sizes[0]], &num, &mut |_| {})?;
-        let mut last: Option<(u64, f64)> = None;
-        for &k in &sizes {
-            let n = 1u64 << k;
-            if let Some((ln, lt)) = last {
-                if lt * n as f64 / ln as f64 > args.max_seconds {
-                    skipped = true;
-                    break;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    for &case in &cases {
+        let params = case_params(case);
+        for name in NAMES.iter().copied().filter(|n| wanted.contains(n)) {
+            let mut cpu;
+            let backend: &mut dyn Backend = match name {
+                "gpu" => gpu.as_mut().expect("opened above"),
+                cpu_name => {
+                    let (precision, level) = match cpu_name {
+                        "cpu_f32x8" => (Precision::F32x8, None),
+                        "cpu_f32" => (Precision::F32, None),
+                        "cpu_f64" => (Precision::F64, None),
+                        forced => (
+                            Precision::F32x8,
+                            forced.strip_prefix("cpu_simd_").and_then(SimdLevel::parse),
+                        ),
+                    };
+                    cpu = CpuLanes { precision, level };
+                    &mut cpu
                 }
+            };
+            // Warm-up (threads, pipeline caches, page faults) on the smallest size.
+            backend.run(&params[..1 << sizes[0]], &num, &mut |_| {})?;
+            let mut last: Option<(u64, f64)> = None;
+            for &k in &sizes {
+                let n = 1u64 << k;
+                if let Some((ln, lt)) = last {
+                    if lt * n as f64 / ln as f64 > args.max_seconds {
+                        skipped = true;
+                        break;
+                    }
+                }
+                let c0 = process_cpu_seconds();
+                let seconds = time(backend, &params[..n as usize], &num)?;
+                let cpu_seconds = process_cpu_seconds() - c0;
+                let work = n as f64 * num.total_steps() as f64;
+                rows.push(Row {
+                    case,
+                    n,
+                    backend: name,
+                    seconds,
+                    sim_steps_per_s: work / seconds,
+                    cpu_seconds,
+                    cpu_rate: work / cpu_seconds.max(1e-9) * cores,
+                });
+                last = Some((n, seconds));
             }
-            let seconds = time(backend, &params[..n as usize], &num)?;
-            rows.push(Row {
-                n,
-                backend: name,
-                seconds,
-                sim_steps_per_s: n as f64 * num.total_steps() as f64 / seconds,
-            });
-            last = Some((n, seconds));
         }
     }
 
@@ -184,6 +297,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             adapter,
             workgroup_size,
             cpu_threads: rayon::current_num_threads(),
+            simd_level: SimdLevel::configured().name(),
             numerics: num,
             max_seconds: args.max_seconds,
             rows,
@@ -198,38 +312,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rayon::current_num_threads()
     );
     println!(
-        "{} wings; {} steps/cycle x {} cycles = {} RK4 steps per simulation; simulation-steps per second (wall seconds)",
-        if args.random { "random-domain" } else { "sweep-like (linear hinge, kappa and f varied)" },
+        "{} wings; {} steps/cycle x {} cycles = {} RK4 steps per simulation; simulation-steps per second; SIMD level {}",
+        if args.random { "random-domain" } else { "sweep-like (kappa and f varied)" },
         num.steps,
         num.cycles(),
-        num.total_steps()
+        num.total_steps(),
+        SimdLevel::configured().name()
     );
-    println!(
-        "{:>9} {:>20} {:>20} {:>20} {:>20} {:>12} {:>14}",
-        "n", "gpu", "cpu_f32x8", "cpu_f32", "cpu_f64", "gpu/cpu_f32", "gpu/cpu_f32x8"
-    );
-    for &k in &sizes {
-        let n = 1u64 << k;
-        let get = |b: &str| rows.iter().find(|r| r.n == n && r.backend == b);
-        let cell = |b: &str| {
-            get(b).map_or("-".to_string(), |r| {
-                format!("{:.3e} ({:.2} s)", r.sim_steps_per_s, r.seconds)
-            })
-        };
-        let ratio = |b: &str| match (get("gpu"), get(b)) {
-            (Some(g), Some(c)) => format!("{:.2}", g.sim_steps_per_s / c.sim_steps_per_s),
-            _ => "-".into(),
-        };
-        println!(
-            "{:>9} {:>20} {:>20} {:>20} {:>20} {:>12} {:>14}",
-            n,
-            cell("gpu"),
-            cell("cpu_f32x8"),
-            cell("cpu_f32"),
-            cell("cpu_f64"),
-            ratio("cpu_f32"),
-            ratio("cpu_f32x8")
-        );
+    let shown: Vec<&str> = NAMES
+        .iter()
+        .copied()
+        .filter(|n| wanted.contains(n))
+        .collect();
+    for &case in &cases {
+        println!("\n{case} cases: wall rate (wall s) [rate per CPU-second x {cores} cores]");
+        print!("{:>9}", "n");
+        for b in &shown {
+            print!(" {:>36}", b);
+        }
+        println!();
+        for &k in &sizes {
+            let n = 1u64 << k;
+            print!("{n:>9}");
+            for b in &shown {
+                let cell = rows
+                    .iter()
+                    .find(|r| r.case == case && r.n == n && r.backend == *b)
+                    .map_or("-".to_string(), |r| {
+                        format!(
+                            "{:.3e} ({:.2} s) [{:.3e}]",
+                            r.sim_steps_per_s, r.seconds, r.cpu_rate
+                        )
+                    });
+                print!(" {cell:>36}");
+            }
+            println!();
+        }
     }
     if skipped {
         println!(

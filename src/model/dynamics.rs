@@ -36,19 +36,23 @@ pub struct Wing<L: Lane> {
     pub no_offset: L::Mask,
     /// Lanes with ψ ≡ 0 (the 1-DOF model).
     pub rigid: L::Mask,
+    /// Some lane is rigid: evaluate the 1-DOF arm (a division) too.
+    pub any_rigid: bool,
 }
 
 impl<L: Lane> Wing<L> {
     pub fn new(p: SimParams<L>, aero: AeroModel) -> Wing<L> {
         let zero = L::c(0.0);
         let no_offset = p.root_offset.eq(zero);
+        let rigid = !p.rigid.eq(zero);
         Wing {
             p,
             aero,
             any_stop: (!p.stop_coef.eq(zero)).any(),
             any_offset: (!no_offset).any(),
             no_offset,
-            rigid: !p.rigid.eq(zero),
+            rigid,
+            any_rigid: rigid.any(),
         }
     }
 }
@@ -81,7 +85,8 @@ pub struct Eval<T> {
 /// The right-hand side at state `y` under actuator torque `m_act` (µN·m):
 /// the one definition every backend's Rust kernel instantiates (the WGSL
 /// `eval` is its transcription). A rigid lane (ψ ≡ 0) takes the 1-DOF
-/// model: φ̈ = Q_φ / I_s, ψ̈ = 0 — a select, both arms computed.
+/// model: φ̈ = Q_φ / I_s, ψ̈ = 0 — a select, both arms computed when any
+/// lane is rigid.
 #[inline(always)]
 pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
     let p = &w.p;
@@ -99,8 +104,12 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
     let j = p.inertia_stroke + p.inertia_pitch * sp * sp;
     let icc = p.inertia_cross * cp;
     let inv_det = L::c(1.0) / (j * p.inertia_pitch - icc * icc);
-    let ddphi = L::select(w.rigid, r1 / j, (p.inertia_pitch * r1 + icc * r2) * inv_det);
-    let ddpsi = L::select(w.rigid, L::c(0.0), (icc * r1 + j * r2) * inv_det);
+    let mut ddphi = (p.inertia_pitch * r1 + icc * r2) * inv_det;
+    let mut ddpsi = (icc * r1 + j * r2) * inv_det;
+    if w.any_rigid {
+        ddphi = L::select(w.rigid, r1 / j, ddphi);
+        ddpsi = L::select(w.rigid, L::c(0.0), ddpsi);
+    }
     let drag = q * k.cd * p.c_s2;
     let yaw_moment = if w.any_offset {
         let with = drag_torque + p.root_offset * phi.cos() * drag;

@@ -17,7 +17,6 @@
 //! * A lane that diverges (non-finite state or |ψ| > π) is masked dead and
 //!   keeps computing garbage; the loop ends when every lane is dead. A lane
 //!   whose summary has a non-finite field is reported diverged too.
-#![allow(clippy::needless_range_loop)] // keep the loops comparable with the shader
 
 use crate::lane::{Lane, LaneMask};
 use crate::model::dynamics::{eval, Loads, State, Wing};
@@ -83,6 +82,19 @@ impl<T: Lane> CycleAcc<T> {
 pub struct Run<T> {
     pub summaries: Vec<Summary>,
     pub state: State<T>,
+}
+
+/// y + a·k, component by component. Written out rather than as a loop over
+/// the four components: a loop invites the compiler to vectorise *across*
+/// them (gathers with a stride of one lane vector) instead of within lanes.
+#[inline(always)]
+fn axpy<L: Lane>(y: &State<L>, a: L, k: &State<L>) -> State<L> {
+    [
+        y[0] + a * k[0],
+        y[1] + a * k[1],
+        y[2] + a * k[2],
+        y[3] + a * k[3],
+    ]
 }
 
 /// Largest relative change between the last two cycles (MODEL.md §6), in the
@@ -171,25 +183,17 @@ pub fn integrate<L: Lane>(
                 }
             }
             let hh = half * h;
-            let mut y2 = y;
-            for i in 0..4 {
-                y2[i] = y[i] + hh * k1.dy[i];
-            }
-            let k2 = eval(w, &y2, m_mid).dy;
-            let mut y3 = y;
-            for i in 0..4 {
-                y3[i] = y[i] + hh * k2[i];
-            }
-            let k3 = eval(w, &y3, m_mid).dy;
-            let mut y4 = y;
-            for i in 0..4 {
-                y4[i] = y[i] + h * k3[i];
-            }
-            let k4 = eval(w, &y4, m_end).dy;
+            let k2 = eval(w, &axpy(&y, hh, &k1.dy), m_mid).dy;
+            let k3 = eval(w, &axpy(&y, hh, &k2), m_mid).dy;
+            let k4 = eval(w, &axpy(&y, h, &k3), m_end).dy;
             let h6 = sixth * h;
-            for i in 0..4 {
-                y[i] += h6 * (k1.dy[i] + two * (k2[i] + k3[i]) + k4[i]);
-            }
+            let incr = |i: usize| h6 * (k1.dy[i] + two * (k2[i] + k3[i]) + k4[i]);
+            y = [
+                y[0] + incr(0),
+                y[1] + incr(1),
+                y[2] + incr(2),
+                y[3] + incr(3),
+            ];
             m_start = m_end;
             let ok = y[0].is_finite()
                 & y[1].is_finite()
