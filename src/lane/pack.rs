@@ -6,6 +6,10 @@
 //! cannot.
 //!
 //! Masks are all-ones / all-zeros words, so a select is a bitwise blend.
+//!
+//! `F` (fused multiply-add) is for levels with FMA hardware: the
+//! polynomials of [`math`] then round once per multiply-add. Packs of one
+//! `F` give the same bits at every width.
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -14,7 +18,7 @@ use super::{math, Lane, LaneMask};
 /// N simulations' f32 values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
-pub struct Pack<const N: usize>(pub [f32; N]);
+pub struct Pack<const N: usize, const F: bool = false>(pub [f32; N]);
 
 /// N lanes' truth values: `u32::MAX` true, 0 false.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,7 +54,7 @@ fn cmp<const N: usize>(a: [f32; N], b: [f32; N], f: impl Fn(f32, f32) -> bool) -
 
 macro_rules! binop {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl<const N: usize> $tr for Pack<N> {
+        impl<const N: usize, const F: bool> $tr for Pack<N, F> {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
@@ -64,7 +68,7 @@ binop!(Sub, sub, -);
 binop!(Mul, mul, *);
 binop!(Div, div, /);
 
-impl<const N: usize> Neg for Pack<N> {
+impl<const N: usize, const F: bool> Neg for Pack<N, F> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
@@ -72,7 +76,7 @@ impl<const N: usize> Neg for Pack<N> {
     }
 }
 
-impl<const N: usize> AddAssign for Pack<N> {
+impl<const N: usize, const F: bool> AddAssign for Pack<N, F> {
     #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
@@ -136,7 +140,7 @@ impl<const N: usize> LaneMask for PackMask<N> {
     }
 }
 
-impl<const N: usize> Lane for Pack<N> {
+impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     type Mask = PackMask<N>;
     const LANES: usize = N;
     #[inline(always)]
@@ -153,24 +157,24 @@ impl<const N: usize> Lane for Pack<N> {
     }
     #[inline(always)]
     fn sin(self) -> Self {
-        Pack(map(self.0, |a| math::sin_cos(a).0))
+        Pack(map(self.0, |a| math::sin_cos::<F>(a).0))
     }
     #[inline(always)]
     fn cos(self) -> Self {
-        Pack(map(self.0, |a| math::sin_cos(a).1))
+        Pack(map(self.0, |a| math::sin_cos::<F>(a).1))
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         let mut s = [0f32; N];
         let mut c = [0f32; N];
         for i in 0..N {
-            (s[i], c[i]) = math::sin_cos(self.0[i]);
+            (s[i], c[i]) = math::sin_cos::<F>(self.0[i]);
         }
         (Pack(s), Pack(c))
     }
     #[inline(always)]
     fn exp(self) -> Self {
-        Pack(map(self.0, math::exp))
+        Pack(map(self.0, math::exp::<F>))
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -186,7 +190,7 @@ impl<const N: usize> Lane for Pack<N> {
     }
     #[inline(always)]
     fn softplus(self) -> Self {
-        Pack(map(self.0, math::softplus))
+        Pack(map(self.0, math::softplus::<F>))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> PackMask<N> {

@@ -33,6 +33,7 @@ pub fn paper<T: Lane>(sp: T, cp: T) -> Coefficients<T> {
 /// Dickinson et al. (1999) fits: C_L = 0.225 + 1.58 sin(2.13α − 7.2°),
 /// C_D = 1.92 − 1.55 cos(2.04α − 9.82°), α in degrees inside the sine.
 /// `s` is sign(φ̇) (±1).
+#[inline(always)]
 pub fn dickinson<T: Lane>(sp: T, cp: T, psi: T, s: T) -> Coefficients<T> {
     let deg = T::c(180.0 / std::f64::consts::PI);
     let rad = T::c(std::f64::consts::PI / 180.0);

@@ -7,7 +7,9 @@
 //!   h₁ = κT/n₁, then N − n₁ steps of h₂ = (1 − κ)T/(N − n₁).
 //! * Time never accumulates: the phase at stage c ∈ {0, ½, 1} of step j is
 //!   θ = j·π/n₁ + c·π/n₁ in the first part and π + (j − n₁ + c)·π/(N − n₁) in
-//!   the second. Per-lane n₁ differ, so the part is a select on j < n₁.
+//!   the second. Per-lane n₁ differ, so the part is a select on j < n₁. The
+//!   CPU computes each step's h, M_act and weight once per integration (a
+//!   table over j), the WGSL at every step; the numbers are the same.
 //! * M_act at the end of a step is M_act at the start of the next, so a step
 //!   costs two cosines of the drive, not four.
 //! * Cycle means use the periodic trapezoid rule on the step starts: sample j
@@ -77,6 +79,16 @@ impl<T: Lane> CycleAcc<T> {
     }
 }
 
+/// What step j of every cycle needs: step size h (ms), M_act at its middle
+/// and end (µN·m), and the trapezoid weight of its start sample (ms).
+#[derive(Clone, Copy, Debug)]
+struct StepConsts<L> {
+    h: L,
+    m_mid: L,
+    m_end: L,
+    wt: L,
+}
+
 /// The outcome of one integration: a summary per lane and the final state.
 #[derive(Clone, Debug)]
 pub struct Run<T> {
@@ -138,28 +150,44 @@ pub fn integrate<L: Lane>(
     let mut total = CycleAcc::<L>::new();
     let mut prev_sig = [zero; 4];
     let mut last_sig = [zero; 4];
+    // Step sizes, trapezoid weights and drive torques depend on the step
+    // index alone (never on accumulated time): computed once, read every
+    // cycle — the same numbers the loop would compute, two cosines per step
+    // fewer.
+    let grid: Vec<StepConsts<L>> = (0..num.steps)
+        .map(|j| {
+            let jf = L::c(j as f64);
+            let first = jf.lt(p.n1);
+            let h = L::select(first, p.h1, p.h2);
+            let dtheta = L::select(first, p.dtheta1, p.dtheta2);
+            let theta0 = L::select(first, jf * p.dtheta1, pi + (jf - p.n1) * p.dtheta2);
+            StepConsts {
+                h,
+                m_mid: p.mmax * (theta0 + half * dtheta).cos(),
+                m_end: p.mmax * (theta0 + dtheta).cos(),
+                // Periodic trapezoid weight of the sample at the step start.
+                wt: if j == 0 {
+                    half_h12
+                } else {
+                    L::select(jf.eq(p.n1), half_h12, h)
+                },
+            }
+        })
+        .collect();
     'cycles: for cycle in 0..cycles {
         let mut m_start = p.mmax; // cos θ(0) = 1, exactly, at every cycle start
         let stats = cycle >= first_stats;
         let averaged = cycle >= num.transient;
         let mut acc = CycleAcc::<L>::new();
         for j in 0..num.steps {
-            // Step size and phase from the step index, per lane's n₁.
-            let jf = L::c(j as f64);
-            let first = jf.lt(p.n1);
-            let h = L::select(first, p.h1, p.h2);
-            let dtheta = L::select(first, p.dtheta1, p.dtheta2);
-            let theta0 = L::select(first, jf * p.dtheta1, pi + (jf - p.n1) * p.dtheta2);
-            let m_mid = p.mmax * (theta0 + half * dtheta).cos();
-            let m_end = p.mmax * (theta0 + dtheta).cos();
+            let StepConsts {
+                h,
+                m_mid,
+                m_end,
+                wt,
+            } = grid[j as usize];
             let k1 = eval(w, &y, m_start);
             if stats {
-                // Periodic trapezoid weight of the sample at the step start.
-                let wt = if j == 0 {
-                    half_h12
-                } else {
-                    L::select(jf.eq(p.n1), half_h12, h)
-                };
                 let l = &k1.loads;
                 acc.lift += wt * l.lift;
                 acc.drag_abs += wt * l.drag.abs();

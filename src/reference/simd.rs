@@ -13,8 +13,10 @@
 //! | `scalar` | 1 | none (any CPU) |
 //!
 //! `FLAPSCAPE_SIMD=scalar|sse|avx2|avx512` forces a level (tests cover each
-//! level the machine has). Since [`Pack`] never fuses a multiply and an
-//! add, every level returns the same bits; only the speed differs.
+//! level the machine has). The FMA levels (avx2, avx512) fuse the
+//! transcendentals' multiply-adds, the others do not: avx2 and avx512 give
+//! the same bits, scalar and sse the same bits, and the two families differ
+//! by f32 round-off ([`SimdLevel::fused`], part of the backend's arithmetic).
 
 use crate::lane::Pack;
 use crate::model::dynamics::Wing;
@@ -73,6 +75,12 @@ impl SimdLevel {
             SimdLevel::Avx2 => 8,
             SimdLevel::Avx512 => 16,
         }
+    }
+
+    /// Whether the level fuses multiply-adds (its results differ from the
+    /// unfused levels' by round-off, so a resumed sweep must keep it).
+    pub fn fused(self) -> bool {
+        matches!(self, SimdLevel::Avx2 | SimdLevel::Avx512)
     }
 
     /// Whether this CPU can run the level.
@@ -137,29 +145,29 @@ impl SimdLevel {
 /// The lane kernel on up to `N` simulations, inlined into its caller so it
 /// is compiled with the caller's target features.
 #[inline(always)]
-fn lanes<const N: usize>(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
-    let w = Wing::new(SimParams::gather::<Pack<N>>(sims), AeroModel::Paper);
+fn lanes<const N: usize, const F: bool>(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
+    let w = Wing::new(SimParams::gather::<Pack<N, F>>(sims), AeroModel::Paper);
     integrate(&w, sims.len(), num, |_| {}).summaries
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
 fn lanes_avx512(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
-    lanes::<16>(sims, num)
+    lanes::<16, true>(sims, num)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn lanes_avx2(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
-    lanes::<8>(sims, num)
+    lanes::<8, true>(sims, num)
 }
 
 fn lanes_sse(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
-    lanes::<4>(sims, num)
+    lanes::<4, false>(sims, num)
 }
 
 fn lanes_scalar(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
-    lanes::<1>(sims, num)
+    lanes::<1, false>(sims, num)
 }
 
 /// Integrate up to `level.lanes()` simulations (paper coefficients) side by
