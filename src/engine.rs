@@ -1,70 +1,130 @@
-//! Backends: where a batch of simulations runs. Everything above this
+//! Choosing where a batch of simulations runs. Everything above this
 //! (simulate, validate, sweeps, bench) talks to a [`Backend`] and never to
-//! wgpu or rayon directly.
+//! wgpu or rayon directly. The trait and the errors live in
+//! [`crate::backend`]; this module depends on `gpu` and `reference`, and
+//! neither depends on it.
 
-use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
-use crate::params::{Numerics, ParamError, Params};
-use crate::reference::{run_batch, Precision};
+pub use crate::backend::{
+    AdapterSelector, Backend, BackendChoice, BackendOptions, EngineError, GpuError,
+};
+use crate::gpu::{self, GpuBackend, GpuContext, GpuOptions};
+use crate::params::{Numerics, Params};
+use crate::reference::{run_batch_at, Precision, SimdLevel};
 use crate::summary::Summary;
 
-/// The user's choice of backend (`--backend`).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum BackendChoice {
-    /// A GPU adapter when there is one, else the CPU.
-    Auto,
-    /// The WGSL kernel through wgpu; an error when no adapter is found.
-    Gpu,
-    /// The Rust reference on all cores.
-    Cpu,
-}
-
-/// Failures of a backend.
-#[derive(Debug, thiserror::Error)]
-pub enum EngineError {
-    #[error("no GPU adapter found (wgpu saw none); install a Vulkan driver (on Debian: apt-get install mesa-vulkan-drivers) or use --backend cpu")]
-    NoAdapter,
-    #[error("GPU error: {0}")]
-    Gpu(String),
-    #[error("{what} is not supported on the {backend} backend; use --backend cpu")]
-    Unsupported { what: String, backend: &'static str },
-    #[error(transparent)]
-    Invalid(#[from] ParamError),
-}
-
-/// Open the backend the user chose (`--backend`).
+/// Open the backend the options ask for.
 ///
-/// * `cpu`: the reference on all cores in `precision`.
-/// * `gpu`: the kernel on the default adapter ([`EngineError::NoAdapter`]
-///   when there is none). The kernel is f32 whatever `precision` says.
-/// * `auto`: the GPU when an adapter opens, else the CPU in `precision`.
-///   Which one it took, and why, goes to `note` (the command line prints it
-///   on stderr: a silent fallback would hide a factor of ten in run time).
+/// * `cpu`: the Rust kernel on all cores in `precision` (SIMD lanes at the
+///   run-time level for `f32x8`).
+/// * `gpu`: the kernel on the chosen adapter (`--adapter`,
+///   `FLAPSCAPE_ADAPTER`, else the best one; software adapters included).
+/// * `auto`: the fastest path. An adapter named by `--adapter` /
+///   `FLAPSCAPE_ADAPTER` is taken as asked. Otherwise a hardware adapter
+///   (discrete, integrated or virtual GPU) is taken; a software one
+///   (device type Cpu, e.g. llvmpipe) is not — the CPU's SIMD lanes
+///   (`f32x8`) are several times faster than a software rasterizer running
+///   the same kernel on the same cores — and without a hardware adapter the
+///   CPU's SIMD lanes run. Which one it took, and why, goes to `note` (the
+///   command line prints it on stderr: a silent choice would hide a factor
+///   of ten in run time).
+///
+/// When `CUDA_VISIBLE_DEVICES` is set and several adapters are visible,
+/// `note` gets a warning: Vulkan ignores that variable.
+pub fn open(
+    opts: &BackendOptions,
+    note: &mut dyn FnMut(&str),
+) -> Result<Box<dyn Backend>, EngineError> {
+    let level = SimdLevel::from_env()?;
+    let selector = opts.adapter_or_env();
+    let cpu = |precision| Box::new(CpuBackend { precision }) as Box<dyn Backend>;
+    if opts.choice == BackendChoice::Cpu {
+        return Ok(cpu(opts.precision));
+    }
+    let adapters = gpu::adapters();
+    if std::env::var_os("CUDA_VISIBLE_DEVICES").is_some() && adapters.len() > 1 {
+        note(&format!(
+            "warning: CUDA_VISIBLE_DEVICES is set, but Vulkan ignores it: {} adapters are visible; pick one with --adapter or {} (see flapscape devices)",
+            adapters.len(),
+            crate::backend::ADAPTER_ENV
+        ));
+    }
+    let gpu_options = |adapter| GpuOptions {
+        adapter,
+        ..GpuOptions::default()
+    };
+    match opts.choice {
+        BackendChoice::Cpu => unreachable!("handled above"),
+        BackendChoice::Gpu => {
+            let ctx = GpuContext::open(gpu_options(selector))?;
+            Ok(Box::new(GpuBackend::new(ctx)))
+        }
+        BackendChoice::Auto => {
+            if let Some(sel) = selector {
+                let ctx = GpuContext::open(gpu_options(Some(sel)))?;
+                note(&format!(
+                    "using gpu: {} (the adapter --adapter / {} names)",
+                    ctx.adapter_label(),
+                    crate::backend::ADAPTER_ENV
+                ));
+                return Ok(Box::new(GpuBackend::new(ctx)));
+            }
+            let simd = format!(
+                "cpu: {} SIMD, {} lanes x {} threads",
+                level.name(),
+                level.lanes(),
+                rayon::current_num_threads()
+            );
+            let Some(index) = gpu::best_hardware_adapter(&adapters) else {
+                let why = match adapters.first() {
+                    None => "no GPU adapter found".to_string(),
+                    Some(a) => format!(
+                        "the only adapters are software rasterizers ({}, device type Cpu), slower than the native SIMD path",
+                        a.get_info().name
+                    ),
+                };
+                note(&format!("using {simd} ({why})"));
+                return Ok(cpu(Precision::F32x8));
+            };
+            let sel = AdapterSelector::Index(index);
+            match GpuContext::open(gpu_options(Some(sel))) {
+                Ok(ctx) => {
+                    note(&format!(
+                        "using gpu: {} ({:?}, the fastest path here)",
+                        ctx.adapter_label(),
+                        ctx.adapter_info().device_type
+                    ));
+                    Ok(Box::new(GpuBackend::new(ctx)))
+                }
+                Err(e) => {
+                    note(&format!(
+                        "using {simd} (the GPU did not open: {})",
+                        chain(&e)
+                    ));
+                    Ok(cpu(Precision::F32x8))
+                }
+            }
+        }
+    }
+}
+
+/// An error and its sources, "a: b: c".
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut src = e.source();
+    while let Some(x) = src {
+        s += &format!(": {x}");
+        src = x.source();
+    }
+    s
+}
+
+/// [`open`] with a choice and precision (adapter from `FLAPSCAPE_ADAPTER`).
 pub fn open_backend_noting(
     choice: BackendChoice,
     precision: Precision,
     note: &mut dyn FnMut(&str),
 ) -> Result<Box<dyn Backend>, EngineError> {
-    let cpu = || Box::new(CpuBackend { precision }) as Box<dyn Backend>;
-    match choice {
-        BackendChoice::Cpu => Ok(cpu()),
-        BackendChoice::Gpu => {
-            let ctx = GpuContext::open(GpuOptions::default())?;
-            Ok(Box::new(GpuBackend::new(ctx)))
-        }
-        BackendChoice::Auto => match GpuContext::open(GpuOptions::default()) {
-            Ok(ctx) => {
-                note(&format!("using gpu: {}", ctx.adapter_label()));
-                Ok(Box::new(GpuBackend::new(ctx)))
-            }
-            Err(e) => {
-                note(&format!("using cpu ({e})"));
-                Ok(cpu())
-            }
-        },
-    }
+    open(&BackendOptions::new(choice, precision), note)
 }
 
 /// [`open_backend_noting`] without the note.
@@ -75,28 +135,16 @@ pub fn open_backend(
     open_backend_noting(choice, precision, &mut |_| {})
 }
 
-/// A place to run batches of simulations in lockstep.
-pub trait Backend {
-    /// Human-readable description, e.g. "gpu: llvmpipe (LLVM 15.0.7, 256 bits) [Vulkan]".
-    fn describe(&self) -> String;
-    /// What decides the numbers a backend produces, without the machine:
-    /// `gpu_f32`, `cpu_f64`, `cpu_f32` or `cpu_f32x8`. A resumed sweep must
-    /// keep it, or its arrays would mix arithmetic.
-    fn arithmetic(&self) -> &'static str;
-    /// Integrate every parameter set (all validated, all sharing `num`) and
-    /// return one summary each, in order. `progress` is called with the
-    /// count of simulations finished so far (monotone, may be called often).
-    fn run(
-        &mut self,
-        params: &[Params],
-        num: &Numerics,
-        progress: &mut dyn FnMut(u64),
-    ) -> Result<Vec<Summary>, EngineError>;
-}
-
-/// The CPU backend: the reference integrator on all cores.
+/// The CPU backend: the Rust kernel on all cores, SIMD lanes (`f32x8`) at
+/// [`SimdLevel::configured`] (the best this CPU has, or `FLAPSCAPE_SIMD`).
 pub struct CpuBackend {
     pub precision: Precision,
+}
+
+impl CpuBackend {
+    fn level(&self) -> SimdLevel {
+        SimdLevel::configured()
+    }
 }
 
 impl Backend for CpuBackend {
@@ -104,13 +152,22 @@ impl Backend for CpuBackend {
         match self.precision {
             Precision::F64 => "cpu_f64",
             Precision::F32 => "cpu_f32",
+            Precision::F32x8 if self.level().fused() => "cpu_f32x8_fma",
             Precision::F32x8 => "cpu_f32x8",
         }
     }
 
     fn describe(&self) -> String {
+        let simd = match self.precision {
+            Precision::F32x8 => format!(
+                ", {} SIMD ({} lanes)",
+                self.level().name(),
+                self.level().lanes()
+            ),
+            _ => String::new(),
+        };
         format!(
-            "cpu: {} threads, {:?}",
+            "cpu: {} threads, {:?}{simd}",
             rayon::current_num_threads(),
             self.precision
         )
@@ -123,10 +180,11 @@ impl Backend for CpuBackend {
         num: &Numerics,
         progress: &mut dyn FnMut(u64),
     ) -> Result<Vec<Summary>, EngineError> {
+        let level = self.level();
         // Chunks keep progress reports flowing without slowing the threads.
         let mut out = Vec::with_capacity(params.len());
         for chunk in params.chunks(4096) {
-            out.extend(run_batch(chunk, num, self.precision));
+            out.extend(run_batch_at(chunk, num, self.precision, level));
             progress(out.len() as u64);
         }
         Ok(out)

@@ -4,6 +4,7 @@
 //! the CPU) or `gpu` (the same kernel in WGSL) → [`summary::Summary`] per
 //! simulation → sweeps, reductions and figures.
 
+pub mod backend;
 pub mod cli;
 pub mod compare;
 pub mod dataset;

@@ -1,6 +1,8 @@
-//! The GPU backend against the CPU reference, on whatever adapter wgpu finds
-//! (Mesa lavapipe in CI). With no adapter every test prints why and passes,
-//! unless FLAPSCAPE_REQUIRE_GPU=1, when it fails.
+//! The GPU backend's plumbing (chunks, dispatches, sizes, refusals) on
+//! whatever adapter wgpu finds (Mesa lavapipe in CI). With no adapter every
+//! test prints why and passes, unless FLAPSCAPE_REQUIRE_GPU=1, when it fails.
+//! The accuracy and §9 tests run on every backend, the GPU included, in
+//! `tests/backends.rs`.
 //!
 //! Tolerances are `compare::Tolerances::default()`, the ones `flapscape
 //! validate` enforces; the identities of MODEL.md §9 get their own, stated
@@ -9,23 +11,23 @@
 use flapscape::compare::{random_params, Comparison, Tolerances};
 use flapscape::engine::{open_backend, Backend, BackendChoice, EngineError};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::params::{AeroModel, HingeKind, Numerics, Params};
+use flapscape::params::{AeroModel, Numerics, Params};
 use flapscape::reference::{run_batch, Precision};
-use flapscape::summary::{Status, Summary};
+use flapscape::summary::Summary;
 
 /// A GPU backend, or `None` (after saying so) when this machine has no
 /// adapter and FLAPSCAPE_REQUIRE_GPU is not 1.
 fn gpu(options: GpuOptions) -> Option<GpuBackend> {
     match GpuContext::open(options) {
         Ok(ctx) => Some(GpuBackend::new(ctx)),
-        Err(EngineError::NoAdapter) => {
+        Err(e) if e.is_no_adapter() => {
             if std::env::var("FLAPSCAPE_REQUIRE_GPU").as_deref() == Ok("1") {
                 panic!("FLAPSCAPE_REQUIRE_GPU=1 but wgpu found no adapter");
             }
             eprintln!("skipping: no GPU adapter (set FLAPSCAPE_REQUIRE_GPU=1 to make this fail)");
             None
         }
-        Err(e) => panic!("opening the GPU: {e}"),
+        Err(e) => panic!("opening the GPU: {e:?}"),
     }
 }
 
@@ -87,146 +89,6 @@ fn assert_identical(a: &[Summary], b: &[Summary], what: &str) {
             );
         }
     }
-}
-
-/// 4096 random simulations over the whole documented domain, default
-/// numerics: the GPU within `Tolerances::default()` of the f32 twin and of
-/// the f64 reference (the same check as `flapscape validate`).
-#[test]
-fn gpu_matches_cpu_on_random_simulations() {
-    let mut g = gpu_or_skip!();
-    let num = Numerics::default();
-    let params = random_params(4096, 20);
-    let out = run(&mut g, &params, &num);
-    let twin = run_batch(&params, &num, Precision::F32);
-    let reference = run_batch(&params, &num, Precision::F64);
-    let tol = Tolerances::default();
-    let c32 = Comparison::new(&params, &out, &twin, num.periodic_tol);
-    let c64 = Comparison::new(&params, &out, &reference, num.periodic_tol);
-    let mut failures = tol.check("gpu vs f32", &c32, params.len(), true);
-    failures.extend(tol.check("gpu vs f64", &c64, params.len(), false));
-    assert!(failures.is_empty(), "{failures:#?}");
-    // Most of the domain reaches a periodic state; the comparison is not vacuous.
-    assert!(c32.both_ok > params.len() / 2, "{} ok", c32.both_ok);
-}
-
-/// MODEL.md §9 on GPU output, over the random set's runs that are periodic
-/// well below the threshold (periodicity ≤ 1e-3/3): yaw = −2 k_t·phi_mean
-/// when d = 0 (the mean of the φ equation) and power + power_aero = 0
-/// (energy balance over whole cycles). Both hold for the discrete scheme up
-/// to the drift left in the averaged cycles (≈ periodicity) plus O(1/N⁴)
-/// and f32 round-off; tolerance 1e-3 of the field's scale.
-#[test]
-fn gpu_output_satisfies_mean_identities() {
-    let mut g = gpu_or_skip!();
-    let num = Numerics::default();
-    let params = random_params(1024, 21);
-    let out = run(&mut g, &params, &num);
-    let (mut energy, mut yaw, mut checked) = ((0.0f64, 0), (0.0f64, 0), 0);
-    for (i, (p, s)) in params.iter().zip(&out).enumerate() {
-        if s.status != Status::Ok || s.periodicity > num.periodic_tol / 3.0 {
-            continue;
-        }
-        let e = (s.power + s.power_aero).abs() / s.power.abs();
-        if e > energy.0 {
-            energy = (e, i);
-        }
-        if p.root_offset == 0.0 {
-            let e = (s.yaw + 2.0 * p.kt * s.phi_mean).abs() / (s.drag_abs * p.span);
-            if e > yaw.0 {
-                yaw = (e, i);
-            }
-        }
-        checked += 1;
-    }
-    eprintln!("over {checked} runs: energy residual {energy:?}, yaw + 2 kt phi_mean {yaw:?}");
-    assert!(checked > 500, "only {checked} periodic runs");
-    assert!(
-        energy.0 < 1e-3,
-        "energy balance: {energy:?} {:?}",
-        params[energy.1]
-    );
-    assert!(
-        yaw.0 < 1e-3,
-        "yaw = -2 kt phi_mean: {yaw:?} {:?}",
-        params[yaw.1]
-    );
-}
-
-/// κ = 0.5 gives no yaw, and τ(1 − κ) = −τ(κ) (the right wing is the left
-/// one's mirror): to f32 round-off relative to drag_abs·R. Round-off over
-/// 4096 steps measured ≈ 1e-6; tolerance 1e-4.
-#[test]
-fn gpu_yaw_is_antisymmetric_in_kappa() {
-    let mut g = gpu_or_skip!();
-    let num = Numerics::default();
-    let mut params = Vec::new();
-    for hinge in HingeKind::ALL {
-        for &freq in &[0.08, 0.12, 0.2] {
-            // κN is never a half-integer at N = 256, so n₁(1 − κ) = N − n₁(κ).
-            for &kappa in &[0.5, 0.3, 0.7, 0.42, 0.58] {
-                params.push(Params {
-                    hinge,
-                    freq,
-                    kappa,
-                    ..Params::default()
-                });
-            }
-        }
-    }
-    let out = run(&mut g, &params, &num);
-    let mut worst = 0.0f64;
-    for (k, s) in params.chunks(5).zip(out.chunks(5)) {
-        let scale = |s: &Summary| s.drag_abs * k[0].span;
-        for x in s {
-            assert_eq!(x.status, Status::Ok, "{:?}", k[0]);
-        }
-        let e0 = s[0].yaw.abs() / scale(&s[0]);
-        assert!(e0 < 1e-4, "yaw at kappa 0.5: {e0:.3e} ({:?})", k[0]);
-        worst = worst.max(e0);
-        for (a, b) in [(1, 2), (3, 4)] {
-            let e = (s[a].yaw + s[b].yaw).abs() / scale(&s[a]);
-            assert!(e < 1e-4, "yaw(k) + yaw(1-k): {e:.3e} ({:?})", k[a]);
-            worst = worst.max(e);
-            assert!(
-                s[a].yaw.abs() / scale(&s[a]) > 1e-3,
-                "yaw is not trivially 0"
-            );
-        }
-    }
-    eprintln!("largest |yaw(0.5)| and |yaw(k) + yaw(1-k)| over drag_abs*R: {worst:.2e}");
-}
-
-/// Inputs that blow up give `diverged` with NaN fields, like the CPU, not
-/// garbage: no damping under a huge torque, and a pitch inertia so small
-/// that explicit RK4 is unstable at N = 256.
-#[test]
-fn gpu_reports_divergence() {
-    let mut g = gpu_or_skip!();
-    let num = Numerics::default();
-    let params = [
-        Params {
-            crd: 0.0,
-            mmax: 1e5,
-            ..Params::default()
-        },
-        Params {
-            inertia_pitch: 1e-6,
-            inertia_cross: 0.0,
-            ..Params::default()
-        },
-        Params::default(),
-    ];
-    let out = run(&mut g, &params, &num);
-    let cpu = run_batch(&params, &num, Precision::F32);
-    for (i, (s, c)) in out.iter().zip(&cpu).enumerate().take(2) {
-        assert_eq!(c.status, Status::Diverged, "cpu twin, simulation {i}");
-        assert_eq!(s.status, Status::Diverged, "gpu, simulation {i}: {s:?}");
-        for f in Summary::FIELDS {
-            assert!((f.get)(s).is_nan(), "{} of diverged simulation {i}", f.name);
-        }
-    }
-    assert_eq!(out[2].status, Status::Ok, "a diverged neighbour leaks");
 }
 
 /// Sizes that are not a multiple of the workgroup size (and the smallest

@@ -388,7 +388,10 @@ impl Backend for CrashAfter {
         progress: &mut dyn FnMut(u64),
     ) -> Result<Vec<Summary>, EngineError> {
         if self.batches == 0 {
-            return Err(EngineError::Gpu("simulated crash".into()));
+            return Err(EngineError::Unsupported {
+                what: "simulated crash".into(),
+                backend: "test",
+            });
         }
         self.batches -= 1;
         self.inner.run(params, num, progress)

@@ -8,7 +8,7 @@
 
 use std::borrow::Cow;
 
-use crate::engine::EngineError;
+use crate::backend::{AdapterSelector, EngineError, GpuError};
 
 use super::layout::{Job, BYTES_PER_SIM, MAX_STRIDE};
 
@@ -44,8 +44,11 @@ fn clamp_workgroup_size(wg: u32, limits: &wgpu::Limits) -> u32 {
 }
 
 /// How to build a [`GpuContext`]. `Default` suits any adapter.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GpuOptions {
+    /// Which adapter ([`adapters`] order); `None`: wgpu's high-performance
+    /// default.
+    pub adapter: Option<AdapterSelector>,
     /// Cap on simulations per chunk (default [`DEFAULT_MAX_CHUNK`]); the
     /// adapter's limits may lower it further. Tests set it small to exercise
     /// chunking without allocating gigabytes.
@@ -63,6 +66,7 @@ pub struct GpuOptions {
 impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
+            adapter: None,
             max_chunk: DEFAULT_MAX_CHUNK,
             workgroup_size: None,
             steps_per_dispatch: DEFAULT_STEPS_PER_DISPATCH,
@@ -73,7 +77,11 @@ impl Default for GpuOptions {
 /// What `flapscape devices` shows of one adapter.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct AdapterReport {
+    /// Position in [`adapters`] (what `--adapter INDEX` takes).
+    pub index: usize,
     pub name: String,
+    /// PCI bus id (tells identical cards apart; empty when the driver gives none).
+    pub pci_bus_id: String,
     /// Vulkan, Metal, Dx12, Gl…
     pub backend: String,
     /// DiscreteGpu, IntegratedGpu, VirtualGpu, Cpu (a software rasterizer), Other.
@@ -95,9 +103,11 @@ pub struct AdapterReport {
 }
 
 impl AdapterReport {
-    pub fn new(info: &wgpu::AdapterInfo, limits: &wgpu::Limits) -> AdapterReport {
+    pub fn new(index: usize, info: &wgpu::AdapterInfo, limits: &wgpu::Limits) -> AdapterReport {
         AdapterReport {
+            index,
             name: info.name.clone(),
+            pci_bus_id: info.device_pci_bus_id.clone(),
             backend: format!("{:?}", info.backend),
             device_type: format!("{:?}", info.device_type),
             driver: info.driver.clone(),
@@ -118,13 +128,93 @@ fn instance() -> wgpu::Instance {
     wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
 }
 
-/// Every adapter wgpu can see on this machine (empty when none).
-pub fn list_adapters() -> Vec<AdapterReport> {
+/// Every adapter wgpu can see on this machine, in a fixed order (the
+/// indices `--adapter` takes); empty when none.
+pub fn adapters() -> Vec<wgpu::Adapter> {
     let inst = instance();
     pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all()))
+}
+
+/// Reports of [`adapters`].
+pub fn list_adapters() -> Vec<AdapterReport> {
+    adapters()
         .iter()
-        .map(|a| AdapterReport::new(&a.get_info(), &a.limits()))
+        .enumerate()
+        .map(|(i, a)| AdapterReport::new(i, &a.get_info(), &a.limits()))
         .collect()
+}
+
+/// Rank of a device type for `auto`: discrete before integrated before
+/// virtual before other; `None` for software rasterizers (device type Cpu).
+fn hardware_rank(t: wgpu::DeviceType) -> Option<u8> {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => Some(0),
+        wgpu::DeviceType::IntegratedGpu => Some(1),
+        wgpu::DeviceType::VirtualGpu => Some(2),
+        wgpu::DeviceType::Other => Some(3),
+        wgpu::DeviceType::Cpu => None,
+    }
+}
+
+/// Index of the best hardware adapter (not a software rasterizer), if any.
+pub fn best_hardware_adapter(adapters: &[wgpu::Adapter]) -> Option<usize> {
+    adapters
+        .iter()
+        .enumerate()
+        .filter_map(|(i, a)| hardware_rank(a.get_info().device_type).map(|r| (r, i)))
+        .min()
+        .map(|(_, i)| i)
+}
+
+/// The index in `infos` that `sel` names: an index, or the one adapter
+/// whose name or PCI bus id contains the text (case-insensitive).
+pub fn select_adapter(
+    infos: &[wgpu::AdapterInfo],
+    sel: &AdapterSelector,
+) -> Result<usize, GpuError> {
+    let available = || {
+        infos
+            .iter()
+            .enumerate()
+            .map(|(i, a)| format!("[{i}] {} {}", a.name, a.device_pci_bus_id))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let not_found = || GpuError::AdapterNotFound {
+        selector: sel.clone(),
+        available: if infos.is_empty() {
+            "none".into()
+        } else {
+            available()
+        },
+    };
+    match sel {
+        AdapterSelector::Index(i) if *i < infos.len() => Ok(*i),
+        AdapterSelector::Index(_) => Err(not_found()),
+        AdapterSelector::Name(n) => {
+            let n = n.to_lowercase();
+            let hits: Vec<usize> = (0..infos.len())
+                .filter(|&i| {
+                    infos[i].name.to_lowercase().contains(&n)
+                        || (!infos[i].device_pci_bus_id.is_empty()
+                            && infos[i].device_pci_bus_id.to_lowercase().contains(&n))
+                })
+                .collect();
+            match hits.as_slice() {
+                [i] => Ok(*i),
+                [] => Err(not_found()),
+                // Identical cards share a name: the index or the bus id decides.
+                _ => Err(GpuError::AdapterNotFound {
+                    selector: sel.clone(),
+                    available: format!(
+                        "{} match; give an index or a PCI bus id: {}",
+                        hits.len(),
+                        available()
+                    ),
+                }),
+            }
+        }
+    }
 }
 
 /// Simulations one chunk may hold under `limits` with workgroup size `wg`:
@@ -159,15 +249,28 @@ pub struct GpuContext {
 }
 
 impl GpuContext {
-    /// The default adapter (high-performance preference), or
-    /// [`EngineError::NoAdapter`] when wgpu finds none.
+    /// The adapter `options.adapter` names, else the default one
+    /// (high-performance preference); [`GpuError::NoAdapter`] when wgpu
+    /// finds none.
     pub fn open(options: GpuOptions) -> Result<GpuContext, EngineError> {
-        let inst = instance();
-        let adapter = pollster::block_on(inst.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            ..Default::default()
-        }))
-        .map_err(|_| EngineError::NoAdapter)?;
+        let adapter = match &options.adapter {
+            Some(sel) => {
+                let mut all = adapters();
+                let infos: Vec<wgpu::AdapterInfo> = all.iter().map(|a| a.get_info()).collect();
+                if infos.is_empty() {
+                    return Err(GpuError::NoAdapter.into());
+                }
+                all.swap_remove(select_adapter(&infos, sel)?)
+            }
+            None => {
+                let inst = instance();
+                pollster::block_on(inst.request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    ..Default::default()
+                }))
+                .map_err(|_| GpuError::NoAdapter)?
+            }
+        };
         GpuContext::from_adapter(adapter, options)
     }
 
@@ -186,7 +289,10 @@ impl GpuContext {
             required_limits: limits.clone(),
             ..Default::default()
         }))
-        .map_err(|e| EngineError::Gpu(format!("requesting a device: {e}")))?;
+        .map_err(|source| GpuError::RequestDevice {
+            adapter: adapter_info.name.clone(),
+            source,
+        })?;
 
         let workgroup_size = match options.workgroup_size {
             Some(wg) => clamp_workgroup_size(wg, &limits),
@@ -199,10 +305,10 @@ impl GpuContext {
         }
         let uniform_ok = limits.max_uniform_buffer_binding_size >= size_of::<Job>() as u64;
         if max_chunk == 0 || !uniform_ok || limits.max_storage_buffers_per_shader_stage < 3 {
-            return Err(EngineError::Gpu(format!(
-                "adapter {} is too limited for the kernel",
-                adapter_info.name
-            )));
+            return Err(GpuError::TooLimited {
+                adapter: adapter_info.name.clone(),
+            }
+            .into());
         }
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -255,7 +361,7 @@ impl GpuContext {
             cache: None,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(EngineError::Gpu(format!("compiling wing.wgsl: {e}")));
+            return Err(GpuError::Compile(e).into());
         }
 
         Ok(GpuContext {

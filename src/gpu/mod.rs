@@ -6,13 +6,17 @@
 //!   chunk size the adapter's limits allow.
 //! * [`runner`]: chunking, dispatch splitting, read-back; [`GpuBackend`].
 //!
-//! Architecture invariant: the kernel is f32 and the exact twin of
-//! `reference::rk4::integrate::<f32>`; `SimParams` is built from the same f32
-//! constants the twin uses.
+//! Architecture invariants: the kernel is f32 and a transcription of
+//! `reference::rk4::integrate::<f32>`; it reads the one parameter record,
+//! `model::sim_params::SimParams<f32>`. This module implements
+//! `backend::Backend` and never imports `engine`.
 
 pub mod context;
 pub mod layout;
 pub mod runner;
 
-pub use context::{list_adapters, AdapterReport, GpuContext, GpuOptions};
+pub use context::{
+    adapters, best_hardware_adapter, list_adapters, select_adapter, AdapterReport, GpuContext,
+    GpuOptions,
+};
 pub use runner::GpuBackend;

@@ -15,7 +15,7 @@
 
 use std::collections::VecDeque;
 
-use crate::engine::{Backend, EngineError};
+use crate::backend::{Backend, EngineError, GpuError};
 use crate::params::{kernel_class_order, AeroModel, Numerics, Params};
 use crate::summary::Summary;
 
@@ -82,10 +82,8 @@ impl ChunkBuffers {
         });
         let val = pollster::block_on(scope_val.pop());
         let oom = pollster::block_on(scope_oom.pop());
-        if let Some(e) = val.or(oom) {
-            return Err(EngineError::Gpu(format!(
-                "allocating buffers for {capacity} simulations: {e}"
-            )));
+        if let Some(source) = val.or(oom) {
+            return Err(GpuError::Allocate { capacity, source }.into());
         }
         Ok(ChunkBuffers {
             capacity,
@@ -187,7 +185,7 @@ impl GpuBackend {
                     timeout: None,
                 })
                 .map(|_| ())
-                .map_err(|e| EngineError::Gpu(format!("waiting for the kernel: {e}")))
+                .map_err(|e| EngineError::from(GpuError::Poll(e)))
         };
         for (k, &(begin, end)) in plan.iter().enumerate() {
             let job = Job::new(num, n, begin, end);
@@ -225,7 +223,7 @@ impl GpuBackend {
             progress(done_before + n as u64 * end as u64 / cycles as u64);
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(EngineError::Gpu(format!("running the kernel: {e}")));
+            return Err(GpuError::Run(e).into());
         }
 
         let slice = b.staging.slice(0..n as u64 * SUMMARY);
@@ -235,20 +233,17 @@ impl GpuBackend {
         });
         ctx.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| EngineError::Gpu(format!("reading back summaries: {e}")))?;
+            .map_err(GpuError::Poll)?;
         rx.recv()
-            .map_err(|_| EngineError::Gpu("read-back callback never ran".into()))?
-            .map_err(|e| EngineError::Gpu(format!("mapping the summaries: {e}")))?;
+            .map_err(|_| GpuError::MapLost)?
+            .map_err(GpuError::Map)?;
         let out = {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| EngineError::Gpu(format!("mapping the summaries: {e}")))?;
+            let view = slice.get_mapped_range().map_err(GpuError::MapRange)?;
             let raw: &[SimSummary] = bytemuck::cast_slice(&view);
             raw.iter()
                 .map(|s| {
-                    s.to_summary().ok_or_else(|| {
-                        EngineError::Gpu(format!("kernel wrote status code {}", s.status))
-                    })
+                    s.to_summary()
+                        .ok_or_else(|| EngineError::from(GpuError::BadStatus(s.status)))
                 })
                 .collect::<Result<Vec<_>, _>>()
         };

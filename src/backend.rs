@@ -1,0 +1,189 @@
+//! What every backend shares, and nothing else: the [`Backend`] trait, the
+//! user's [`BackendChoice`] and [`BackendOptions`], and the typed errors
+//! ([`EngineError`], [`GpuError`]) with their sources.
+//!
+//! Layering: `gpu/` and `reference/` implement backends and depend on this
+//! module; `engine` chooses among them and depends on both; `gpu` and
+//! `engine` never import each other.
+
+use crate::params::{Numerics, ParamError, Params};
+use crate::reference::simd::SimdError;
+use crate::reference::Precision;
+use crate::summary::Summary;
+
+/// The user's choice of backend (`--backend`).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendChoice {
+    /// The fastest path here: a hardware GPU adapter when there is one, else
+    /// the CPU's SIMD lanes (a software Vulkan adapter such as llvmpipe is
+    /// slower than them and is not taken).
+    Auto,
+    /// The WGSL kernel through wgpu (any adapter, software ones included);
+    /// an error when no adapter is found.
+    Gpu,
+    /// The Rust kernel on all cores, in `--precision`.
+    Cpu,
+}
+
+/// Which GPU adapter to take (`--adapter`, `FLAPSCAPE_ADAPTER`): an index
+/// into `flapscape devices`' list, or a case-insensitive part of its name
+/// or PCI bus id.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdapterSelector {
+    Index(usize),
+    Name(String),
+}
+
+/// The environment variable that picks the adapter when `--adapter` is not given.
+pub const ADAPTER_ENV: &str = "FLAPSCAPE_ADAPTER";
+
+impl AdapterSelector {
+    /// `"1"` → index 1; anything else → a name (or bus id) fragment. Empty → none.
+    pub fn parse(s: &str) -> Option<AdapterSelector> {
+        let s = s.trim();
+        if s.is_empty() {
+            None
+        } else if let Ok(i) = s.parse::<usize>() {
+            Some(AdapterSelector::Index(i))
+        } else {
+            Some(AdapterSelector::Name(s.to_string()))
+        }
+    }
+
+    /// `FLAPSCAPE_ADAPTER`, when set and not empty.
+    pub fn from_env() -> Option<AdapterSelector> {
+        std::env::var(ADAPTER_ENV)
+            .ok()
+            .and_then(|s| AdapterSelector::parse(&s))
+    }
+}
+
+impl std::fmt::Display for AdapterSelector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AdapterSelector::Index(i) => write!(f, "{i}"),
+            AdapterSelector::Name(n) => write!(f, "{n:?}"),
+        }
+    }
+}
+
+/// Everything that decides which backend runs: what `simulate`, `sweep`,
+/// `reproduce` and `slurm` pass on to [`crate::engine::open`].
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct BackendOptions {
+    pub choice: BackendChoice,
+    /// Arithmetic of `--backend cpu` (the GPU is f32; `auto`'s CPU path is
+    /// the SIMD lanes).
+    pub precision: Precision,
+    /// The adapter (`--adapter`); `None` reads `FLAPSCAPE_ADAPTER`, then
+    /// takes the best one.
+    pub adapter: Option<AdapterSelector>,
+}
+
+impl BackendOptions {
+    pub fn new(choice: BackendChoice, precision: Precision) -> BackendOptions {
+        BackendOptions {
+            choice,
+            precision,
+            adapter: None,
+        }
+    }
+
+    /// The same options with `--adapter S` (parsed by [`parse_adapter`]).
+    pub fn with_adapter(self, adapter: Option<AdapterSelector>) -> BackendOptions {
+        BackendOptions { adapter, ..self }
+    }
+
+    /// The adapter given, else `FLAPSCAPE_ADAPTER`.
+    pub fn adapter_or_env(&self) -> Option<AdapterSelector> {
+        self.adapter.clone().or_else(AdapterSelector::from_env)
+    }
+}
+
+/// clap `value_parser` for `--adapter INDEX|NAME`.
+pub fn parse_adapter(s: &str) -> Result<AdapterSelector, String> {
+    AdapterSelector::parse(s).ok_or_else(|| "--adapter: expected an index or a name".to_string())
+}
+
+/// Failures of the GPU backend, each with the wgpu error that caused it.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found (wgpu saw none); install a Vulkan driver (on Debian: apt-get install mesa-vulkan-drivers) or use --backend cpu")]
+    NoAdapter,
+    #[error("no adapter matches {selector} (adapters: {available}); see flapscape devices")]
+    AdapterNotFound {
+        selector: AdapterSelector,
+        available: String,
+    },
+    #[error("requesting a device on {adapter}")]
+    RequestDevice {
+        adapter: String,
+        #[source]
+        source: wgpu::RequestDeviceError,
+    },
+    #[error("adapter {adapter} is too limited for the kernel")]
+    TooLimited { adapter: String },
+    #[error("compiling wing.wgsl")]
+    Compile(#[source] wgpu::Error),
+    #[error("allocating buffers for {capacity} simulations")]
+    Allocate {
+        capacity: u32,
+        #[source]
+        source: wgpu::Error,
+    },
+    #[error("running the kernel")]
+    Run(#[source] wgpu::Error),
+    #[error("waiting for the GPU")]
+    Poll(#[source] wgpu::PollError),
+    #[error("mapping the summaries")]
+    Map(#[source] wgpu::BufferAsyncError),
+    #[error("viewing the mapped summaries")]
+    MapRange(#[source] wgpu::MapRangeError),
+    #[error("the read-back callback never ran")]
+    MapLost,
+    #[error("the kernel wrote status code {0}")]
+    BadStatus(u32),
+}
+
+/// Failures of a backend.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    #[error("GPU backend")]
+    Gpu(#[from] GpuError),
+    #[error("{what} is not supported on the {backend} backend; use --backend cpu")]
+    Unsupported { what: String, backend: &'static str },
+    #[error(transparent)]
+    Simd(#[from] SimdError),
+    #[error(transparent)]
+    Invalid(#[from] ParamError),
+}
+
+impl EngineError {
+    /// The GPU backend found no adapter at all.
+    pub fn is_no_adapter(&self) -> bool {
+        matches!(self, EngineError::Gpu(GpuError::NoAdapter))
+    }
+}
+
+/// A place to run batches of simulations in lockstep.
+pub trait Backend {
+    /// Human-readable description, e.g. "gpu: llvmpipe (LLVM 15.0.7, 256 bits) [Vulkan]".
+    fn describe(&self) -> String;
+    /// What decides the numbers a backend produces, without the machine:
+    /// `gpu_f32`, `cpu_f64`, `cpu_f32`, `cpu_f32x8` or `cpu_f32x8_fma`. A
+    /// resumed sweep must keep it, or its arrays would mix arithmetic.
+    fn arithmetic(&self) -> &'static str;
+    /// Integrate every parameter set (all validated, all sharing `num`) and
+    /// return one summary each, in order. `progress` is called with the
+    /// count of simulations finished so far (monotone, may be called often).
+    fn run(
+        &mut self,
+        params: &[Params],
+        num: &Numerics,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<Vec<Summary>, EngineError>;
+}

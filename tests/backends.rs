@@ -1,0 +1,312 @@
+//! One test body per property, instantiated for every backend by
+//! `backend_tests!`: the CPU f64 reference, the scalar f32 twin, the SIMD
+//! lanes at each forced level (scalar fallback, SSE, AVX2, AVX-512; a level
+//! this CPU lacks is skipped with a message) and the GPU (skipped without an
+//! adapter unless FLAPSCAPE_REQUIRE_GPU=1).
+//!
+//! * agreement with the f64 reference and the f32 twin on 4096 random
+//!   simulations (`compare::Tolerances::default()`, as `flapscape validate`);
+//! * the MODEL.md §9 mean identities (yaw = −2 k_t φ̄ at d = 0; power +
+//!   power_aero = 0), tolerance 1e-3 of the field's scale;
+//! * κ = 0.5 gives no yaw and τ(1 − κ) = −τ(κ), tolerance 1e-4 of drag_abs·R;
+//! * blow-ups and overflowing arithmetic are `diverged` with NaN fields,
+//!   never `ok` (issue 10), and do not leak into neighbours.
+
+use std::sync::OnceLock;
+
+use flapscape::compare::{random_params, Comparison, Tolerances};
+use flapscape::engine::{Backend, CpuBackend, EngineError};
+use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
+use flapscape::params::{HingeKind, Numerics, Params};
+use flapscape::reference::{run_batch, run_batch_at, Precision, SimdLevel};
+use flapscape::summary::{Status, Summary};
+
+/// The SIMD lanes at one forced level.
+struct Simd(SimdLevel);
+
+impl Backend for Simd {
+    fn describe(&self) -> String {
+        format!("cpu simd {}", self.0.name())
+    }
+    fn arithmetic(&self) -> &'static str {
+        "cpu_f32x8"
+    }
+    fn run(
+        &mut self,
+        params: &[Params],
+        num: &Numerics,
+        _: &mut dyn FnMut(u64),
+    ) -> Result<Vec<Summary>, EngineError> {
+        Ok(run_batch_at(params, num, Precision::F32x8, self.0))
+    }
+}
+
+fn simd(level: SimdLevel) -> Option<Box<dyn Backend>> {
+    if level.supported() {
+        Some(Box::new(Simd(level)))
+    } else {
+        eprintln!("skipping: this CPU has no {}", level.name());
+        None
+    }
+}
+
+fn cpu(precision: Precision) -> Option<Box<dyn Backend>> {
+    Some(Box::new(CpuBackend { precision }))
+}
+
+fn gpu() -> Option<Box<dyn Backend>> {
+    match GpuContext::open(GpuOptions::default()) {
+        Ok(ctx) => Some(Box::new(GpuBackend::new(ctx))),
+        Err(e) if e.is_no_adapter() => {
+            if std::env::var("FLAPSCAPE_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("FLAPSCAPE_REQUIRE_GPU=1 but wgpu found no adapter");
+            }
+            eprintln!("skipping: no GPU adapter (set FLAPSCAPE_REQUIRE_GPU=1 to make this fail)");
+            None
+        }
+        Err(e) => panic!("opening the GPU: {e:?}"),
+    }
+}
+
+fn run(b: &mut dyn Backend, params: &[Params], num: &Numerics) -> Vec<Summary> {
+    b.run(params, num, &mut |_| {}).expect("backend run")
+}
+
+/// The random set and its f64 reference and f32 twin, computed once.
+fn random_set() -> &'static (Vec<Params>, Vec<Summary>, Vec<Summary>) {
+    static SET: OnceLock<(Vec<Params>, Vec<Summary>, Vec<Summary>)> = OnceLock::new();
+    SET.get_or_init(|| {
+        let num = Numerics::default();
+        let params = random_params(4096, 20);
+        let reference = run_batch(&params, &num, Precision::F64);
+        let twin = run_batch(&params, &num, Precision::F32);
+        (params, reference, twin)
+    })
+}
+
+fn matches_reference(mut b: Box<dyn Backend>, name: &str) {
+    let num = Numerics::default();
+    let (params, reference, twin) = random_set();
+    let out = run(b.as_mut(), params, &num);
+    let tol = Tolerances::default();
+    let c32 = Comparison::new(params, &out, twin, num.periodic_tol);
+    let c64 = Comparison::new(params, &out, reference, num.periodic_tol);
+    let mut failures = tol.check(&format!("{name} vs f32"), &c32, params.len(), true);
+    failures.extend(tol.check(&format!("{name} vs f64"), &c64, params.len(), false));
+    assert!(failures.is_empty(), "{failures:#?}");
+    // Most of the domain reaches a periodic state; the comparison is not vacuous.
+    assert!(c64.both_ok > params.len() / 2, "{} ok", c64.both_ok);
+}
+
+/// MODEL.md §9 over the random set's runs that are periodic well below the
+/// threshold (periodicity ≤ 1e-3/3). Both identities hold for the discrete
+/// scheme up to the drift left in the averaged cycles (≈ periodicity) plus
+/// O(1/N⁴) and round-off; tolerance 1e-3 of the field's scale.
+fn mean_identities(mut b: Box<dyn Backend>, name: &str) {
+    let num = Numerics::default();
+    let params = random_params(1024, 21);
+    let out = run(b.as_mut(), &params, &num);
+    let (mut energy, mut yaw, mut checked) = ((0.0f64, 0), (0.0f64, 0), 0);
+    for (i, (p, s)) in params.iter().zip(&out).enumerate() {
+        if s.status != Status::Ok || s.periodicity > num.periodic_tol / 3.0 {
+            continue;
+        }
+        let e = (s.power + s.power_aero).abs() / s.power.abs();
+        if e > energy.0 {
+            energy = (e, i);
+        }
+        if p.root_offset == 0.0 {
+            let e = (s.yaw + 2.0 * p.kt * s.phi_mean).abs() / (s.drag_abs * p.span);
+            if e > yaw.0 {
+                yaw = (e, i);
+            }
+        }
+        checked += 1;
+    }
+    eprintln!(
+        "{name}: over {checked} runs: energy residual {energy:?}, yaw + 2 kt phi_mean {yaw:?}"
+    );
+    assert!(checked > 500, "{name}: only {checked} periodic runs");
+    assert!(
+        energy.0 < 1e-3,
+        "{name}: energy balance {energy:?} {:?}",
+        params[energy.1]
+    );
+    assert!(
+        yaw.0 < 1e-3,
+        "{name}: yaw = -2 kt phi_mean {yaw:?} {:?}",
+        params[yaw.1]
+    );
+}
+
+/// κ = 0.5 gives no yaw, and τ(1 − κ) = −τ(κ) (the right wing is the left
+/// one's mirror), relative to drag_abs·R. Round-off over 4096 steps
+/// measured ≈ 1e-6 in f32; tolerance 1e-4.
+fn yaw_antisymmetric(mut b: Box<dyn Backend>, name: &str) {
+    let num = Numerics::default();
+    let mut params = Vec::new();
+    for hinge in HingeKind::ALL {
+        for &freq in &[0.08, 0.12, 0.2] {
+            // κN is never a half-integer at N = 256, so n₁(1 − κ) = N − n₁(κ).
+            for &kappa in &[0.5, 0.3, 0.7, 0.42, 0.58] {
+                params.push(Params {
+                    hinge,
+                    freq,
+                    kappa,
+                    ..Params::default()
+                });
+            }
+        }
+    }
+    let out = run(b.as_mut(), &params, &num);
+    for (k, s) in params.chunks(5).zip(out.chunks(5)) {
+        let scale = |s: &Summary| s.drag_abs * k[0].span;
+        for x in s {
+            assert_eq!(x.status, Status::Ok, "{name}: {:?}", k[0]);
+        }
+        let e0 = s[0].yaw.abs() / scale(&s[0]);
+        assert!(e0 < 1e-4, "{name}: yaw at kappa 0.5: {e0:.3e} ({:?})", k[0]);
+        for (a, c) in [(1, 2), (3, 4)] {
+            let e = (s[a].yaw + s[c].yaw).abs() / scale(&s[a]);
+            assert!(e < 1e-4, "{name}: yaw(k) + yaw(1-k): {e:.3e} ({:?})", k[a]);
+            assert!(
+                s[a].yaw.abs() / scale(&s[a]) > 1e-3,
+                "yaw is not trivially 0"
+            );
+        }
+    }
+}
+
+/// Blow-ups (no damping under a huge torque; a pitch inertia so small that
+/// explicit RK4 is unstable at N = 256) and overflowing summaries (no drive:
+/// L/D = 0/0; f = 10³⁰⁸ kHz: a zero step and an infinite 1/T) are
+/// `diverged` with NaN fields; a 10³⁹ mm root offset (yaw overflows f32
+/// while the state is fine) is never `ok` with a non-finite field; a
+/// well-behaved neighbour stays ok.
+fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
+    let num = Numerics::default();
+    let d = Params::default();
+    let params = [
+        Params {
+            crd: 0.0,
+            mmax: 1e5,
+            ..d
+        },
+        Params {
+            inertia_pitch: 1e-6,
+            inertia_cross: 0.0,
+            ..d
+        },
+        Params { mmax: 0.0, ..d },
+        Params { freq: 1e308, ..d },
+        Params {
+            root_offset: 1e39,
+            ..d
+        },
+        d,
+    ];
+    let out = run(b.as_mut(), &params, &num);
+    for (i, s) in out.iter().enumerate().take(5) {
+        let finite = Summary::FIELDS
+            .iter()
+            .filter(|f| (f.get)(s).is_finite())
+            .count();
+        if i < 4 {
+            assert_eq!(s.status, Status::Diverged, "{name}, simulation {i}: {s:?}");
+        }
+        match s.status {
+            // 1e39 mm overflows f32 (yaw is ±inf), not f64 (yaw is finite).
+            Status::Diverged => assert_eq!(finite, 0, "{name}: NaN fields of {i}: {s:?}"),
+            _ => assert_eq!(finite, Summary::FIELDS.len(), "{name}: {i} is {s:?}"),
+        }
+    }
+    assert_eq!(
+        out[5].status,
+        Status::Ok,
+        "{name}: a diverged neighbour leaks"
+    );
+}
+
+macro_rules! backend_tests {
+    ($($module:ident => $make:expr;)*) => {$(
+        mod $module {
+            use super::*;
+
+            fn backend() -> Option<Box<dyn Backend>> {
+                $make
+            }
+
+            #[test]
+            fn matches_reference_on_random_simulations() {
+                if let Some(b) = backend() {
+                    super::matches_reference(b, stringify!($module));
+                }
+            }
+
+            #[test]
+            fn satisfies_mean_identities() {
+                if let Some(b) = backend() {
+                    super::mean_identities(b, stringify!($module));
+                }
+            }
+
+            #[test]
+            fn yaw_is_antisymmetric_in_kappa() {
+                if let Some(b) = backend() {
+                    super::yaw_antisymmetric(b, stringify!($module));
+                }
+            }
+
+            #[test]
+            fn reports_divergence() {
+                if let Some(b) = backend() {
+                    super::reports_divergence(b, stringify!($module));
+                }
+            }
+        }
+    )*};
+}
+
+backend_tests! {
+    cpu_f64 => cpu(Precision::F64);
+    cpu_f32 => cpu(Precision::F32);
+    simd_scalar => simd(SimdLevel::Scalar);
+    simd_sse => simd(SimdLevel::Sse);
+    simd_avx2 => simd(SimdLevel::Avx2);
+    simd_avx512 => simd(SimdLevel::Avx512);
+    gpu => gpu();
+}
+
+/// Levels of one rounding family give the same bits: scalar and SSE (no
+/// fused multiply-add), AVX2 and AVX-512 (fused) — lane width changes
+/// nothing. 200 random simulations, mixed hinge kinds and a partial vector.
+#[test]
+fn simd_levels_of_one_family_agree_bit_for_bit() {
+    let num = Numerics {
+        steps: 64,
+        transient: 3,
+        average: 2,
+        ..Numerics::default()
+    };
+    let params = random_params(203, 5);
+    let at = |l: SimdLevel| run_batch_at(&params, &num, Precision::F32x8, l);
+    let same = |a: &[Summary], b: &[Summary], what: &str| {
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert_eq!(x.status, y.status, "{what}: status of {i}");
+            for f in Summary::FIELDS {
+                let (u, v) = ((f.get)(x), (f.get)(y));
+                assert_eq!(u.to_bits(), v.to_bits(), "{what}: {} of {i}", f.name);
+            }
+        }
+    };
+    same(&at(SimdLevel::Scalar), &at(SimdLevel::Sse), "scalar vs sse");
+    if SimdLevel::Avx512.supported() {
+        same(
+            &at(SimdLevel::Avx2),
+            &at(SimdLevel::Avx512),
+            "avx2 vs avx512",
+        );
+    } else {
+        eprintln!("skipping avx2 vs avx512: this CPU has no avx512");
+    }
+}
