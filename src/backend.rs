@@ -163,6 +163,19 @@ pub enum EngineError {
 }
 
 impl EngineError {
+    /// The user's input is at fault (exit status 2): a parameter, an
+    /// unsupported option for the backend, a bad `FLAPSCAPE_SIMD`, an
+    /// adapter that does not exist.
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            EngineError::Invalid(_)
+                | EngineError::Unsupported { .. }
+                | EngineError::Simd(_)
+                | EngineError::Gpu(GpuError::AdapterNotFound { .. })
+        )
+    }
+
     /// The GPU backend found no adapter at all.
     pub fn is_no_adapter(&self) -> bool {
         matches!(self, EngineError::Gpu(GpuError::NoAdapter))

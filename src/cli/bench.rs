@@ -46,6 +46,10 @@ pub struct Args {
     /// Kernel workgroup size (default: chosen for the adapter).
     #[arg(long)]
     pub workgroup_size: Option<u32>,
+    /// GPU adapter: an index or part of a name or PCI bus id from
+    /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default adapter].
+    #[arg(long, value_name = "INDEX|NAME", value_parser = crate::backend::parse_adapter)]
+    pub adapter: Option<crate::backend::AdapterSelector>,
     /// RK4 steps per simulation per dispatch.
     #[arg(long)]
     pub steps_per_dispatch: Option<u32>,
@@ -223,6 +227,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if wanted.contains(&"gpu") {
         let defaults = GpuOptions::default();
         let opts = GpuOptions {
+            adapter: args
+                .adapter
+                .clone()
+                .or_else(crate::backend::AdapterSelector::from_env),
             workgroup_size: args.workgroup_size,
             steps_per_dispatch: args
                 .steps_per_dispatch

@@ -1,5 +1,6 @@
-//! `flapscape devices`: the adapters wgpu can see and the limits that size
-//! the GPU backend's chunks.
+//! `flapscape devices`: the adapters wgpu can see (the index `--adapter`
+//! and `FLAPSCAPE_ADAPTER` take; the PCI bus id tells identical cards apart),
+//! the limits that size the GPU backend's chunks, and which path `auto` takes.
 
 use crate::gpu::{list_adapters, AdapterReport};
 
@@ -29,11 +30,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for (i, a) in adapters.iter().enumerate() {
         print_adapter(i, a);
     }
+    let hardware = adapters.iter().any(|a| a.device_type != "Cpu");
+    let level = crate::reference::SimdLevel::configured();
+    println!(
+        "--backend auto takes {}",
+        if hardware {
+            "the first discrete, integrated or virtual GPU above".to_string()
+        } else {
+            format!(
+                "the CPU's SIMD lanes ({}, {} per vector): software adapters are slower",
+                level.name(),
+                level.lanes()
+            )
+        }
+    );
     Ok(())
 }
 
 fn print_adapter(i: usize, a: &AdapterReport) {
     println!("[{i}] {}", a.name);
+    if !a.pci_bus_id.is_empty() {
+        println!("    pci bus id                    {}", a.pci_bus_id);
+    }
     println!("    backend                       {}", a.backend);
     println!("    device type                   {}", a.device_type);
     println!(

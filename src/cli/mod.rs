@@ -80,9 +80,12 @@ pub fn note(message: &str) {
 
 /// Exit status for an error: 2 for bad input, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> i32 {
-    let user = e
-        .chain()
-        .any(|c| c.is::<InputError>() || c.is::<crate::params::ParamError>());
+    let user = e.chain().any(|c| {
+        c.is::<InputError>()
+            || c.is::<crate::params::ParamError>()
+            || c.downcast_ref::<crate::backend::EngineError>()
+                .is_some_and(|e| e.is_input())
+    });
     if user {
         2
     } else {

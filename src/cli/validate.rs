@@ -31,10 +31,17 @@ pub struct Args {
     /// Averaged cycles.
     #[arg(long, default_value_t = Numerics::default().average)]
     pub average: u32,
+    /// GPU adapter: an index or part of a name or PCI bus id from
+    /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default adapter].
+    #[arg(long, value_name = "INDEX|NAME", value_parser = crate::backend::parse_adapter)]
+    pub adapter: Option<crate::backend::AdapterSelector>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
 }
+
+/// Largest `--n` (random simulations held in memory three times over).
+const MAX_N: usize = 1 << 24;
 
 #[derive(serde::Serialize)]
 struct Report<'a> {
@@ -61,8 +68,11 @@ fn timed(
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.n == 0 {
-        return Err(super::input_error("--n must be at least 1"));
+    if args.n == 0 || args.n > MAX_N {
+        return Err(super::input_error(format!(
+            "invalid n = {}: must be an integer in 1..={MAX_N}",
+            args.n
+        )));
     }
     let num = Numerics {
         steps: args.steps,
@@ -72,7 +82,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     num.validate()?;
     let params = random_params(args.n, args.seed);
-    let ctx = GpuContext::open(GpuOptions::default()).context("validate needs a GPU adapter")?;
+    let opts = GpuOptions {
+        adapter: args
+            .adapter
+            .clone()
+            .or_else(crate::backend::AdapterSelector::from_env),
+        ..GpuOptions::default()
+    };
+    let ctx = GpuContext::open(opts).context("validate needs a GPU adapter")?;
     let adapter = ctx.adapter_label();
     let mut gpu = GpuBackend::new(ctx);
     let (g, tg) = timed(&mut gpu, &params, &num)?;
