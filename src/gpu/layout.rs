@@ -135,6 +135,45 @@ impl SimSummary {
     }
 }
 
+/// The kernel's bind group 0, binding by binding: `Job` (uniform), then
+/// `SimParams` (storage, read), `SimState` and `SimSummary` (storage,
+/// read_write). A naga test checks it against the shader's globals.
+pub const BINDINGS: [(u32, &str, BindingKind); 4] = [
+    (0, "Job", BindingKind::Uniform),
+    (1, "SimParams", BindingKind::Storage { read_only: true }),
+    (2, "SimState", BindingKind::Storage { read_only: false }),
+    (3, "SimSummary", BindingKind::Storage { read_only: false }),
+];
+
+/// How a binding is declared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BindingKind {
+    Uniform,
+    Storage { read_only: bool },
+}
+
+/// The bind group layout entries of [`BINDINGS`] (what the pipeline is built with).
+pub fn bind_group_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    BINDINGS
+        .iter()
+        .map(|&(binding, _, kind)| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: match kind {
+                    BindingKind::Uniform => wgpu::BufferBindingType::Uniform,
+                    BindingKind::Storage { read_only } => {
+                        wgpu::BufferBindingType::Storage { read_only }
+                    }
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect()
+}
+
 /// The largest of the per-simulation structs' sizes (bytes): what one
 /// simulation costs in one storage binding.
 pub const MAX_STRIDE: u64 = {
@@ -279,6 +318,52 @@ mod tests {
             periodicity,
             status
         });
+    }
+
+    /// Bind group 0 of the shader is [`BINDINGS`]: the same bindings, the
+    /// same address spaces and access, the same struct (or array of it).
+    #[test]
+    fn bind_group_matches_wgsl() {
+        let m = module();
+        let mut seen = 0;
+        for (_, g) in m.global_variables.iter() {
+            let Some(rb) = &g.binding else { continue };
+            assert_eq!(rb.group, 0, "{:?} in group {}", g.name, rb.group);
+            let &(_, ty_name, kind) = BINDINGS
+                .iter()
+                .find(|b| b.0 == rb.binding)
+                .unwrap_or_else(|| panic!("binding {} not on the host", rb.binding));
+            let space = match g.space {
+                naga::AddressSpace::Uniform => BindingKind::Uniform,
+                naga::AddressSpace::Storage { access } => BindingKind::Storage {
+                    read_only: !access.contains(naga::StorageAccess::STORE),
+                },
+                other => panic!("binding {}: address space {other:?}", rb.binding),
+            };
+            assert_eq!(space, kind, "binding {} ({:?})", rb.binding, g.name);
+            let ty = &m.types[g.ty];
+            let inner_name = match &ty.inner {
+                naga::TypeInner::Array { base, .. } => m.types[*base].name.clone(),
+                _ => ty.name.clone(),
+            };
+            assert_eq!(
+                inner_name.as_deref(),
+                Some(ty_name),
+                "binding {}",
+                rb.binding
+            );
+            seen += 1;
+        }
+        assert_eq!(seen, BINDINGS.len(), "bindings in the shader");
+        let entries = bind_group_layout_entries();
+        assert_eq!(entries.len(), 4);
+        assert!(matches!(
+            entries[1].ty,
+            wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                ..
+            }
+        ));
     }
 
     /// The field order of `SimSummary` is the order of `Summary::FIELDS`
