@@ -85,6 +85,13 @@ pub trait Lane:
         (self.sin(), self.cos())
     }
     fn exp(self) -> Self;
+    /// self·b + c. Unfused (two roundings, exactly `self * b + c`) for the
+    /// scalars and unfused packs; one rounding for `Pack<N, true>` (the FMA
+    /// levels), the only place the kernel's arithmetic differs between them.
+    #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        self * b + c
+    }
     fn abs(self) -> Self;
     fn max(self, o: Self) -> Self;
     fn min(self, o: Self) -> Self;

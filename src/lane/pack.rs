@@ -177,6 +177,14 @@ impl<const N: usize, const F: bool> Lane for Pack<N, F> {
         Pack(map(self.0, math::exp::<F>))
     }
     #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        let mut r = [0f32; N];
+        for i in 0..N {
+            r[i] = math::fma::<F>(self.0[i], b.0[i], c.0[i]);
+        }
+        Pack(r)
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         Pack(map(self.0, |a| f32::from_bits(a.to_bits() & 0x7fff_ffff)))
     }

@@ -23,10 +23,10 @@ pub struct Coefficients<T> {
 /// caller's sin and cos.
 #[inline(always)]
 pub fn paper<T: Lane>(sp: T, cp: T) -> Coefficients<T> {
-    let cos2 = cp * cp - sp * sp;
-    let cd = T::c(1.9) + T::c(1.5) * cos2;
+    let cos2 = (-sp).mul_add(sp, cp * cp);
+    let cd = T::c(1.5).mul_add(cos2, T::c(1.9));
     let cl_signed = T::c(3.6) * sp * cp;
-    let cn = cl_signed * sp + cd * cp;
+    let cn = cl_signed.mul_add(sp, cd * cp);
     Coefficients { cl_signed, cd, cn }
 }
 

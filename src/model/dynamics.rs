@@ -93,26 +93,28 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
     let [phi, psi, dphi, dpsi] = *y;
     let (sp, cp) = psi.sin_cos();
     let k = aero::coefficients(w.aero, sp, cp, psi, dphi);
+    // `a.mul_add(b, c)` is exactly `a * b + c` except in the FMA packs.
     let q = dphi * dphi.abs();
     let drag_torque = q * k.cd * p.c_s3;
-    let q_phi = m_act - p.kt * phi - drag_torque;
-    let pitch_moment = q * k.cn * p.c_p2 - p.c_q4 * dpsi * dpsi.abs();
+    let q_phi = (-p.kt).mul_add(phi, m_act) - drag_torque;
+    let pitch_moment = (-(p.c_q4 * dpsi)).mul_add(dpsi.abs(), q * k.cn * p.c_p2);
     let q_psi = -hinge::torque(p, w.any_stop, psi) + pitch_moment;
     let ip_sc = p.inertia_pitch * sp * cp;
-    let r1 = q_phi - L::c(2.0) * ip_sc * dphi * dpsi - p.inertia_cross * sp * dpsi * dpsi;
-    let r2 = q_psi + ip_sc * dphi * dphi;
-    let j = p.inertia_stroke + p.inertia_pitch * sp * sp;
+    let r1 = (-(p.inertia_cross * sp * dpsi))
+        .mul_add(dpsi, (-(L::c(2.0) * ip_sc * dphi)).mul_add(dpsi, q_phi));
+    let r2 = (ip_sc * dphi).mul_add(dphi, q_psi);
+    let j = (p.inertia_pitch * sp).mul_add(sp, p.inertia_stroke);
     let icc = p.inertia_cross * cp;
-    let inv_det = L::c(1.0) / (j * p.inertia_pitch - icc * icc);
-    let mut ddphi = (p.inertia_pitch * r1 + icc * r2) * inv_det;
-    let mut ddpsi = (icc * r1 + j * r2) * inv_det;
+    let inv_det = L::c(1.0) / (-icc).mul_add(icc, j * p.inertia_pitch);
+    let mut ddphi = icc.mul_add(r2, p.inertia_pitch * r1) * inv_det;
+    let mut ddpsi = j.mul_add(r2, icc * r1) * inv_det;
     if w.any_rigid {
         ddphi = L::select(w.rigid, r1 / j, ddphi);
         ddpsi = L::select(w.rigid, L::c(0.0), ddpsi);
     }
     let drag = q * k.cd * p.c_s2;
     let yaw_moment = if w.any_offset {
-        let with = drag_torque + p.root_offset * phi.cos() * drag;
+        let with = (p.root_offset * phi.cos()).mul_add(drag, drag_torque);
         L::select(w.no_offset, drag_torque, with)
     } else {
         drag_torque
@@ -124,7 +126,7 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
             drag,
             yaw_moment,
             power: m_act * dphi,
-            power_aero: -drag_torque * dphi + pitch_moment * dpsi,
+            power_aero: pitch_moment.mul_add(dpsi, -drag_torque * dphi),
         },
     }
 }

@@ -19,7 +19,7 @@ pub fn torque<L: Lane>(p: &SimParams<L>, stop: bool, psi: L) -> L {
     if stop {
         let a = ((psi - p.psi0) * p.inv_width).softplus();
         let b = ((-psi - p.psi0) * p.inv_width).softplus();
-        tau += p.stop_coef * (a - b);
+        tau = p.stop_coef.mul_add(a - b, tau);
     }
     tau
 }

@@ -189,13 +189,13 @@ pub fn integrate<L: Lane>(
             let k1 = eval(w, &y, m_start);
             if stats {
                 let l = &k1.loads;
-                acc.lift += wt * l.lift;
-                acc.drag_abs += wt * l.drag.abs();
-                acc.yaw_moment += wt * l.yaw_moment;
-                acc.power += wt * l.power;
-                acc.power_aero += wt * l.power_aero;
-                acc.phi += wt * y[0];
-                acc.psi_abs += wt * y[1].abs();
+                acc.lift = wt.mul_add(l.lift, acc.lift);
+                acc.drag_abs = wt.mul_add(l.drag.abs(), acc.drag_abs);
+                acc.yaw_moment = wt.mul_add(l.yaw_moment, acc.yaw_moment);
+                acc.power = wt.mul_add(l.power, acc.power);
+                acc.power_aero = wt.mul_add(l.power_aero, acc.power_aero);
+                acc.phi = wt.mul_add(y[0], acc.phi);
+                acc.psi_abs = wt.mul_add(y[1].abs(), acc.psi_abs);
                 acc.phi_max = acc.phi_max.max(y[0]);
                 acc.phi_min = acc.phi_min.min(y[0]);
                 acc.psi_max = acc.psi_max.max(y[1].abs());
@@ -215,12 +215,18 @@ pub fn integrate<L: Lane>(
             let k3 = eval(w, &axpy(&y, hh, &k2), m_mid).dy;
             let k4 = eval(w, &axpy(&y, h, &k3), m_end).dy;
             let h6 = sixth * h;
-            let incr = |i: usize| h6 * (k1.dy[i] + two * (k2[i] + k3[i]) + k4[i]);
+            let d = k1.dy;
+            // Written out: a closure here was not inlined into the
+            // `#[target_feature]` instantiations (a call per component).
+            let s0 = two.mul_add(k2[0] + k3[0], d[0]) + k4[0];
+            let s1 = two.mul_add(k2[1] + k3[1], d[1]) + k4[1];
+            let s2 = two.mul_add(k2[2] + k3[2], d[2]) + k4[2];
+            let s3 = two.mul_add(k2[3] + k3[3], d[3]) + k4[3];
             y = [
-                y[0] + incr(0),
-                y[1] + incr(1),
-                y[2] + incr(2),
-                y[3] + incr(3),
+                h6.mul_add(s0, y[0]),
+                h6.mul_add(s1, y[1]),
+                h6.mul_add(s2, y[2]),
+                h6.mul_add(s3, y[3]),
             ];
             m_start = m_end;
             let ok = y[0].is_finite()
