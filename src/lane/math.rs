@@ -13,6 +13,9 @@
 //! range reduction shared by both), exp ≈ 16, softplus ≈ 16 + 22 — against
 //! libm's f32 calls, which are not vectorised at all.
 
+// The polynomial coefficients are cephes' published values, kept as printed.
+#![allow(clippy::excessive_precision)]
+
 /// 1.5·2²³: adding and subtracting it rounds an |x| < 2²² to an integer
 /// (round half to even), and leaves that integer in the low mantissa bits.
 const ROUND: f32 = 12_582_912.0;

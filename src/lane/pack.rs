@@ -11,6 +11,10 @@
 //! polynomials of [`math`] then round once per multiply-add. Packs of one
 //! `F` give the same bits at every width.
 
+// Index loops over the lanes are the form the vectoriser turns into one
+// instruction per operation; keep them.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 use super::{math, Lane, LaneMask};
