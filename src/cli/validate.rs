@@ -16,7 +16,7 @@ use crate::summary::Summary;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Number of random simulations.
+    /// Number of random simulations, in [1, 10000000].
     #[arg(long, default_value_t = 4096)]
     pub n: usize,
     /// Seed of the random parameter sets.
@@ -40,8 +40,6 @@ pub struct Args {
     pub json: bool,
 }
 
-/// Largest `--n` (random simulations held in memory three times over).
-const MAX_N: usize = 1 << 24;
 
 #[derive(serde::Serialize)]
 struct Report<'a> {
@@ -68,9 +66,9 @@ fn timed(
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.n == 0 || args.n > MAX_N {
+    if !(1..=10_000_000).contains(&args.n) {
         return Err(super::input_error(format!(
-            "invalid n = {}: must be an integer in 1..={MAX_N}",
+            "invalid n = {}: must be an integer in [1, 10000000] simulations",
             args.n
         )));
     }
