@@ -4,6 +4,7 @@
 //! the CPU) or `gpu` (the same kernel in WGSL) → [`summary::Summary`] per
 //! simulation → sweeps, reductions and figures.
 
+pub mod backend;
 pub mod cli;
 pub mod compare;
 pub mod dataset;
@@ -11,12 +12,12 @@ pub mod engine;
 pub mod explore;
 pub mod fsutil;
 pub mod gpu;
+pub mod lane;
 pub mod model;
 pub mod operating_point;
 pub mod params;
 pub mod plot;
 pub mod quasi_steady;
-pub mod real;
 pub mod reduce;
 pub mod reference;
 pub mod reproduce;

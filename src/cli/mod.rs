@@ -111,9 +111,12 @@ pub fn error_message(e: &anyhow::Error) -> String {
 
 /// Exit status for an error: 2 for bad input, 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> i32 {
-    let user = e
-        .chain()
-        .any(|c| c.is::<InputError>() || c.is::<crate::params::ParamError>());
+    let user = e.chain().any(|c| {
+        c.is::<InputError>()
+            || c.is::<crate::params::ParamError>()
+            || c.downcast_ref::<crate::backend::EngineError>()
+                .is_some_and(|e| e.is_input())
+    });
     if user {
         2
     } else {

@@ -31,10 +31,15 @@ pub struct Args {
     /// Averaged cycles.
     #[arg(long, default_value_t = Numerics::default().average)]
     pub average: u32,
+    /// GPU adapter: an index or part of a name or PCI bus id from
+    /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default adapter].
+    #[arg(long, value_name = "INDEX|NAME", value_parser = crate::backend::parse_adapter)]
+    pub adapter: Option<crate::backend::AdapterSelector>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
 }
+
 
 #[derive(serde::Serialize)]
 struct Report<'a> {
@@ -75,7 +80,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     num.validate()?;
     let params = random_params(args.n, args.seed);
-    let ctx = GpuContext::open(GpuOptions::default()).context("validate needs a GPU adapter")?;
+    let opts = GpuOptions {
+        adapter: args
+            .adapter
+            .clone()
+            .or_else(crate::backend::AdapterSelector::from_env),
+        ..GpuOptions::default()
+    };
+    let ctx = GpuContext::open(opts).context("validate needs a GPU adapter")?;
     let adapter = ctx.adapter_label();
     let mut gpu = GpuBackend::new(ctx);
     let (g, tg) = timed(&mut gpu, &params, &num)?;

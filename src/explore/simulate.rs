@@ -13,9 +13,8 @@ use serde::Serialize;
 use serde_json::{json, Map, Value};
 
 use super::error::ApiError;
-use crate::model::dynamics::WingConstants;
 use crate::params::{AeroModel, Numerics, Params};
-use crate::reference::rk4::{integrate, simulate, Sample, StepGrid};
+use crate::reference::rk4::{simulate, trace, TraceSample};
 use crate::summary::{Status, Summary};
 
 /// Every key `/api/simulate` accepts.
@@ -202,16 +201,16 @@ pub struct Trace {
 }
 
 impl Trace {
-    fn push(&mut self, s: &Sample<f64>) {
+    fn push(&mut self, s: &TraceSample) {
         self.t.push(s.t);
         self.phi.push(s.state[0]);
         self.psi.push(s.state[1]);
         self.dphi.push(s.state[2]);
         self.dpsi.push(s.state[3]);
         self.m_act.push(s.m_act);
-        self.lift.push(s.loads.lift);
-        self.drag.push(s.loads.drag);
-        self.yaw_moment.push(s.loads.yaw_moment);
+        self.lift.push(s.lift);
+        self.drag.push(s.drag);
+        self.yaw_moment.push(s.yaw_moment);
     }
 
     /// Units of every series.
@@ -225,11 +224,9 @@ impl Trace {
 /// operation order, as [`simulate::<f64>`] (so the summary is bit-for-bit
 /// the CPU reference's) and as `flapscape simulate --trace`.
 pub fn trace_f64(p: &Params, num: &Numerics) -> (Summary, Trace) {
-    let g = StepGrid::new(p, num.steps);
-    let w = WingConstants::new(p);
-    let mut trace = Trace::default();
-    let run = integrate(&w, &g, num, p.span, num.periodic_tol, |s| trace.push(s));
-    (run.summary, trace)
+    let mut out = Trace::default();
+    let summary = trace(p, num, false, |s| out.push(s));
+    (summary, out)
 }
 
 /// τ_yaw at each κ of `kappas` (the rest of `p` kept), on all cores.
@@ -339,14 +336,17 @@ mod tests {
         let (s, tr) = trace_f64(&p, &num);
         assert_eq!(s, simulate::<f64>(&p, &num).summary);
         assert_eq!(tr.t.len(), (num.steps * num.average) as usize);
-        // φ̄ from the trace's samples (periodic trapezoid weights) equals the summary's.
-        let g = StepGrid::new(&p, num.steps);
-        let n = num.steps as usize;
+        // φ̄ from the trace's samples (periodic trapezoid weights, from the
+        // samples' own times over the averaging window) equals the summary's.
+        let window = num.average as f64 / p.freq;
+        let m = tr.t.len();
         let mut acc = 0.0;
         for (i, phi) in tr.phi.iter().enumerate() {
-            acc += crate::reference::rk4::sample_weight(&g, (i % n) as u32) * phi;
+            let next = if i + 1 < m { tr.t[i + 1] } else { tr.t[0] + window };
+            let prev = if i > 0 { tr.t[i - 1] } else { tr.t[m - 1] - window };
+            acc += 0.5 * (next - prev) * phi;
         }
-        let mean = acc * p.freq / num.average as f64;
+        let mean = acc / window;
         assert!(
             (mean - s.phi_mean).abs() < 1e-12,
             "{mean} vs {}",
