@@ -64,6 +64,48 @@ pub fn write_whole(path: &Path, bytes: &[u8]) -> io::Result<()> {
     sync_dir(parent(path))
 }
 
+/// Write `bytes` to `path` whole (temp, rename) without waiting for the
+/// disk: readers and killed writers still see whole files only; after a
+/// power loss the file may be missing or empty, which the sweep's receipts
+/// catch (every chunk is checked before a store is finished, and
+/// [`sync_tree`] makes it durable first).
+pub fn write_whole_unsynced(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    fs::create_dir_all(parent(path))?;
+    let tmp = unique_tmp(path);
+    fs::write(&tmp, bytes)?;
+    if let Err(e) = fs::rename(&tmp, path) {
+        let _ = fs::remove_file(&tmp);
+        return Err(e);
+    }
+    Ok(())
+}
+
+/// Make every file under `dir` durable: `syncfs` on Linux (one call for the
+/// file system), else an fsync of every file and directory.
+pub fn sync_tree(dir: &Path) -> io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let f = File::open(dir)?;
+        // SAFETY: syncfs takes any open descriptor on the file system.
+        if unsafe { libc::syncfs(f.as_raw_fd()) } == 0 {
+            return Ok(());
+        }
+    }
+    fn walk(d: &Path) -> io::Result<()> {
+        for e in fs::read_dir(d)? {
+            let p = e?.path();
+            if p.is_dir() {
+                walk(&p)?;
+            } else {
+                File::open(&p)?.sync_all()?;
+            }
+        }
+        sync_dir(d)
+    }
+    walk(dir)
+}
+
 /// Create `path` holding `bytes` only if it does not exist yet, atomically
 /// across processes (a whole temporary file hard-linked to the name).
 /// Returns false, writing nothing, when `path` already exists.
@@ -90,12 +132,26 @@ pub fn is_tmp(path: &Path) -> bool {
 #[derive(Debug, Clone)]
 pub struct DirStore {
     root: PathBuf,
+    /// fsync every value (else see [`write_whole_unsynced`]).
+    durable: bool,
 }
 
 impl DirStore {
+    /// A store whose every write is durable when it returns.
     pub fn new(root: &Path) -> Arc<DirStore> {
         Arc::new(DirStore {
             root: root.to_path_buf(),
+            durable: true,
+        })
+    }
+
+    /// A store whose writes are whole but not waited for (the sweep's
+    /// chunks: verified against receipts and [`sync_tree`]d before the
+    /// store is marked finished).
+    pub fn unsynced(root: &Path) -> Arc<DirStore> {
+        Arc::new(DirStore {
+            root: root.to_path_buf(),
+            durable: false,
         })
     }
 
@@ -162,7 +218,11 @@ impl ReadableStorageTraits for DirStore {
 
 impl WritableStorageTraits for DirStore {
     fn set(&self, key: &StoreKey, value: Bytes) -> Result<(), StorageError> {
-        write_whole(&self.path(key), &value).map_err(storage_err)
+        if self.durable {
+            write_whole(&self.path(key), &value).map_err(storage_err)
+        } else {
+            write_whole_unsynced(&self.path(key), &value).map_err(storage_err)
+        }
     }
 
     fn set_partial_many(

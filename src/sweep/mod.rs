@@ -409,7 +409,7 @@ fn open_store(dir: &Path, ident: &Identity, chunk: u64) -> Result<Open, SweepErr
             .cloned()
     }) == Some(Value::Bool(true));
     Ok(Open {
-        zs: DirStore::new(dir),
+        zs: DirStore::unsynced(dir),
         chunk: stored.chunk_cells,
         joined,
         finished,
@@ -545,8 +545,11 @@ fn compute_unit(
         compute_s,
         backend: backend.describe(),
     };
+    // Not fsynced: a receipt that outlives its chunk files after a power
+    // loss is caught by the check against the files before finishing.
     let p = receipt_path(dir, st, c);
-    sfs::write_whole(&p, &serde_json::to_vec_pretty(&r).expect("json")).map_err(io_at(&p))?;
+    sfs::write_whole_unsynced(&p, &serde_json::to_vec_pretty(&r).expect("json"))
+        .map_err(io_at(&p))?;
     Ok(compute_s)
 }
 
@@ -802,6 +805,8 @@ pub fn run(
     }
     progress(total, total);
     remove_tmp_files(dir)?;
+    // Everything the finished marker vouches for reaches the disk first.
+    sfs::sync_tree(dir).map_err(io_at(dir))?;
     let mut reports = Vec::new();
     for (k, st) in stages.iter().enumerate() {
         let node = st.array_node(store::STATUS);
