@@ -317,6 +317,11 @@ fn bad_simulate_parameters_are_400_with_the_cli_s_field_and_range() {
         assert_eq!(v["field"], json!(field), "{q}: {v}");
         assert!(!v["error"].as_str().unwrap().is_empty());
     }
+    let v = get(srv.addr(), "/api/simulate?freq=fast").json();
+    assert_eq!(v["allowed"], json!("a finite number in Hz"), "{v}");
+    let v = get(srv.addr(), "/api/simulate?stop=200").json();
+    assert_eq!(v["value"], json!("200°"));
+    assert!(v["allowed"].as_str().unwrap().contains("180°"), "{v}");
     srv.stop();
 }
 

@@ -614,7 +614,7 @@
     const unitOf = (k) => { const d = g && g.dims.find((q) => q.name === k); return d ? prettyUnit(d.units) : ""; };
     const params = Object.entries(sim.query).map(([k, v]) => `${k} = ${typeof v === "number" ? fmt(v, 4) : v}${unitOf(k) ? " " + unitOf(k) : ""}`).join(", ");
     const kappaNote = "kappa" in sim.query ? "" : " (κ = 0.5)";
-    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st}; CPU f64 reference, ${fmt(sim.ms, 3)} ms`;
+    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st}; CPU f64 reference`;
     const rows = [
       ["τ_yaw (pair)", s.yaw, "µN·m"], ["lift L", s.lift, "mN"], ["drag |D|", s.drag_abs, "mN"], ["L/D", s.lift_to_drag, ""],
       ["φ peak-to-peak", s.phi_pp === null ? null : s.phi_pp * DEG, "°"], ["φ̄ (bias)", s.phi_mean === null ? null : s.phi_mean * DEG, "°"],

@@ -135,7 +135,20 @@ fn spec_value(key: &str, text: &str) -> Result<Value, ApiError> {
             .map(Value::Number)
             .ok_or_else(|| ApiError::bad(key, text, "a finite number"));
     }
-    Ok(Value::from(t))
+    match key {
+        "hinge" | "aero" => Ok(Value::from(t)),
+        "steps" | "transient" | "average" => {
+            Err(ApiError::bad(key, text, "a non-negative integer"))
+        }
+        _ => {
+            let unit = crate::sweep::spec::param_key(key).map_or("", |k| k.unit);
+            let allowed = match unit {
+                "" | "1" => "a finite number".to_string(),
+                u => format!("a finite number in {u}"),
+            };
+            Err(ApiError::bad(key, text, allowed))
+        }
+    }
 }
 
 /// Parse and validate the query of `/api/simulate`.
