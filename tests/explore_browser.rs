@@ -3,8 +3,9 @@
 //! console errors, the heatmap's pixels follow the data's signs and mask, a
 //! synthetic hover shows the right cell, a click draws the simulation whose
 //! numbers are `/api/simulate`'s, the selectors and the map work from the
-//! keyboard, and the static page works from a file. A screenshot goes to
-//! `results/explore/screenshot.png`.
+//! keyboard, the static page works from a file, and `flapscape explore` on
+//! the README's demo sweep leads to its reversed island. A screenshot of
+//! that goes to `results/explore/screenshot.png` (the README shows it).
 //!
 //! Without a browser the tests are skipped, unless FLAPSCAPE_REQUIRE_BROWSER=1
 //! (CI sets it after `.ci/browser.sh`) makes them fail.
@@ -18,7 +19,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use base64::Engine;
-use explore_support::{assert_same, get, query_of, start};
+use explore_support::{assert_same, get, query_of, spawn_explore, start, sweep_dir};
 use flapscape::dataset::Coord;
 use serde_json::{json, Value};
 use tungstenite::{Message, WebSocket};
@@ -287,15 +288,20 @@ impl Browser {
     }
 }
 
-/// JS's `Number(x.toPrecision(4))` as text, for 1e-3 ≤ |x| < 1e5.
-fn sig4(x: f64) -> String {
-    let decimals = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+/// JS's `Number(x.toPrecision(digits))` as text, for 1e-3 ≤ |x| < 1e5.
+fn sig(x: f64, digits: i32) -> String {
+    let decimals = (digits - 1 - x.abs().log10().floor() as i32).max(0) as usize;
     let s = format!("{x:.decimals$}");
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         s
     }
+}
+
+/// What the tooltip shows for a coordinate: 4 significant digits.
+fn sig4(x: f64) -> String {
+    sig(x, 4)
 }
 
 fn numbers(v: &Value) -> Vec<f64> {
@@ -498,7 +504,7 @@ fn the_page_draws_hovers_and_simulates_in_chromium() {
         "flapscape.state.slice.x.name === 'kappa' && document.getElementById('slider-freq')",
     );
 
-    // --- a screenshot for the README and CI: the reversed island ----------
+    // --- a click in the reversed island --------------------------------
     b.eval("flapscape.select('field', 'reduced/authority')");
     b.wait_for("flapscape.state.slice.name === 'reduced/authority'");
     let (mut bi, mut bj, mut lowest) = (0, 0, f64::INFINITY);
@@ -514,10 +520,8 @@ fn the_page_draws_hovers_and_simulates_in_chromium() {
     b.wait_for(&format!(
         "flapscape.state.sim.index[0] === {bi} && flapscape.state.sim.index[1] === {bj} && !flapscape.state.simulating"
     ));
-    b.mouse("mouseMoved", x + 1.0, y);
-    b.wait_for("flapscape.state.hover && flapscape.state.hover.cell");
-    let shot = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/explore/screenshot.png");
-    b.screenshot(&shot);
+    let d = b.eval("flapscape.state.sim.response.kappa_scan.d_yaw_d_kappa");
+    assert_eq!(d.as_f64().unwrap(), lowest);
 
     let errors = b.errors();
     assert!(errors.is_empty(), "console errors: {errors:#?}");
@@ -557,4 +561,80 @@ fn the_static_page_works_from_a_file() {
     assert_eq!(b.eval("flapscape.state.sim"), Value::Null);
     let errors = b.errors();
     assert!(errors.is_empty(), "console errors: {errors:#?}");
+}
+
+/// The README's demo spec, on the CPU (f64).
+const DEMO_SPEC: &str = r#"{"freq": {"linspace": [80, 200, 25]},
+ "k0": {"logspace": [0.5, 4, 20]},
+ "kappa": [0.45, 0.5, 0.55],
+ "hinge": "linear",
+ "authority_ratio": true,
+ "backend": "cpu"}"#;
+
+#[test]
+fn a_newcomer_explores_the_readme_demo() {
+    let Some(exe) = browser_or_skip() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let demo = sweep_dir(tmp.path(), DEMO_SPEC);
+    let (server, addr) = spawn_explore(&demo);
+    let mut b = Browser::launch(&exe);
+    b.navigate(&format!("http://{addr}/"));
+    assert_eq!(
+        b.eval("flapscape.state.slice.name"),
+        json!("reduced/authority_ratio")
+    );
+    // The reversed island: the ok cell with the most negative authority ratio.
+    let f = get(addr, "/api/field?name=reduced/authority_ratio&x=freq&y=k0").json();
+    let (mut bi, mut bj, mut lowest) = (0, 0, f64::INFINITY);
+    for (j, row) in f["values"].as_array().unwrap().iter().enumerate() {
+        for (i, z) in row.as_array().unwrap().iter().enumerate() {
+            if f["status"][j][i] == json!(0) && z.as_f64().unwrap() < lowest {
+                (bi, bj, lowest) = (i, j, z.as_f64().unwrap());
+            }
+        }
+    }
+    assert!(lowest < 0.0, "the demo map has a reversed island");
+    let (x, y) = b.cell_centre(bi, bj);
+    b.mouse("mouseMoved", x, y);
+    b.wait_for(&format!(
+        "flapscape.state.hover && flapscape.state.hover.cell && flapscape.state.hover.i === {bi} && flapscape.state.hover.j === {bj}"
+    ));
+    let freq = f["x"]["values"][bi].as_f64().unwrap();
+    let k0 = f["y"]["values"][bj].as_f64().unwrap();
+    let tip = b.eval("document.getElementById('tooltip').innerText");
+    let tip = tip.as_str().unwrap();
+    for want in [sig4(freq), sig4(k0), sig(lowest, 5), "status: ok".to_string()] {
+        assert!(tip.contains(&want), "tooltip lacks {want:?}: {tip}");
+    }
+    b.mouse("mousePressed", x, y);
+    b.mouse("mouseReleased", x, y);
+    b.wait_for("flapscape.state.sim && !flapscape.state.simulating");
+    let sim = b.eval("flapscape.state.sim");
+    let api = get(
+        addr,
+        &format!(
+            "/api/simulate?{}",
+            query_of(sim["query"].as_object().unwrap())
+        ),
+    )
+    .json();
+    assert_same(&sim["response"], &api, "response");
+    // The design is the stored sweep's cell at κ = 0.5, reversed: ∂τ/∂κ < 0.
+    let stored = get(addr, &format!("/api/cell?group=&index={bi},{bj},1")).json();
+    assert_eq!(api["summary"]["yaw"], stored["values"]["yaw"]);
+    let slope = api["kappa_scan"]["d_yaw_d_kappa"].as_f64().unwrap();
+    let reduced = get(addr, &format!("/api/cell?group=reduced&index={bi},{bj}")).json();
+    let auth = reduced["values"]["authority"].as_f64().unwrap();
+    assert!(
+        slope < 0.0 && (slope - auth).abs() <= 1e-9 * auth.abs(),
+        "{slope} vs {auth}"
+    );
+    b.mouse("mouseMoved", x + 1.0, y);
+    b.wait_for("flapscape.state.hover && flapscape.state.hover.cell");
+    let shot = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/explore/screenshot.png");
+    b.screenshot(&shot);
+    let errors = b.errors();
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
+    drop(b);
+    drop(server);
 }

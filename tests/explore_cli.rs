@@ -4,76 +4,22 @@
 
 mod explore_support;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
-
-use explore_support::get;
+use explore_support::{bin, get, spawn_explore, sweep_dir};
 use serde_json::json;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flapscape"))
-}
-
-/// Kills the server when the test ends, however it ends.
-struct Server(Child);
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 fn small_sweep(dir: &std::path::Path) -> std::path::PathBuf {
-    let spec = dir.join("spec.json");
-    std::fs::write(
-        &spec,
+    sweep_dir(
+        dir,
         r#"{"freq": {"linspace": [100, 160, 4]}, "k0": {"logspace": [0.8, 3, 3]}, "kappa": [0.45, 0.5, 0.55],
             "steps": 64, "transient": 8, "average": 2, "authority_ratio": true, "backend": "cpu"}"#,
     )
-    .unwrap();
-    let out = dir.join("demo");
-    let s = bin()
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
-    let r = bin()
-        .args(["reduce", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    out
 }
 
 #[test]
 fn explore_serves_a_finished_sweep_on_a_free_port() {
     let tmp = tempfile::tempdir().unwrap();
     let demo = small_sweep(tmp.path());
-    let mut child = bin()
-        .args(["explore", demo.to_str().unwrap(), "--port", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let server = Server(child);
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line).unwrap();
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://127.0.0.1:"))
-        .unwrap_or_else(|| panic!("no URL in {line:?}"));
-    let addr: std::net::SocketAddr = url
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .parse()
-        .unwrap();
+    let (server, addr) = spawn_explore(&demo);
     assert_ne!(addr.port(), 0);
     let v = get(addr, "/api/sweep").json();
     let groups: Vec<&str> = v["groups"]

@@ -249,3 +249,68 @@ pub fn assert_same(a: &Value, b: &Value, path: &str) {
         _ => assert_eq!(a, b, "{path}"),
     }
 }
+
+/// The `flapscape` binary.
+pub fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_flapscape"))
+}
+
+/// A `flapscape explore` process; killed when dropped, however the test ends.
+pub struct ServerProcess(pub std::process::Child);
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// `flapscape sweep SPEC --out DIR/demo` then `reduce`: a finished, reduced sweep.
+pub fn sweep_dir(dir: &std::path::Path, spec: &str) -> std::path::PathBuf {
+    let path = dir.join("spec.json");
+    std::fs::write(&path, spec).unwrap();
+    let out = dir.join("demo");
+    let s = bin()
+        .args([
+            "sweep",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let r = bin()
+        .args(["reduce", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    out
+}
+
+/// Start `flapscape explore DIR --port 0` and read the URL it prints.
+pub fn spawn_explore(dir: &std::path::Path) -> (ServerProcess, SocketAddr) {
+    use std::io::BufRead;
+    let mut child = bin()
+        .args(["explore", dir.to_str().unwrap(), "--port", "0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let guard = ServerProcess(child);
+    let mut line = String::new();
+    std::io::BufReader::new(stdout)
+        .read_line(&mut line)
+        .unwrap();
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://127.0.0.1:"))
+        .unwrap_or_else(|| panic!("no URL in {line:?}"));
+    let addr: SocketAddr = url
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .parse()
+        .unwrap();
+    (guard, addr)
+}
