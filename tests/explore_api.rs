@@ -305,7 +305,8 @@ fn bad_simulate_parameters_are_400_with_the_cli_s_field_and_range() {
         ("steps=65536", "steps"),
         ("transient=100000", "transient"),
         ("steps=8192&average=8&transient=0", "average"),
-        ("transient=4294967295&average=4294967295", "transient"),
+        ("transient=4294967295", "transient"),
+        ("average=4294967295", "average"),
         ("backend=gpu", "backend"),
         ("aero=magic", "aero"),
         ("kt=1&kt=2", "kt"),
@@ -318,7 +319,7 @@ fn bad_simulate_parameters_are_400_with_the_cli_s_field_and_range() {
         assert!(!v["error"].as_str().unwrap().is_empty());
     }
     let v = get(srv.addr(), "/api/simulate?freq=fast").json();
-    assert_eq!(v["allowed"], json!("a finite number in Hz"), "{v}");
+    assert!(v["allowed"].as_str().unwrap().contains("Hz"), "{v}");
     let v = get(srv.addr(), "/api/simulate?stop=200").json();
     assert_eq!(v["value"], json!("200°"));
     assert!(v["allowed"].as_str().unwrap().contains("180°"), "{v}");

@@ -603,7 +603,12 @@ fn a_newcomer_explores_the_readme_demo() {
     let k0 = f["y"]["values"][bj].as_f64().unwrap();
     let tip = b.eval("document.getElementById('tooltip').innerText");
     let tip = tip.as_str().unwrap();
-    for want in [sig4(freq), sig4(k0), sig(lowest, 5), "status: ok".to_string()] {
+    for want in [
+        sig4(freq),
+        sig4(k0),
+        sig(lowest, 5),
+        "status: ok".to_string(),
+    ] {
         assert!(tip.contains(&want), "tooltip lacks {want:?}: {tip}");
     }
     b.mouse("mousePressed", x, y);

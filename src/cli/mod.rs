@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod devices;
 pub mod explore;
+pub mod param_flags;
 pub mod plot;
 pub mod quasi;
 pub mod reduce;

@@ -107,7 +107,7 @@ impl From<crate::sweep::spec::SpecError> for ApiError {
                 allowed,
                 ..
             } => (Some(key), Some(value), Some(allowed)),
-            S::Json(_) | S::NotObject => (None, None, None),
+            _ => (None, None, None),
         };
         ApiError {
             status: 400,
