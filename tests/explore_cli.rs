@@ -97,3 +97,35 @@ fn explore_refuses_bad_input_with_status_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--bind"));
 }
+
+#[test]
+fn explore_reads_a_zarr_store() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("store");
+    std::fs::create_dir(&dir).unwrap();
+    let groups = explore_support::groups();
+    for g in &groups {
+        flapscape::store::write_group(&dir, &g.name, &g.data).unwrap();
+    }
+    let (server, addr) = spawn_explore(&dir);
+    let v = get(addr, "/api/sweep").json();
+    let mut names: Vec<&str> = v["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.remove(0), "", "the sweep comes first");
+    names.sort();
+    assert_eq!(names, ["reduced", "rigid"]);
+    let f = get(addr, "/api/field?name=yaw&x=freq&y=k0&at=kappa=0.45").json();
+    assert_eq!(
+        f["values"][3][5].as_f64().unwrap(),
+        groups[0].data.vars["yaw"].data[[5, 3, 0]]
+    );
+    let c = get(addr, "/api/cell?group=&index=5,3,0").json();
+    let q = explore_support::query_of(c["simulate"].as_object().unwrap());
+    let s = get(addr, &format!("/api/simulate?{q}")).json();
+    assert_eq!(s["summary"]["yaw"], c["values"]["yaw"]);
+    drop(server);
+}

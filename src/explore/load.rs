@@ -1,9 +1,9 @@
 //! A finished sweep directory as the explorer's list of [`Group`]s.
 //!
-//! This is the one place that knows how the results are stored. It reads the
-//! current layout (`manifest.json`, one `.npy` per field, `rigid_*.npy`,
-//! `reduced/`); once the results store offers `store::read(dir, group)`, this
-//! becomes one call per group.
+//! This is the one place that knows how the results are stored: a Zarr
+//! store ([`crate::store::groups`] + [`crate::store::read`], every finished
+//! group), or else the older layout (`manifest.json`, one `.npy` per field,
+//! `rigid_*.npy`, `reduced/`), kept until `sweep` writes only the store.
 
 use std::path::Path;
 
@@ -57,9 +57,30 @@ fn bad(dir: &Path, e: crate::dataset::DatasetError) -> ExploreError {
     }
 }
 
-/// Every group of the finished sweep in `dir`: the sweep `""`, `rigid` when
-/// it has rigid twins, `reduced` once it was reduced.
+/// Every group of the finished sweep in `dir`: the sweep `""` first, then
+/// `rigid`, `reduced`, … A subgroup that is not finished (a reduction being
+/// written) is left out; the sweep itself must be finished.
 pub fn load_dir(dir: &Path) -> Result<Vec<Group>, ExploreError> {
+    use crate::store::{self, StoreError};
+    if let Ok(names) = store::groups(dir) {
+        if names.iter().any(|n| n.is_empty()) {
+            let mut groups = Vec::new();
+            for name in names {
+                match store::read(dir, &name) {
+                    Ok(data) => groups.push(Group { name, data }),
+                    Err(StoreError::Unfinished { .. }) if !name.is_empty() => {}
+                    Err(e) => {
+                        return Err(ExploreError::Load {
+                            dir: dir.to_path_buf(),
+                            message: e.to_string(),
+                        })
+                    }
+                }
+            }
+            groups.sort_by_key(|g| !g.name.is_empty());
+            return Ok(groups);
+        }
+    }
     let m = crate::sweep::read_manifest(dir)?;
     let mut groups = Vec::new();
     let stages = std::iter::once(("", &m.sweep, "status.npy"))
