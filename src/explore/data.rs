@@ -91,7 +91,7 @@ pub fn dim_json(d: &Dim) -> Value {
 /// Parameters every simulation accepts at `/api/simulate` (the `simulate`
 /// flags in snake_case) that a cell's coordinates or the spec may set.
 pub fn is_simulate_key(key: &str) -> bool {
-    super::simulate::KEYS.contains(&key)
+    super::simulate::keys().contains(&key)
 }
 
 impl Explorer {
@@ -270,7 +270,7 @@ impl Explorer {
             "simulate": {
                 "enabled": simulate,
                 "base": self.base_params(),
-                "keys": super::simulate::KEYS,
+                "keys": super::simulate::keys(),
                 "limits": super::simulate::Limits::default().to_json(),
                 "kappa_scan": super::simulate::KAPPA_SCAN,
             },

@@ -17,30 +17,16 @@ use crate::params::{AeroModel, Numerics, Params};
 use crate::reference::rk4::{simulate, trace, TraceSample};
 use crate::summary::{Status, Summary};
 
-/// Every key `/api/simulate` accepts.
-pub const KEYS: &[&str] = &[
-    "freq",
-    "kappa",
-    "hinge",
-    "stop",
-    "stop_ratio",
-    "stop_width",
-    "k0",
-    "mmax",
-    "kt",
-    "crd",
-    "root_offset",
-    "area",
-    "span",
-    "inertia_stroke",
-    "inertia_pitch",
-    "inertia_cross",
-    "aero",
-    "steps",
-    "transient",
-    "average",
-    "periodic_tol",
-];
+/// Every key `/api/simulate` accepts: the parameter table's physical
+/// parameters, the hinge law, the coefficient fits, the numerics.
+pub fn keys() -> Vec<&'static str> {
+    crate::params::PARAMS
+        .iter()
+        .map(|d| d.name)
+        .chain(["hinge", "aero"])
+        .chain(crate::params::NUMERICS.iter().map(|d| d.name))
+        .collect()
+}
 
 /// κ values of the τ_yaw(κ) curve returned with every simulation.
 pub const KAPPA_SCAN: [f64; 5] = [0.4, 0.45, 0.5, 0.55, 0.6];
@@ -134,6 +120,12 @@ fn spec_value(key: &str, text: &str) -> Result<Value, ApiError> {
             .map(Value::Number)
             .ok_or_else(|| ApiError::bad(key, text, "a finite number"));
     }
+    if let Some(d) = crate::params::param_def(key) {
+        return Err(ApiError::bad(key, text, d.range.describe(d.unit_text)));
+    }
+    if let Some(d) = crate::params::numeric_def(key) {
+        return Err(ApiError::bad(key, text, d.allowed()));
+    }
     Ok(Value::from(t))
 }
 
@@ -145,11 +137,12 @@ pub fn parse_query(
     let mut map = Map::new();
     let mut aero = AeroModel::Paper;
     for (k, v) in pairs {
-        if !KEYS.contains(&k.as_str()) {
+        let known = keys();
+        if !known.contains(&k.as_str()) {
             return Err(ApiError::bad(
                 k,
                 v,
-                format!("a known key: one of {}", KEYS.join(", ")),
+                format!("a known key: one of {}", known.join(", ")),
             ));
         }
         if map.contains_key(k) || (k == "aero" && pairs.iter().filter(|(q, _)| q == k).count() > 1)
