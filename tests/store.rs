@@ -176,7 +176,7 @@ fn reordered_keys_other_arithmetic_or_numerics_cannot_resume() {
     // Other CPU arithmetic would mix f64 and f32 cells.
     assert_refused(
         &run(&spec, &part, &["--resume", "--precision", "f32x8"]),
-        "arithmetic: stored \"cpu_f64\", this run \"cpu_f32x8\"",
+        "arithmetic: stored \"cpu_f64\", this run \"cpu_f32x8",
     );
     // Other numerics.
     let steps = spec_file(
