@@ -206,3 +206,113 @@ fn reproduce_quick_regenerates_the_committed_summary() {
     assert!(num(&committed, "/hinge_map/simulations") >= 1e6);
     assert!(num(&committed, "/design_map/simulations") >= 1e6);
 }
+
+/// The user's path: a sweep with `freq` and κ axes, `reduce
+/// --operating-point`, then `plot` of the operating-point map. The chosen
+/// frequency of every design is checked against the argmax of the sweep's
+/// own L/D at κ = 0.5 (computed here from the stored sweep), its L/D against
+/// `simulate` at that frequency, and designs whose maximum is the last
+/// frequency sample must be flagged, not reported.
+#[test]
+fn reduce_operating_point_from_the_command_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec_path = tmp.path().join("spec.json");
+    fs::write(
+        &spec_path,
+        r#"{"freq": {"linspace": [110, 150, 5]}, "k0": [1.0, 1.5], "stop": [40, 80],
+            "kappa": [0.45, 0.5, 0.55], "hinge": "stop", "authority_ratio": true}"#,
+    )
+    .unwrap();
+    let dir = tmp.path().join("s");
+    let run = |args: &[&str]| {
+        let out = bin().args(args).output().unwrap();
+        assert_ok(&out);
+        out
+    };
+    let d = dir.to_str().unwrap();
+    run(&[
+        "sweep",
+        spec_path.to_str().unwrap(),
+        "--out",
+        d,
+        "--backend",
+        "cpu",
+    ]);
+    run(&["reduce", d, "--operating-point", "max-lift-to-drag"]);
+    let sweep = flapscape::store::read(&dir, "").unwrap();
+    let op = flapscape::store::read(&dir, "reduced/operating_point").unwrap();
+    assert_eq!(op.dim_names(), ["k0", "stop"]);
+    let freqs = sweep.dims[0].coord.numbers().unwrap().to_vec();
+    let ld = &sweep.var("lift_to_drag").unwrap().data;
+    let mut inside = 0;
+    for (ik, &k0) in [1.0, 1.5].iter().enumerate() {
+        for is in 0..2 {
+            let col: Vec<f64> = (0..freqs.len())
+                .map(|i| ld[IxDyn(&[i, ik, is, 1])])
+                .collect();
+            let best = (0..col.len())
+                .max_by(|&a, &b| col[a].total_cmp(&col[b]))
+                .unwrap();
+            let status = op.status[IxDyn(&[ik, is])];
+            if best == 0 || best + 1 == freqs.len() {
+                assert_eq!(status, 3, "edge design k0 {k0}, stop {is}");
+                continue;
+            }
+            assert_eq!(status, 0);
+            inside += 1;
+            let f = op.var("freq").unwrap().data[IxDyn(&[ik, is])];
+            assert_eq!(f, freqs[best]);
+            let stop = [40.0, 80.0][is];
+            let out = bin()
+                .args([
+                    "simulate",
+                    "--backend",
+                    "cpu",
+                    "--precision",
+                    "f64",
+                    "--json",
+                ])
+                .args([
+                    "--freq",
+                    &f.to_string(),
+                    "--kappa",
+                    "0.5",
+                    "--hinge",
+                    "stop",
+                ])
+                .args(["--stop", &stop.to_string(), "--k0", &k0.to_string()])
+                .output()
+                .unwrap();
+            assert_ok(&out);
+            let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let got = op.var("lift_to_drag").unwrap().data[IxDyn(&[ik, is])];
+            assert!(
+                (got - num(&s, "/lift_to_drag")).abs() < 1e-9,
+                "{got} vs {s}"
+            );
+        }
+    }
+    assert!(inside > 0, "no design peaked inside the scan");
+    let plots = tmp.path().join("plots");
+    run(&[
+        "plot",
+        d,
+        "--field",
+        "operating_point/authority_ratio",
+        "--out",
+        plots.to_str().unwrap(),
+    ]);
+    let made: Vec<_> = fs::read_dir(&plots).unwrap().flatten().collect();
+    assert!(
+        made.iter()
+            .any(|e| e.path().extension().is_some_and(|x| x == "png")),
+        "no PNG in {}",
+        plots.display()
+    );
+    let bad = bin()
+        .args(["reduce", d, "--operating-point", "max-yaw"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("max-lift-to-drag"));
+}

@@ -4,7 +4,12 @@
 use std::path::PathBuf;
 
 use super::input_error;
+use crate::operating_point::{counts, operating_point, Criterion};
 use crate::reduce::{reduce_dir, ReduceError};
+use crate::store;
+
+/// The operating-point group of a store.
+pub const OPERATING_POINT_GROUP: &str = "reduced/operating_point";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -17,6 +22,16 @@ pub struct Args {
     /// per reduced array, and status) to FILE.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Also reduce each design to its operating point (MODEL.md §7) and
+    /// write group `reduced/operating_point/`: per design (the sweep without
+    /// its `freq` and `kappa` axes) the `freq` sample (Hz) with the largest
+    /// L/D (`max-lift-to-drag`, the paper's criterion) or φ_pp
+    /// (`max-stroke`) at κ = 0.5, and lift_to_drag, phi_pp (rad),
+    /// psi_abs_mean (rad), authority (µN·m per unit κ), authority_ratio
+    /// (with rigid twins) there. Designs whose maximum lies on the first or
+    /// last frequency sample are flagged `edge` (status 3) and masked.
+    #[arg(long, value_name = "CRITERION")]
+    pub operating_point: Option<String>,
 }
 
 /// Map a reduce failure to the CLI's error kinds (bad sweeps exit 2).
@@ -28,6 +43,14 @@ pub fn reduce_error(e: ReduceError) -> anyhow::Error {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // Refuse a bad criterion before any work.
+    let criterion = match &args.operating_point {
+        Some(c) => Some(
+            c.parse::<Criterion>()
+                .map_err(|e| input_error(e.to_string()))?,
+        ),
+        None => None,
+    };
     let r = reduce_dir(&args.dir, args.csv.as_deref()).map_err(reduce_error)?;
     eprintln!(
         "flapscape: reduced {} cells ({:?} over kappa {:?}) into group reduced/ of {}: {}{}; ok {}, not_periodic {}, diverged {}",
@@ -41,5 +64,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         r.counts.not_periodic,
         r.counts.diverged
     );
+    if let Some(criterion) = criterion {
+        let sweep = store::read(&args.dir, "").map_err(|e| reduce_error(e.into()))?;
+        let rigid = if store::groups(&args.dir)
+            .map_err(|e| reduce_error(e.into()))?
+            .iter()
+            .any(|g| g == "rigid")
+        {
+            Some(store::read(&args.dir, "rigid").map_err(|e| reduce_error(e.into()))?)
+        } else {
+            None
+        };
+        let op = operating_point(&sweep, rigid.as_ref(), criterion)
+            .map_err(|e| input_error(e.to_string()))?;
+        store::write_group(&args.dir, OPERATING_POINT_GROUP, &op)
+            .map_err(|e| reduce_error(e.into()))?;
+        let c = counts(&op);
+        eprintln!(
+            "flapscape: operating point ({criterion}) of {} designs into group {OPERATING_POINT_GROUP}/: {}; ok {}, maximum on the lowest frequency {}, on the highest {}, not ok {}",
+            c.designs,
+            op.vars.keys().cloned().collect::<Vec<_>>().join(", "),
+            c.ok,
+            c.edge_low,
+            c.edge_high,
+            c.not_ok
+        );
+    }
     Ok(())
 }

@@ -40,7 +40,6 @@ pub struct Args {
     pub json: bool,
 }
 
-
 #[derive(serde::Serialize)]
 struct Report<'a> {
     adapter: String,

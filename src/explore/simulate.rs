@@ -335,8 +335,16 @@ mod tests {
         let m = tr.t.len();
         let mut acc = 0.0;
         for (i, phi) in tr.phi.iter().enumerate() {
-            let next = if i + 1 < m { tr.t[i + 1] } else { tr.t[0] + window };
-            let prev = if i > 0 { tr.t[i - 1] } else { tr.t[m - 1] - window };
+            let next = if i + 1 < m {
+                tr.t[i + 1]
+            } else {
+                tr.t[0] + window
+            };
+            let prev = if i > 0 {
+                tr.t[i - 1]
+            } else {
+                tr.t[m - 1] - window
+            };
             acc += 0.5 * (next - prev) * phi;
         }
         let mean = acc / window;

@@ -116,11 +116,17 @@ pub const REDUCED_PREFIX: &str = "reduced/";
 
 /// The groups a field name may come from, in the order they are searched:
 /// (group, prefix of the field name).
-const SOURCES: [(&str, &str); 3] = [("", ""), ("rigid", "rigid_"), ("reduced", "")];
+const SOURCES: [(&str, &str); 4] = [
+    ("", ""),
+    ("rigid", "rigid_"),
+    ("reduced", ""),
+    ("reduced/operating_point", "operating_point/"),
+];
 
 /// Load field `name` of the store in `dir`: sweep fields first, then the
 /// rigid twins' (`rigid_` + field), then reduced arrays (or only those, with
-/// `reduced/`); `status`, `rigid_status`, `reduced/status` (alias
+/// `reduced/`), then the operating point's (`operating_point/` + name,
+/// e.g. `operating_point/authority_ratio`); `status`, `rigid_status`, `reduced/status` (alias
 /// `reduced_status`) are the status codes. Cells whose simulations were
 /// not ok are masked.
 pub fn load_field(dir: &Path, name: &str) -> Result<FieldData, PlotError> {
