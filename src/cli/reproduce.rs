@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Small grids and 64 steps per cycle (seconds, for tests) instead of
-    /// the full figures and the 10⁶-simulation design map (about 10 minutes
+    /// the full figures and the 10⁶-simulation design maps (about 1.6 minutes
     /// on 2 CPU cores).
     #[arg(long)]
     pub quick: bool,
