@@ -8,26 +8,33 @@
 // below live in src/gpu/layout.rs; a test parses this file with naga and
 // checks every size and offset against them.
 //
-// One dispatch advances every simulation of a chunk by the cycles
-// [job.cycle_begin, job.cycle_end); the state between dispatches lives in
-// `states`. The dispatch that reaches the last cycle writes `summaries`.
+// One dispatch advances every running simulation of a chunk by at most
+// `job.cycles` cycles; the state between dispatches lives in `states`. A
+// simulation that finishes (settled and averaged, capped, or diverged)
+// writes its summary, counts itself in `control.finished` and idles; the
+// host dispatches until every simulation of the chunk has finished.
 
-// Batch-wide settings of one dispatch (host: `Job`).
+// Batch-wide settings (host: `Job`).
 struct Job {
     // Simulations in this chunk (the guard).
     n: u32,
     // RK4 steps per cycle N.
     steps: u32,
-    // Cycles advanced by this dispatch: [cycle_begin, cycle_end).
-    cycle_begin: u32,
-    cycle_end: u32,
-    // Transient cycles n_tr; averaged cycles n_avg.
+    // Cycles each running simulation advances in this dispatch.
+    cycles: u32,
+    // 1: auto transient (settling test), 0: fixed `transient` cycles.
+    auto_transient: u32,
     transient: u32,
-    average: u32,
-    // First cycle whose samples are accumulated: min(n_tr, n_tr + n_avg − 2).
-    first_stats: u32,
+    // Auto: the most transient cycles (then not_periodic).
+    max_transient: u32,
+    // Settling tolerance (twin: Numerics::settle_tol).
+    settle_tol: f32,
     // Periodicity threshold (dimensionless).
     periodic_tol: f32,
+    // Window length and its first half (cycles) for period k = 1..4
+    // (twin: Numerics::window); period 0 (capped) uses k = 1's.
+    wins: vec4<f32>,
+    halves: vec4<f32>,
 }
 
 // Per-simulation constants: the one record every kernel reads
@@ -59,35 +66,56 @@ struct SimParams {
     _pad1: f32,
 }
 
-// What survives between dispatches (host: `SimState`). Zeroed at chunk start.
-// The two vec4 come first so the struct has no implicit padding (96 bytes).
-struct SimState {
-    // (lift, drag_abs, yaw, phi_pp) of the last two accumulated cycles.
-    prev_sig: vec4<f32>,
-    last_sig: vec4<f32>,
-    phi: f32,
-    psi: f32,
-    dphi: f32,
-    dpsi: f32,
-    // Sums over averaged cycles of the cycle means.
+// Sums over one cycle's samples, or over cycles of their means, and
+// extrema (twin: rk4::CycleAcc).
+struct Acc {
     lift: f32,
     drag_abs: f32,
     yaw_moment: f32,
     power: f32,
     power_aero: f32,
-    phi_sum: f32,
+    phi: f32,
     psi_abs: f32,
-    // Extrema over averaged cycles (valid once one cycle was averaged).
     phi_max: f32,
     phi_min: f32,
     psi_max: f32,
-    // 0 running / finished, 2 diverged.
-    status: u32,
-    _pad0: u32,
 }
 
-// The MODEL.md §6 record (host: `SimSummary`). Status 0 ok, 1 not_periodic,
-// 2 diverged (then the host reports NaN for every field).
+// What survives between dispatches (host: `SimState`; twin: rk4::Track).
+// Zeroed at chunk start (status 0 = not started). The vec4 come first so
+// the struct has no implicit padding (352 bytes).
+struct SimState {
+    // (φ, ψ, φ̇, ψ̇).
+    y: vec4<f32>,
+    // Cycle-start states of the last 4 boundaries, newest first.
+    hist: array<vec4<f32>, 4>,
+    // dist[k − 1][j]: D_k at boundary n − 1 − j.
+    dist: array<vec4<f32>, 4>,
+    // Signatures (lift, drag_abs, yaw, phi_pp) of the last cycles, newest first.
+    sig: array<vec4<f32>, 4>,
+    // States at the window's start and middle.
+    y_start: vec4<f32>,
+    y_mid: vec4<f32>,
+    // Sums of cycle means over the window's halves.
+    a: Acc,
+    b: Acc,
+    // 0 transient, 1 averaging.
+    mode: f32,
+    // Cycles integrated.
+    age: f32,
+    // Period (cycles), 0 none.
+    period: f32,
+    win: f32,
+    half: f32,
+    cnt: f32,
+    settle_distance: f32,
+    // 0 not started, 1 running, 2 finished.
+    status: u32,
+}
+
+// The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order).
+// Status 0 ok, 1 not_periodic, 2 diverged (then the host reports NaN for
+// every field but cycles).
 struct SimSummary {
     lift: f32,
     drag_abs: f32,
@@ -100,18 +128,40 @@ struct SimSummary {
     power: f32,
     power_aero: f32,
     periodicity: f32,
+    lift_err: f32,
+    drag_abs_err: f32,
+    lift_to_drag_err: f32,
+    yaw_err: f32,
+    phi_pp_err: f32,
+    psi_abs_mean_err: f32,
+    settle_distance: f32,
+    period: f32,
+    cycles: f32,
     status: u32,
+}
+
+// Simulations of the chunk that have finished (host: `Control`).
+struct Control {
+    finished: atomic<u32>,
 }
 
 @group(0) @binding(0) var<uniform> job: Job;
 @group(0) @binding(1) var<storage, read> params: array<SimParams>;
 @group(0) @binding(2) var<storage, read_write> states: array<SimState>;
 @group(0) @binding(3) var<storage, read_write> summaries: array<SimSummary>;
+@group(0) @binding(4) var<storage, read_write> control: Control;
 
 override WG: u32 = 64u;
 
 const PI: f32 = 3.141592653589793;
 const STATUS_DIVERGED: u32 = 2u;
+const STARTED: u32 = 1u;
+const FINISHED: u32 = 2u;
+// Twins: settle::NO_HISTORY, FLOOR_ULPS·ε, ERR_ULPS·ε, Q_MAX (ε = 2⁻²³).
+const NO_HISTORY: f32 = 1e30;
+const FLOOR: f32 = 7.62939453125e-6;
+const ERR_FLOOR: f32 = 3.0517578125e-5;
+const Q_MAX: f32 = 0.9;
 
 // Right-hand side and loads at one state (twin: dynamics::eval).
 struct Eval {
@@ -194,6 +244,165 @@ fn periodicity(prev: vec4<f32>, last: vec4<f32>, span: f32) -> f32 {
     return max(max(r_lift, r_drag), max(r_yaw, r_phi));
 }
 
+// Twin: settle::distance.
+fn distance(a: vec4<f32>, b: vec4<f32>, inv_omega: f32) -> f32 {
+    let d0 = abs(a.x - b.x);
+    let d1 = abs(a.y - b.y);
+    let d2 = abs(a.z - b.z) * inv_omega;
+    let d3 = abs(a.w - b.w) * inv_omega;
+    return max(max(d0, d1), max(d2, d3));
+}
+
+struct Check {
+    settled: bool,
+    period: f32,
+    distance: f32,
+}
+
+// Twin: settle::check.
+fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
+    var c: Check;
+    c.settled = false;
+    c.period = 0.0;
+    var dist = NO_HISTORY;
+    var least = NO_HISTORY;
+    for (var kk = 0; kk < 4; kk++) {
+        let k = 3 - kk;
+        let dk = d[k];
+        let q = dk / max(back[k], 1e-30);
+        let contracting = back[k] < NO_HISTORY && q < 1.0;
+        let tail = select(NO_HISTORY, dk * q / (1.0 - q), contracting);
+        let fits = (dk <= tol && tail <= tol) || dk <= FLOOR;
+        c.settled = c.settled || fits;
+        c.period = select(c.period, f32(k + 1), fits);
+        dist = select(dist, dk, fits);
+        least = min(least, dk);
+    }
+    c.distance = select(least, dist, c.settled);
+    return c;
+}
+
+// Twin: settle::error_gain: (window gain, round-off gain).
+fn error_gain(late: f32, early: f32) -> vec2<f32> {
+    let q = min(late / max(early, 1e-30), Q_MAX);
+    let inv = 1.0 / (1.0 - q);
+    return vec2<f32>(0.5 * (1.0 + q) * inv, inv);
+}
+
+// Twin: settle::error_bar.
+fn error_bar(a: f32, b: f32, gain: vec2<f32>, scale: f32) -> f32 {
+    return abs(b - a) * gain.x + ERR_FLOOR * abs(scale) * gain.y;
+}
+
+fn acc_new() -> Acc {
+    var a: Acc;
+    a.lift = 0.0;
+    a.drag_abs = 0.0;
+    a.yaw_moment = 0.0;
+    a.power = 0.0;
+    a.power_aero = 0.0;
+    a.phi = 0.0;
+    a.psi_abs = 0.0;
+    a.phi_max = -1e30;
+    a.phi_min = 1e30;
+    a.psi_max = 0.0;
+    return a;
+}
+
+// Twin: CycleAcc::add (in the lanes that add).
+fn acc_add(s: Acc, c: Acc) -> Acc {
+    var o = s;
+    o.lift = s.lift + c.lift;
+    o.drag_abs = s.drag_abs + c.drag_abs;
+    o.yaw_moment = s.yaw_moment + c.yaw_moment;
+    o.power = s.power + c.power;
+    o.power_aero = s.power_aero + c.power_aero;
+    o.phi = s.phi + c.phi;
+    o.psi_abs = s.psi_abs + c.psi_abs;
+    o.phi_max = max(s.phi_max, c.phi_max);
+    o.phi_min = min(s.phi_min, c.phi_min);
+    o.psi_max = max(s.psi_max, c.psi_max);
+    return o;
+}
+
+// A simulation at rest before its first cycle (twin: Track::start).
+fn fresh_state() -> SimState {
+    var s: SimState;
+    let none = vec4<f32>(NO_HISTORY);
+    s.y = vec4<f32>(0.0);
+    s.hist[0] = vec4<f32>(0.0);
+    for (var k = 1; k < 4; k++) {
+        s.hist[k] = none;
+    }
+    for (var k = 0; k < 4; k++) {
+        s.dist[k] = none;
+        s.sig[k] = vec4<f32>(0.0);
+    }
+    let averaging = job.auto_transient == 0u && job.transient == 0u;
+    s.mode = select(0.0, 1.0, averaging);
+    s.age = 0.0;
+    s.period = select(0.0, 1.0, averaging);
+    s.win = job.wins.x;
+    s.half = job.halves.x;
+    s.cnt = 0.0;
+    s.y_start = vec4<f32>(0.0);
+    s.y_mid = vec4<f32>(0.0);
+    s.a = acc_new();
+    s.b = acc_new();
+    s.settle_distance = 0.0;
+    s.status = STARTED;
+    return s;
+}
+
+// Twin: rk4::summarize.
+fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSummary {
+    let a = s.a;
+    let b = s.b;
+    let inv_w = 1.0 / s.win;
+    let inv_a = 1.0 / s.half;
+    let inv_b = 1.0 / (s.win - s.half);
+    var out: SimSummary;
+    out.lift = (a.lift + b.lift) * inv_w;
+    out.drag_abs = (a.drag_abs + b.drag_abs) * inv_w;
+    out.lift_to_drag = out.lift / out.drag_abs;
+    out.yaw = 2.0 * (a.yaw_moment + b.yaw_moment) * inv_w;
+    out.phi_pp = max(a.phi_max, b.phi_max) - min(a.phi_min, b.phi_min);
+    out.psi_abs_mean = (a.psi_abs + b.psi_abs) * inv_w;
+    let inv_omega = 1.0 / (2.0 * PI * p.inv_period);
+    let gain = error_gain(distance(s.y, s.y_mid, inv_omega), distance(s.y_mid, s.y_start, inv_omega));
+    out.lift_err = error_bar(a.lift * inv_a, b.lift * inv_b, gain, max(abs(out.lift), out.drag_abs));
+    out.drag_abs_err = error_bar(a.drag_abs * inv_a, b.drag_abs * inv_b, gain, out.drag_abs);
+    out.yaw_err = error_bar(2.0 * a.yaw_moment * inv_a, 2.0 * b.yaw_moment * inv_b, gain, out.drag_abs * p.span);
+    out.lift_to_drag_err = (abs(out.lift_to_drag) * out.drag_abs_err + out.lift_err) / out.drag_abs;
+    out.phi_pp_err = error_bar(a.phi_max - a.phi_min, b.phi_max - b.phi_min, gain, out.phi_pp);
+    out.psi_abs_mean_err = error_bar(a.psi_abs * inv_a, b.psi_abs * inv_b, gain, out.psi_abs_mean);
+    var prev_sig = s.sig[0];
+    for (var k = 1; k < 4; k++) {
+        prev_sig = select(prev_sig, s.sig[k], s.period == f32(k + 1));
+    }
+    let per = periodicity(prev_sig, sig_now, p.span);
+    out.phi_mean = (a.phi + b.phi) * inv_w;
+    out.psi_max = max(a.psi_max, b.psi_max);
+    out.power = (a.power + b.power) * inv_w;
+    out.power_aero = (a.power_aero + b.power_aero) * inv_w;
+    out.periodicity = per;
+    out.settle_distance = s.settle_distance;
+    out.period = s.period;
+    out.cycles = s.age;
+    out.status = select(1u, 0u, per <= job.periodic_tol && s.period != 0.0);
+    // A summary with a non-finite field is never ok (twin: rk4::summarize).
+    let fin = finite(out.lift) && finite(out.drag_abs) && finite(out.lift_to_drag)
+        && finite(out.yaw) && finite(out.phi_pp) && finite(out.phi_mean)
+        && finite(out.psi_max) && finite(out.psi_abs_mean) && finite(out.power)
+        && finite(out.power_aero) && finite(per) && finite(out.lift_err)
+        && finite(out.drag_abs_err) && finite(out.lift_to_drag_err) && finite(out.yaw_err)
+        && finite(out.phi_pp_err) && finite(out.psi_abs_mean_err) && finite(out.settle_distance);
+    if (dead || !fin) {
+        out.status = STATUS_DIVERGED;
+    }
+    return out;
+}
+
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = gid.x + gid.y * nwg.x * WG;
@@ -201,31 +410,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     var s = states[i];
-    if (s.status == STATUS_DIVERGED) {
+    if (s.status == FINISHED) {
         return;
     }
-    let p = params[i];
-    var y = vec4<f32>(s.phi, s.psi, s.dphi, s.dpsi);
-    if (job.cycle_begin == 0u) {
-        s.phi_max = -1e30;
-        s.phi_min = 1e30;
+    if (s.status != STARTED) {
+        s = fresh_state();
     }
-    for (var cycle = job.cycle_begin; cycle < job.cycle_end; cycle++) {
-        let stats = cycle >= job.first_stats;
-        let averaged = cycle >= job.transient;
-        var a_lift = 0.0;
-        var a_drag_abs = 0.0;
-        var a_yaw = 0.0;
-        var a_power = 0.0;
-        var a_power_aero = 0.0;
-        var a_phi = 0.0;
-        var a_psi_abs = 0.0;
-        var a_phi_max = -1e30;
-        var a_phi_min = 1e30;
-        var a_psi_max = 0.0;
+    let p = params[i];
+    let inv_omega = 1.0 / (2.0 * PI * p.inv_period);
+    for (var cycle = 0u; cycle < job.cycles; cycle++) {
+        var acc = acc_new();
+        var y = s.y;
         var m_start = p.mmax;
+        var dead = false;
         for (var jj = 0u; jj < job.steps; jj++) {
-            // Step size and phase from the step index (twin: rk4::step_phase).
+            // Step size and phase from the step index (twin: rk4::step_table).
             let jf = f32(jj);
             let first = jf < p.n1;
             let h = select(p.h2, p.h1, first);
@@ -234,84 +433,98 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             let m_mid = p.mmax * cos(theta0 + 0.5 * dtheta);
             let m_end = p.mmax * cos(theta0 + dtheta);
             let k1 = eval(p, y, m_start);
-            if (stats) {
-                // Periodic trapezoid weight (twin: rk4::sample_weight).
-                let wt = select(h, 0.5 * (p.h1 + p.h2), jj == 0u || jf == p.n1);
-                a_lift += wt * k1.lift;
-                a_drag_abs += wt * abs(k1.drag);
-                a_yaw += wt * k1.yaw_moment;
-                a_power += wt * k1.power;
-                a_power_aero += wt * k1.power_aero;
-                a_phi += wt * y.x;
-                a_psi_abs += wt * abs(y.y);
-                a_phi_max = max(a_phi_max, y.x);
-                a_phi_min = min(a_phi_min, y.x);
-                a_psi_max = max(a_psi_max, abs(y.y));
-            }
+            // Periodic trapezoid weight (twin: rk4::step_table).
+            let wt = select(h, 0.5 * (p.h1 + p.h2), jj == 0u || jf == p.n1);
+            acc.lift += wt * k1.lift;
+            acc.drag_abs += wt * abs(k1.drag);
+            acc.yaw_moment += wt * k1.yaw_moment;
+            acc.power += wt * k1.power;
+            acc.power_aero += wt * k1.power_aero;
+            acc.phi += wt * y.x;
+            acc.psi_abs += wt * abs(y.y);
+            acc.phi_max = max(acc.phi_max, y.x);
+            acc.phi_min = min(acc.phi_min, y.x);
+            acc.psi_max = max(acc.psi_max, abs(y.y));
             let k2 = eval(p, y + (0.5 * h) * k1.dy, m_mid).dy;
             let k3 = eval(p, y + (0.5 * h) * k2, m_mid).dy;
             let k4 = eval(p, y + h * k3, m_end).dy;
             y += ((1.0 / 6.0) * h) * (k1.dy + 2.0 * (k2 + k3) + k4);
             m_start = m_end;
-            let ok = finite(y.x) && finite(y.y) && finite(y.z) && finite(y.w) && abs(y.y) <= PI;
-            if (!ok) {
-                s.status = STATUS_DIVERGED;
-                states[i] = s;
-                var d: SimSummary;
-                d.status = STATUS_DIVERGED;
-                summaries[i] = d;
-                return;
+            if (!(finite(y.x) && finite(y.y) && finite(y.z) && finite(y.w) && abs(y.y) <= PI)) {
+                dead = true;
+                break;
             }
         }
-        if (stats) {
-            let ip = p.inv_period;
-            s.prev_sig = s.last_sig;
-            s.last_sig = vec4<f32>(a_lift * ip, a_drag_abs * ip, 2.0 * a_yaw * ip, a_phi_max - a_phi_min);
-            if (averaged) {
-                s.lift += a_lift * ip;
-                s.drag_abs += a_drag_abs * ip;
-                s.yaw_moment += a_yaw * ip;
-                s.power += a_power * ip;
-                s.power_aero += a_power_aero * ip;
-                s.phi_sum += a_phi * ip;
-                s.psi_abs += a_psi_abs * ip;
-                s.phi_max = max(s.phi_max, a_phi_max);
-                s.phi_min = min(s.phi_min, a_phi_min);
-                s.psi_max = max(s.psi_max, a_psi_max);
+        s.y = y;
+
+        // The cycle boundary (twin: the end of rk4::integrate's cycle loop).
+        let ip = p.inv_period;
+        var cyc = acc;
+        cyc.lift = acc.lift * ip;
+        cyc.drag_abs = acc.drag_abs * ip;
+        cyc.yaw_moment = acc.yaw_moment * ip;
+        cyc.power = acc.power * ip;
+        cyc.power_aero = acc.power_aero * ip;
+        cyc.phi = acc.phi * ip;
+        cyc.psi_abs = acc.psi_abs * ip;
+        let sig_now = vec4<f32>(cyc.lift, cyc.drag_abs, 2.0 * cyc.yaw_moment, cyc.phi_max - cyc.phi_min);
+        let avg = s.mode == 1.0 && !dead;
+        if (avg) {
+            if (s.cnt < s.half) {
+                s.a = acc_add(s.a, cyc);
+            } else {
+                s.b = acc_add(s.b, cyc);
+            }
+            s.cnt += 1.0;
+            if (s.cnt == s.half) {
+                s.y_mid = y;
             }
         }
+        s.age += 1.0;
+        let finish = (avg && s.cnt >= s.win) || dead;
+
+        let transient = s.mode == 0.0 && !dead;
+        var d = vec4<f32>(NO_HISTORY);
+        for (var k = 0; k < 4; k++) {
+            d[k] = select(distance(y, s.hist[k], inv_omega), NO_HISTORY, s.age < f32(k + 1));
+        }
+        let back = vec4<f32>(s.dist[0].x, s.dist[1].y, s.dist[2].z, s.dist[3].w);
+        let c = settle_check(d, back, job.settle_tol);
+        var start = false;
+        var period = 1.0;
+        if (job.auto_transient != 0u) {
+            start = transient && (c.settled || s.age >= f32(job.max_transient));
+            period = select(0.0, c.period, c.settled);
+        } else {
+            start = transient && s.age >= f32(job.transient);
+        }
+        if (start) {
+            let k = u32(max(period, 1.0)) - 1u;
+            s.period = period;
+            s.win = job.wins[k];
+            s.half = job.halves[k];
+            s.mode = 1.0;
+            s.y_start = y;
+            s.settle_distance = c.distance;
+        }
+        if (finish) {
+            summaries[i] = summarize(s, sig_now, dead, p);
+            s.status = FINISHED;
+            atomicAdd(&control.finished, 1u);
+            break;
+        }
+        // Histories, newest first.
+        for (var k = 0; k < 4; k++) {
+            s.dist[k] = vec4<f32>(d[k], s.dist[k].x, s.dist[k].y, s.dist[k].z);
+        }
+        s.hist[3] = s.hist[2];
+        s.hist[2] = s.hist[1];
+        s.hist[1] = s.hist[0];
+        s.hist[0] = y;
+        s.sig[3] = s.sig[2];
+        s.sig[2] = s.sig[1];
+        s.sig[1] = s.sig[0];
+        s.sig[0] = sig_now;
     }
-    s.phi = y.x;
-    s.psi = y.y;
-    s.dphi = y.z;
-    s.dpsi = y.w;
     states[i] = s;
-    if (job.cycle_end == job.transient + job.average) {
-        let inv_avg = 1.0 / f32(job.average);
-        let lift = s.lift * inv_avg;
-        let drag_abs = s.drag_abs * inv_avg;
-        let per = periodicity(s.prev_sig, s.last_sig, p.span);
-        var out: SimSummary;
-        out.lift = lift;
-        out.drag_abs = drag_abs;
-        out.lift_to_drag = lift / drag_abs;
-        out.yaw = 2.0 * s.yaw_moment * inv_avg;
-        out.phi_pp = s.phi_max - s.phi_min;
-        out.phi_mean = s.phi_sum * inv_avg;
-        out.psi_max = s.psi_max;
-        out.psi_abs_mean = s.psi_abs * inv_avg;
-        out.power = s.power * inv_avg;
-        out.power_aero = s.power_aero * inv_avg;
-        out.periodicity = per;
-        out.status = select(1u, 0u, per <= job.periodic_tol);
-        // A summary with a non-finite field is never ok (twin: rk4::summarize).
-        let fin = finite(out.lift) && finite(out.drag_abs) && finite(out.lift_to_drag)
-            && finite(out.yaw) && finite(out.phi_pp) && finite(out.phi_mean)
-            && finite(out.psi_max) && finite(out.psi_abs_mean) && finite(out.power)
-            && finite(out.power_aero) && finite(per);
-        if (!fin) {
-            out.status = STATUS_DIVERGED;
-        }
-        summaries[i] = out;
-    }
 }

@@ -147,6 +147,12 @@ pub enum GpuError {
     MapLost,
     #[error("the kernel wrote status code {0}")]
     BadStatus(u32),
+    #[error("only {finished} of {n} simulations finished after {dispatches} dispatches (every one must within max_cycles): a kernel bug")]
+    Unfinished {
+        finished: u32,
+        n: u32,
+        dispatches: u32,
+    },
 }
 
 /// Failures of a backend.

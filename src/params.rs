@@ -446,6 +446,112 @@ physical_params! {
     },
 }
 
+/// How the transient ends (MODEL.md §6, extended): after a fixed number
+/// of cycles, or per simulation once its cycle map has settled
+/// ([`crate::reference::settle`]). Specs and flags spell it `"auto"` or a
+/// whole number of cycles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Transient {
+    /// Each simulation runs until its cycle-start state has settled (to
+    /// `settle_tol`, with period detection), at most `max_transient` cycles.
+    #[default]
+    Auto,
+    /// Exactly this many transient cycles for every simulation (MODEL.md §6).
+    Fixed(u32),
+}
+
+impl Transient {
+    /// The fixed count, or `None` for auto.
+    pub fn fixed(self) -> Option<u32> {
+        match self {
+            Transient::Auto => None,
+            Transient::Fixed(n) => Some(n),
+        }
+    }
+}
+
+impl fmt::Display for Transient {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Transient::Auto => f.write_str("auto"),
+            Transient::Fixed(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+impl std::str::FromStr for Transient {
+    type Err = ParamError;
+    /// "auto" or a whole number of cycles in the table's range.
+    fn from_str(s: &str) -> Result<Transient, ParamError> {
+        let d = numeric_def("transient").expect("transient is a row");
+        match d.parse(s)? {
+            None => Ok(Transient::Auto),
+            Some(v) => Ok(Transient::Fixed(v as u32)),
+        }
+    }
+}
+
+impl Serialize for Transient {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Transient::Auto => s.serialize_str("auto"),
+            Transient::Fixed(n) => s.serialize_u32(*n),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Transient {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Transient, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            N(u32),
+            S(String),
+        }
+        match Raw::deserialize(d)? {
+            Raw::N(n) => Ok(Transient::Fixed(n)),
+            Raw::S(s) if s == "auto" => Ok(Transient::Auto),
+            Raw::S(s) => Err(serde::de::Error::custom(format!(
+                "transient = {s:?}: expected \"auto\" or a whole number of cycles"
+            ))),
+        }
+    }
+}
+
+/// A value a [`NumericDef`] row stores: a number in the table's terms, or
+/// "auto" (`None`) where the row allows it.
+pub trait NumericValue: Copy {
+    fn to_table(self) -> Option<f64>;
+    fn from_table(v: Option<f64>) -> Self;
+}
+
+impl NumericValue for u32 {
+    fn to_table(self) -> Option<f64> {
+        Some(self as f64)
+    }
+    fn from_table(v: Option<f64>) -> Self {
+        v.expect("checked: this row has no auto") as u32
+    }
+}
+
+impl NumericValue for f64 {
+    fn to_table(self) -> Option<f64> {
+        Some(self)
+    }
+    fn from_table(v: Option<f64>) -> Self {
+        v.expect("checked: this row has no auto")
+    }
+}
+
+impl NumericValue for Transient {
+    fn to_table(self) -> Option<f64> {
+        self.fixed().map(f64::from)
+    }
+    fn from_table(v: Option<f64>) -> Self {
+        v.map_or(Transient::Auto, |v| Transient::Fixed(v as u32))
+    }
+}
+
 /// One batch-wide numerical setting (MODEL.md §6), all dimensionless
 /// (unit `1`). Integers (`integer`) are refused unless whole.
 #[derive(Clone, Copy, Debug)]
@@ -456,14 +562,18 @@ pub struct NumericDef {
     pub value_name: &'static str,
     /// True for counts: the value must be a whole number.
     pub integer: bool,
-    pub default: f64,
+    /// True when the row also takes the word "auto".
+    pub auto: bool,
+    /// The default (`None`: auto).
+    pub default: Option<f64>,
     pub range: Range,
     pub doc: &'static str,
     /// Why the range ends where it does.
     pub why: &'static str,
-    pub get: fn(&Numerics) -> f64,
-    /// Store a value that [`NumericDef::check`] accepted.
-    pub set: fn(&mut Numerics, f64),
+    /// The value (`None`: auto).
+    pub get: fn(&Numerics) -> Option<f64>,
+    /// Store a value that [`NumericDef::check`] accepted (`None`: auto).
+    pub set: fn(&mut Numerics, Option<f64>),
 }
 
 impl NumericDef {
@@ -480,13 +590,51 @@ impl NumericDef {
         }
     }
 
-    /// "an integer in [8, 1000000]".
+    /// Check a stored value (auto is fine where the row allows it).
+    pub fn check_value(&self, v: Option<f64>) -> Result<(), ParamError> {
+        match v {
+            Some(v) => self.check(v),
+            None if self.auto => Ok(()),
+            None => Err(ParamError {
+                field: self.name,
+                value: "auto".into(),
+                allowed: self.allowed(),
+            }),
+        }
+    }
+
+    /// A command-line word: "auto" (where allowed) or a number in range.
+    pub fn parse(&self, s: &str) -> Result<Option<f64>, ParamError> {
+        let t = s.trim();
+        if self.auto && t == "auto" {
+            return Ok(None);
+        }
+        let v: f64 = t.parse().map_err(|_| ParamError {
+            field: self.name,
+            value: s.chars().take(40).collect(),
+            allowed: self.allowed(),
+        })?;
+        self.check(v)?;
+        Ok(Some(v))
+    }
+
+    /// "an integer in [8, 1000000]", "\"auto\" or an integer in [0, 1000000]".
     pub fn allowed(&self) -> String {
-        if self.integer {
+        let num = if self.integer {
             format!("an integer in {}", self.range.describe(""))
         } else {
             format!("in {}", self.range.describe(""))
+        };
+        if self.auto {
+            format!("\"auto\" or {num}")
+        } else {
+            num
         }
+    }
+
+    /// The default as the table prints it.
+    pub fn default_text(&self) -> String {
+        self.default.map_or("auto".into(), fmt_number)
     }
 
     /// The `--help` line.
@@ -496,7 +644,7 @@ impl NumericDef {
             self.doc,
             self.symbol,
             self.allowed(),
-            fmt_number(self.default)
+            self.default_text()
         )
     }
 }
@@ -513,6 +661,7 @@ macro_rules! numerics_table {
             symbol: $symbol:literal,
             value_name: $value_name:literal,
             integer: $integer:literal,
+            auto: $auto:literal,
             default: $default:expr,
             range: $range:expr,
             doc: $doc:literal,
@@ -536,18 +685,19 @@ macro_rules! numerics_table {
                 symbol: $symbol,
                 value_name: $value_name,
                 integer: $integer,
+                auto: $auto,
                 default: $default,
                 range: $range,
                 doc: $doc,
                 why: $why,
-                get: |n| n.$field as f64,
-                set: |n, v| n.$field = v as $ty,
+                get: |n| NumericValue::to_table(n.$field),
+                set: |n, v| n.$field = NumericValue::from_table(v),
             },
         )*];
 
         impl Default for Numerics {
             fn default() -> Self {
-                Numerics { $($field: $default as $ty,)* }
+                Numerics { $($field: NumericValue::from_table($default),)* }
             }
         }
     };
@@ -555,25 +705,37 @@ macro_rules! numerics_table {
 
 numerics_table! {
     steps: u32 {
-        symbol: "N", value_name: "N", integer: true, default: 256.0,
+        symbol: "N", value_name: "N", integer: true, auto: false, default: Some(256.0),
         range: Range::closed(8.0, 1.0e6),
         doc: "RK4 steps per drive cycle",
         why: "fewer than 8 cannot resolve a split cycle; (transient + average)·steps ≤ 10⁹ per simulation",
     },
-    transient: u32 {
-        symbol: "n_tr", value_name: "N", integer: true, default: 12.0,
+    transient: Transient {
+        symbol: "n_tr", value_name: "auto|N", integer: true, auto: true, default: None,
         range: Range::closed(0.0, 1.0e6),
-        doc: "Transient cycles discarded before averaging",
+        doc: "Transient cycles before averaging: auto = until the cycle-start state has settled (to settle_tol, period 1–4 detected), else a fixed count",
         why: "(transient + average)·steps ≤ 10⁹ per simulation",
     },
     average: u32 {
-        symbol: "n_avg", value_name: "N", integer: true, default: 4.0,
+        symbol: "n_avg", value_name: "N", integer: true, auto: false, default: Some(4.0),
+        range: Range::closed(2.0, 1.0e6),
+        doc: "Cycles averaged (auto: at least this many, rounded up to an even number of periods); the error bars compare the window's two halves",
+        why: "two halves to compare for the error bars; (transient + average)·steps ≤ 10⁹ per simulation",
+    },
+    settle_tol: f64 {
+        symbol: "ε_s", value_name: "TOL", integer: false, auto: false, default: Some(1e-4),
+        range: Range::closed(1.0e-12, 1.0),
+        doc: "Auto transient: largest estimated remaining error of the cycle-start state (φ, ψ in rad, rates in rad per 1/ω) at which it ends",
+        why: "below 10⁻¹² not even f64 settles; 1 rad is no settling at all",
+    },
+    max_transient: u32 {
+        symbol: "n_cap", value_name: "N", integer: true, auto: false, default: Some(400.0),
         range: Range::closed(1.0, 1.0e6),
-        doc: "Cycles averaged",
-        why: "at least one cycle to average; (transient + average)·steps ≤ 10⁹ per simulation",
+        doc: "Auto transient: the most transient cycles before a simulation is called not_periodic",
+        why: "(max_transient + average + 8)·steps ≤ 10⁹ per simulation",
     },
     periodic_tol: f64 {
-        symbol: "ε_p", value_name: "TOL", integer: false, default: 1e-3,
+        symbol: "ε_p", value_name: "TOL", integer: false, auto: false, default: Some(1e-3),
         range: Range::left_open(0.0, 1.0e30),
         doc: "Periodicity threshold above which a run is not_periodic",
         why: "≥ 1 accepts every finite run; ≤ 10³⁰ stays finite in f32",
@@ -610,7 +772,7 @@ pub fn markdown_table() -> String {
             d.name,
             d.symbol,
             d.doc,
-            fmt_number(d.default),
+            d.default_text(),
             d.allowed().trim_start_matches("in "),
             d.why
         ));
@@ -624,33 +786,56 @@ pub fn numeric_def(name: &str) -> Option<&'static NumericDef> {
 }
 
 impl Numerics {
-    /// Total cycles integrated, n_tr + n_avg (saturating; validated settings
-    /// are far below `u32::MAX`).
-    pub fn cycles(&self) -> u32 {
-        self.transient.saturating_add(self.average)
+    /// The averaging window of a simulation with period k (cycles): the
+    /// `average` cycles for k = 1 (halves of ⌊W/2⌋ and ⌈W/2⌉ cycles), else
+    /// the smallest even number of periods covering `average` cycles, so the
+    /// window splits into two halves of whole periods (the error bars
+    /// compare them). A fixed transient has k = 1.
+    pub fn window(&self, k: u32) -> u32 {
+        if k <= 1 {
+            return self.average;
+        }
+        let two_k = 2 * k;
+        self.average.div_ceil(two_k).saturating_mul(two_k)
     }
 
-    /// RK4 steps per simulation, (n_tr + n_avg)·N (cannot overflow u64).
+    /// The most cycles one simulation integrates: n_tr + window with a
+    /// fixed transient, n_cap + the longest window (period 4) with auto.
+    pub fn max_cycles(&self) -> u32 {
+        match self.transient {
+            Transient::Fixed(n) => n.saturating_add(self.window(1)),
+            Transient::Auto => self.max_transient.saturating_add(self.window(4)),
+        }
+    }
+
+    /// The most RK4 steps per simulation, max_cycles·N (cannot overflow u64).
     pub fn total_steps(&self) -> u64 {
-        (self.transient as u64 + self.average as u64) * self.steps as u64
+        self.max_cycles() as u64 * self.steps as u64
     }
 
-    /// Every row's range, then (n_tr + n_avg)·N ≤ [`MAX_STEPS_PER_SIMULATION`].
+    /// Every row's range, then max_cycles·N ≤ [`MAX_STEPS_PER_SIMULATION`].
     pub fn validate(&self) -> Result<(), ParamError> {
         for d in NUMERICS {
-            d.check((d.get)(self))?;
+            d.check_value((d.get)(self))?;
         }
         let total = self.total_steps();
         if total > MAX_STEPS_PER_SIMULATION {
+            let (field, value, cycles) = match self.transient {
+                Transient::Fixed(n) => ("transient", n.to_string(), "(transient + average)"),
+                Transient::Auto => (
+                    "max_transient",
+                    self.max_transient.to_string(),
+                    "(max_transient + average + 8)",
+                ),
+            };
             return Err(ParamError {
-                field: "steps",
-                value: self.steps.to_string(),
+                field,
+                value,
                 allowed: format!(
-                    "such that (transient + average)·steps ≤ {} RK4 steps per simulation \
-                     (here ({} + {})·{} = {})",
+                    "such that {cycles}·steps ≤ {} RK4 steps per simulation \
+                     (here {}·{} = {})",
                     fmt_number(MAX_STEPS_PER_SIMULATION as f64),
-                    self.transient,
-                    self.average,
+                    self.max_cycles(),
                     self.steps,
                     fmt_number(total as f64)
                 ),

@@ -37,9 +37,10 @@ pub struct Args {
     /// RK4 steps per cycle.
     #[arg(long, default_value_t = Numerics::default().steps)]
     pub steps: u32,
-    /// Transient cycles (fewer than a real run: the rate per step is what is measured).
-    #[arg(long, default_value_t = 2)]
-    pub transient: u32,
+    /// Transient cycles: "auto" (settle per simulation) or a count (fewer
+    /// than a real run: the rate per step is what is measured).
+    #[arg(long, default_value_t = crate::params::Transient::Fixed(2))]
+    pub transient: crate::params::Transient,
     /// Averaged cycles.
     #[arg(long, default_value_t = 2)]
     pub average: u32,
@@ -282,9 +283,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     }
                 }
                 let c0 = process_cpu_seconds();
-                let seconds = time(backend, &params[..n as usize], &num)?;
+                let (seconds, work) = time(backend, &params[..n as usize], &num)?;
                 let cpu_seconds = process_cpu_seconds() - c0;
-                let work = n as f64 * num.total_steps() as f64;
                 rows.push(Row {
                     case,
                     n,
@@ -320,11 +320,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rayon::current_num_threads()
     );
     println!(
-        "{} wings; {} steps/cycle x {} cycles = {} RK4 steps per simulation; simulation-steps per second; SIMD level {}",
+        "{} wings; {} steps/cycle, transient {}, average {} (steps counted from each simulation's cycles); simulation-steps per second; SIMD level {}",
         if args.random { "random-domain" } else { "sweep-like (kappa and f varied)" },
         num.steps,
-        num.cycles(),
-        num.total_steps(),
+        num.transient,
+        num.average,
         SimdLevel::configured().name()
     );
     let shown: Vec<&str> = NAMES
@@ -366,7 +366,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn time(b: &mut dyn Backend, params: &[Params], num: &Numerics) -> anyhow::Result<f64> {
+/// Seconds for one run, and the RK4 steps it took (each simulation's
+/// `cycles` × steps per cycle).
+fn time(b: &mut dyn Backend, params: &[Params], num: &Numerics) -> anyhow::Result<(f64, f64)> {
     let t = Instant::now();
     let out = b.run(params, num, &mut |_| {})?;
     let s = t.elapsed().as_secs_f64();
@@ -376,5 +378,5 @@ fn time(b: &mut dyn Backend, params: &[Params], num: &Numerics) -> anyhow::Resul
         out.len(),
         params.len()
     );
-    Ok(s)
+    Ok((s, crate::summary::steps_taken(&out, num)))
 }

@@ -93,10 +93,15 @@ impl clap::Args for ParamFlags {
     }
 }
 
+/// A numerical flag's value: a number, or `auto` (`None`) where the row
+/// allows it (checked in [`NumericFlags::to_numerics`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NumericArg(pub Option<f64>);
+
 /// The numerical settings given on the command line; `None` where left out.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct NumericFlags {
-    pub values: Vec<Option<f64>>,
+    pub values: Vec<Option<NumericArg>>,
 }
 
 impl NumericFlags {
@@ -105,14 +110,25 @@ impl NumericFlags {
     pub fn to_numerics(&self) -> Result<Numerics, ParamError> {
         let mut n = Numerics::default();
         for (d, v) in NUMERICS.iter().zip(&self.values) {
-            if let Some(v) = *v {
-                d.check(v)?;
+            if let Some(NumericArg(v)) = *v {
+                d.check_value(v)?;
                 (d.set)(&mut n, v);
             }
         }
         n.validate()?;
         Ok(n)
     }
+}
+
+/// `auto` or a number (`auto` on a row without it fails the range check).
+fn numeric_arg(s: &str) -> Result<NumericArg, String> {
+    if s.trim() == "auto" {
+        return Ok(NumericArg(None));
+    }
+    s.trim()
+        .parse::<f64>()
+        .map(|v| NumericArg(Some(v)))
+        .map_err(|e| format!("{e} (a number, or auto where the flag takes it)"))
 }
 
 impl FromArgMatches for NumericFlags {
@@ -125,7 +141,7 @@ impl FromArgMatches for NumericFlags {
     fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
         self.values.resize(NUMERICS.len(), None);
         for (d, slot) in NUMERICS.iter().zip(self.values.iter_mut()) {
-            if let Some(v) = m.get_one::<f64>(d.name) {
+            if let Some(v) = m.get_one::<NumericArg>(d.name) {
                 *slot = Some(*v);
             }
         }
@@ -136,7 +152,10 @@ impl FromArgMatches for NumericFlags {
 impl clap::Args for NumericFlags {
     fn augment_args(cmd: Command) -> Command {
         NUMERICS.iter().fold(cmd, |cmd, d| {
-            cmd.arg(number_arg(d.name, d.value_name, d.help(), d.why))
+            cmd.arg(
+                number_arg(d.name, d.value_name, d.help(), d.why)
+                    .value_parser(clap::builder::ValueParser::new(numeric_arg)),
+            )
         })
     }
 

@@ -25,9 +25,9 @@ pub struct Args {
     /// RK4 steps per cycle.
     #[arg(long, default_value_t = Numerics::default().steps)]
     pub steps: u32,
-    /// Transient cycles.
+    /// Transient cycles: "auto" (settle per simulation) or a count.
     #[arg(long, default_value_t = Numerics::default().transient)]
-    pub transient: u32,
+    pub transient: crate::params::Transient,
     /// Averaged cycles.
     #[arg(long, default_value_t = Numerics::default().average)]
     pub average: u32,

@@ -72,30 +72,37 @@ impl Limits {
                 format!("an integer in 8..={} on this server", self.max_steps),
             ));
         }
-        let total = steps * (num.transient as u64 + num.average as u64);
+        let total = num.total_steps();
         if total > self.max_total_steps {
+            let field = match num.transient {
+                crate::params::Transient::Auto => "max_transient",
+                crate::params::Transient::Fixed(_) => "transient",
+            };
             return Err(ApiError::bad(
-                "transient",
+                field,
                 format!(
-                    "{} (steps × (transient + average) = {total} RK4 steps)",
-                    num.transient
+                    "{} (at most {total} RK4 steps = steps × {} cycles)",
+                    (crate::params::numeric_def(field).expect("a row").get)(num)
+                        .map_or("auto".into(), |v| v.to_string()),
+                    num.max_cycles()
                 ),
                 format!(
-                    "such that steps × (transient + average) ≤ {} on this server",
+                    "such that steps × the most cycles ≤ {} on this server",
                     self.max_total_steps
                 ),
             ));
         }
-        if steps * num.average as u64 > self.max_trace_samples {
+        let window = num.window(4).max(num.window(1)) as u64;
+        if steps * window > self.max_trace_samples {
             return Err(ApiError::bad(
                 "average",
                 format!(
-                    "{} (steps × average = {} trace samples)",
+                    "{} (steps × the longest window, {window} cycles = {} trace samples)",
                     num.average,
-                    steps * num.average as u64
+                    steps * window
                 ),
                 format!(
-                    "such that steps × average ≤ {} on this server",
+                    "such that steps × window ≤ {} on this server",
                     self.max_trace_samples
                 ),
             ));

@@ -8,7 +8,6 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::params::Numerics;
-use crate::reference::rk4::first_stats;
 use crate::summary::{Status, Summary};
 
 /// Batch-wide settings of one dispatch. Mirrors WGSL `Job` (uniform, binding 0).
@@ -19,33 +18,41 @@ pub struct Job {
     pub n: u32,
     /// RK4 steps per cycle N.
     pub steps: u32,
-    /// Cycles advanced by this dispatch: `[cycle_begin, cycle_end)`.
-    pub cycle_begin: u32,
-    pub cycle_end: u32,
-    /// Transient cycles n_tr.
+    /// Cycles each running simulation advances in this dispatch.
+    pub cycles: u32,
+    /// 1: auto transient, 0: fixed `transient` cycles.
+    pub auto_transient: u32,
+    /// Fixed transient cycles n_tr (auto: 0).
     pub transient: u32,
-    /// Averaged cycles n_avg.
-    pub average: u32,
-    /// First cycle whose samples are accumulated: min(n_tr, n_tr + n_avg − 2).
-    pub first_stats: u32,
+    /// Auto: the most transient cycles n_cap.
+    pub max_transient: u32,
+    /// Settling tolerance ε_s.
+    pub settle_tol: f32,
     /// Periodicity threshold (dimensionless).
     pub periodic_tol: f32,
+    /// Window length and first half (cycles) for period k = 1..4.
+    pub wins: [f32; 4],
+    pub halves: [f32; 4],
 }
-const _: () = assert!(size_of::<Job>() == 32);
+const _: () = assert!(size_of::<Job>() == 64);
 
 impl Job {
-    /// The job of one dispatch over cycles `[cycle_begin, cycle_end)` of a
-    /// chunk of `n` simulations.
-    pub fn new(num: &Numerics, n: u32, cycle_begin: u32, cycle_end: u32) -> Job {
+    /// The job of one dispatch advancing a chunk of `n` simulations by up
+    /// to `cycles` cycles.
+    pub fn new(num: &Numerics, n: u32, cycles: u32) -> Job {
+        let win = |k: u32| num.window(k) as f32;
+        let half = |k: u32| (num.window(k) / 2) as f32;
         Job {
             n,
             steps: num.steps,
-            cycle_begin,
-            cycle_end,
-            transient: num.transient,
-            average: num.average,
-            first_stats: first_stats(num),
+            cycles,
+            auto_transient: num.transient.fixed().is_none() as u32,
+            transient: num.transient.fixed().unwrap_or(0),
+            max_transient: num.max_transient,
+            settle_tol: num.settle_tol as f32,
             periodic_tol: num.periodic_tol as f32,
+            wins: [win(1), win(2), win(3), win(4)],
+            halves: [half(1), half(2), half(3), half(4)],
         }
     }
 }
@@ -55,40 +62,58 @@ impl Job {
 /// kernels read too. Mirrors WGSL `SimParams` (storage, read, binding 1).
 pub type SimParams = crate::model::sim_params::SimParams<f32>;
 
-/// What survives between dispatches; only the GPU reads and writes it (the
-/// host clears it at chunk start). Mirrors WGSL `SimState` (storage,
-/// read_write, binding 2).
+/// Sums over a cycle or over cycles of their means, and extrema. Mirrors
+/// WGSL `Acc` (twin: `rk4::CycleAcc`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct SimState {
-    /// (lift, drag_abs, yaw, phi_pp) of the last two accumulated cycles.
-    pub prev_sig: [f32; 4],
-    pub last_sig: [f32; 4],
-    /// State (φ, ψ, φ̇, ψ̇).
-    pub phi: f32,
-    pub psi: f32,
-    pub dphi: f32,
-    pub dpsi: f32,
-    /// Sums over averaged cycles of the cycle means.
+pub struct Acc {
     pub lift: f32,
     pub drag_abs: f32,
     pub yaw_moment: f32,
     pub power: f32,
     pub power_aero: f32,
-    pub phi_sum: f32,
+    pub phi: f32,
     pub psi_abs: f32,
-    /// Extrema over averaged cycles.
     pub phi_max: f32,
     pub phi_min: f32,
     pub psi_max: f32,
-    /// 0 running or finished, 2 diverged.
-    pub status: u32,
-    pub _pad0: u32,
 }
-const _: () = assert!(size_of::<SimState>() == 96);
+const _: () = assert!(size_of::<Acc>() == 40);
 
-/// The MODEL.md §6 record as the kernel writes it. Mirrors WGSL `SimSummary`
-/// (storage, read_write, binding 3).
+/// What survives between dispatches; only the GPU reads and writes it (the
+/// host clears it at chunk start: status 0 = not started). Mirrors WGSL
+/// `SimState` (storage, read_write, binding 2; twin: `rk4::Track`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct SimState {
+    /// State (φ, ψ, φ̇, ψ̇).
+    pub y: [f32; 4],
+    /// Cycle-start states of the last 4 boundaries, newest first.
+    pub hist: [[f32; 4]; 4],
+    /// `dist[k − 1][j]`: Dₖ at boundary n − 1 − j.
+    pub dist: [[f32; 4]; 4],
+    /// Signatures of the last cycles, newest first.
+    pub sig: [[f32; 4]; 4],
+    pub y_start: [f32; 4],
+    pub y_mid: [f32; 4],
+    /// Window halves.
+    pub a: Acc,
+    pub b: Acc,
+    /// 0 transient, 1 averaging.
+    pub mode: f32,
+    pub age: f32,
+    pub period: f32,
+    pub win: f32,
+    pub half: f32,
+    pub cnt: f32,
+    pub settle_distance: f32,
+    /// 0 not started, 1 running, 2 finished.
+    pub status: u32,
+}
+const _: () = assert!(size_of::<SimState>() == 352);
+
+/// The MODEL.md §6 record as the kernel writes it, in `Summary::FIELDS`
+/// order. Mirrors WGSL `SimSummary` (storage, read_write, binding 3).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct SimSummary {
@@ -103,10 +128,27 @@ pub struct SimSummary {
     pub power: f32,
     pub power_aero: f32,
     pub periodicity: f32,
+    pub lift_err: f32,
+    pub drag_abs_err: f32,
+    pub lift_to_drag_err: f32,
+    pub yaw_err: f32,
+    pub phi_pp_err: f32,
+    pub psi_abs_mean_err: f32,
+    pub settle_distance: f32,
+    pub period: f32,
+    pub cycles: f32,
     /// 0 ok, 1 not_periodic, 2 diverged.
     pub status: u32,
 }
-const _: () = assert!(size_of::<SimSummary>() == 48);
+const _: () = assert!(size_of::<SimSummary>() == 84);
+
+/// The chunk's count of finished simulations. Mirrors WGSL `Control`
+/// (storage, read_write, binding 4; an atomic there).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct Control {
+    pub finished: u32,
+}
 
 impl SimSummary {
     /// The host record, or `None` for a status code the kernel never writes.
@@ -115,7 +157,7 @@ impl SimSummary {
     pub fn to_summary(&self) -> Option<Summary> {
         let status = Status::from_code(self.status)?;
         if status == Status::Diverged {
-            return Some(Summary::diverged());
+            return Some(Summary::diverged_after(self.cycles as f64));
         }
         let f = |x: f32| x as f64;
         Some(Summary {
@@ -130,19 +172,29 @@ impl SimSummary {
             power: f(self.power),
             power_aero: f(self.power_aero),
             periodicity: f(self.periodicity),
+            lift_err: f(self.lift_err),
+            drag_abs_err: f(self.drag_abs_err),
+            lift_to_drag_err: f(self.lift_to_drag_err),
+            yaw_err: f(self.yaw_err),
+            phi_pp_err: f(self.phi_pp_err),
+            psi_abs_mean_err: f(self.psi_abs_mean_err),
+            settle_distance: f(self.settle_distance),
+            period: f(self.period),
+            cycles: f(self.cycles),
             status,
         })
     }
 }
 
 /// The kernel's bind group 0, binding by binding: `Job` (uniform), then
-/// `SimParams` (storage, read), `SimState` and `SimSummary` (storage,
-/// read_write). A naga test checks it against the shader's globals.
-pub const BINDINGS: [(u32, &str, BindingKind); 4] = [
+/// `SimParams` (storage, read), `SimState`, `SimSummary` and `Control`
+/// (storage, read_write). A naga test checks it against the shader's globals.
+pub const BINDINGS: [(u32, &str, BindingKind); 5] = [
     (0, "Job", BindingKind::Uniform),
     (1, "SimParams", BindingKind::Storage { read_only: true }),
     (2, "SimState", BindingKind::Storage { read_only: false }),
     (3, "SimSummary", BindingKind::Storage { read_only: false }),
+    (4, "Control", BindingKind::Storage { read_only: false }),
 ];
 
 /// How a binding is declared.
@@ -264,12 +316,14 @@ mod tests {
         layout!(Job {
             n,
             steps,
-            cycle_begin,
-            cycle_end,
+            cycles,
+            auto_transient,
             transient,
-            average,
-            first_stats,
-            periodic_tol
+            max_transient,
+            settle_tol,
+            periodic_tol,
+            wins,
+            halves
         });
     }
 
@@ -281,25 +335,36 @@ mod tests {
     #[test]
     fn sim_state_matches_wgsl() {
         layout!(SimState {
-            prev_sig,
-            last_sig,
-            phi,
-            psi,
-            dphi,
-            dpsi,
+            y,
+            hist,
+            dist,
+            sig,
+            y_start,
+            y_mid,
+            a,
+            b,
+            mode,
+            age,
+            period,
+            win,
+            half,
+            cnt,
+            settle_distance,
+            status
+        });
+        layout!(Acc {
             lift,
             drag_abs,
             yaw_moment,
             power,
             power_aero,
-            phi_sum,
+            phi,
             psi_abs,
             phi_max,
             phi_min,
-            psi_max,
-            status,
-            _pad0
+            psi_max
         });
+        layout!(Control { finished });
     }
 
     #[test]
@@ -316,6 +381,15 @@ mod tests {
             power,
             power_aero,
             periodicity,
+            lift_err,
+            drag_abs_err,
+            lift_to_drag_err,
+            yaw_err,
+            phi_pp_err,
+            psi_abs_mean_err,
+            settle_distance,
+            period,
+            cycles,
             status
         });
     }
@@ -356,7 +430,7 @@ mod tests {
         }
         assert_eq!(seen, BINDINGS.len(), "bindings in the shader");
         let entries = bind_group_layout_entries();
-        assert_eq!(entries.len(), 4);
+        assert_eq!(entries.len(), 5);
         assert!(matches!(
             entries[1].ty,
             wgpu::BindingType::Buffer {
@@ -382,6 +456,15 @@ mod tests {
             power: 9.0,
             power_aero: 10.0,
             periodicity: 11.0,
+            lift_err: 12.0,
+            drag_abs_err: 13.0,
+            lift_to_drag_err: 14.0,
+            yaw_err: 15.0,
+            phi_pp_err: 16.0,
+            psi_abs_mean_err: 17.0,
+            settle_distance: 18.0,
+            period: 19.0,
+            cycles: 20.0,
             status: 1,
         };
         let h = s.to_summary().unwrap();
@@ -391,7 +474,8 @@ mod tests {
         assert_eq!(h.status, Status::NotPeriodic);
         let d = SimSummary { status: 2, ..s }.to_summary().unwrap();
         assert_eq!(d.status, Status::Diverged);
-        assert!(d.lift.is_nan() && d.periodicity.is_nan());
+        assert!(d.lift.is_nan() && d.periodicity.is_nan() && d.yaw_err.is_nan());
+        assert_eq!((d.cycles, d.period), (20.0, 0.0));
         assert!(SimSummary { status: 7, ..s }.to_summary().is_none());
     }
 

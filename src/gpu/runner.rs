@@ -3,28 +3,31 @@
 //!
 //! Per chunk of at most `max_chunk` simulations:
 //!
-//! 1. `write_buffer` the chunk's [`SimParams`], `clear_buffer` its states;
-//! 2. one submission per dispatch, each advancing every simulation by a few
-//!    whole cycles (state stays on the GPU), at most two submissions in
-//!    flight, progress reported as each one completes;
-//! 3. the last dispatch's submission also copies the summaries into a
-//!    `MAP_READ | COPY_DST` staging buffer, which is mapped and read.
+//! 1. `write_buffer` the chunk's [`SimParams`], `clear_buffer` its states
+//!    and its [`Control`] count;
+//! 2. one submission per dispatch, each advancing every running simulation
+//!    by a few whole cycles (state stays on the GPU; a finished simulation
+//!    idles), and copying the count of finished simulations into one of two
+//!    small read-back buffers: while dispatch k runs, the count after k − 1
+//!    is read, which gives progress and tells when to stop (every
+//!    simulation finished: settled and averaged, capped, or diverged);
+//! 3. a last submission copies the summaries into a `MAP_READ | COPY_DST`
+//!    staging buffer, which is mapped and read.
 //!
 //! Buffers are created on first use, sized for the largest chunk seen so far
 //! (never above `max_chunk`), and reused for every later chunk and batch.
-
-use std::collections::VecDeque;
 
 use crate::backend::{Backend, EngineError, GpuError};
 use crate::params::{kernel_class_order, AeroModel, Numerics, Params};
 use crate::summary::Summary;
 
 use super::context::GpuContext;
-use super::layout::{Job, SimParams, SimState, SimSummary};
+use super::layout::{Control, Job, SimParams, SimState, SimSummary};
 
 const STATE: u64 = size_of::<SimState>() as u64;
 const PARAMS: u64 = size_of::<SimParams>() as u64;
 const SUMMARY: u64 = size_of::<SimSummary>() as u64;
+const CONTROL: u64 = size_of::<Control>() as u64;
 
 /// The buffers of one chunk and their bind group.
 struct ChunkBuffers {
@@ -35,6 +38,9 @@ struct ChunkBuffers {
     states: wgpu::Buffer,
     summaries: wgpu::Buffer,
     staging: wgpu::Buffer,
+    control: wgpu::Buffer,
+    /// Two read-back copies of `control`, used in turn.
+    control_read: [wgpu::Buffer; 2],
     bind_group: wgpu::BindGroup,
 }
 
@@ -58,6 +64,8 @@ impl ChunkBuffers {
         let states = buf("states", n * STATE, U::STORAGE | U::COPY_DST);
         let summaries = buf("summaries", n * SUMMARY, U::STORAGE | U::COPY_SRC);
         let staging = buf("staging", n * SUMMARY, U::MAP_READ | U::COPY_DST);
+        let control = buf("control", CONTROL, U::STORAGE | U::COPY_SRC | U::COPY_DST);
+        let control_read = [0, 1].map(|_| buf("control_read", CONTROL, U::MAP_READ | U::COPY_DST));
         let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("wing"),
             layout: &ctx.layout,
@@ -78,6 +86,10 @@ impl ChunkBuffers {
                     binding: 3,
                     resource: summaries.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: control.as_entire_binding(),
+                },
             ],
         });
         let val = pollster::block_on(scope_val.pop());
@@ -92,6 +104,8 @@ impl ChunkBuffers {
             states,
             summaries,
             staging,
+            control,
+            control_read,
             bind_group,
         })
     }
@@ -105,12 +119,34 @@ pub fn dispatch_size(n: u32, wg: u32, max_per_dim: u32) -> (u32, u32) {
     (x, groups.div_ceil(x))
 }
 
-/// The cycle ranges of the dispatches of one chunk: `per` cycles each.
-pub fn dispatch_plan(cycles: u32, per: u32) -> Vec<(u32, u32)> {
-    let per = per.max(1);
-    (0..cycles.div_ceil(per))
-        .map(|k| (k * per, ((k + 1) * per).min(cycles)))
-        .collect()
+/// Read a mapped-for-read buffer's `Control` count (the submission that
+/// wrote it has completed).
+fn read_count(
+    ctx: &GpuContext,
+    buf: &wgpu::Buffer,
+    written: wgpu::SubmissionIndex,
+) -> Result<u32, EngineError> {
+    let slice = buf.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    // Not `wait_indefinitely`: that would wait for the dispatch queued behind.
+    ctx.device
+        .poll(wgpu::PollType::Wait {
+            submission_index: Some(written),
+            timeout: None,
+        })
+        .map_err(GpuError::Poll)?;
+    rx.recv()
+        .map_err(|_| GpuError::MapLost)?
+        .map_err(GpuError::Map)?;
+    let count = {
+        let view = slice.get_mapped_range().map_err(GpuError::MapRange)?;
+        bytemuck::pod_read_unaligned::<Control>(&view).finished
+    };
+    buf.unmap();
+    Ok(count)
 }
 
 /// The GPU backend: a [`GpuContext`] and its reusable buffers.
@@ -167,9 +203,10 @@ impl GpuBackend {
             .collect();
         let wg = self.ctx.workgroup_size;
         let (gx, gy) = dispatch_size(n, wg, self.ctx.limits.max_compute_workgroups_per_dimension);
-        let cycles = num.cycles();
         let per = (self.ctx.steps_per_dispatch / num.steps).max(1);
-        let plan = dispatch_plan(cycles, per);
+        // Every simulation finishes within max_cycles; one dispatch more
+        // than that bound means the kernel is broken, not slow.
+        let max_dispatches = num.max_cycles().div_ceil(per) + 1;
         self.buffers(n)?;
         let ctx = &self.ctx;
         let b = self.buffers.as_ref().expect("allocated above");
@@ -177,7 +214,8 @@ impl GpuBackend {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         ctx.queue
             .write_buffer(&b.params, 0, bytemuck::cast_slice(&host));
-        let mut in_flight: VecDeque<(wgpu::SubmissionIndex, u32)> = VecDeque::new();
+        let job = Job::new(num, n, per);
+        ctx.queue.write_buffer(&b.job, 0, bytemuck::bytes_of(&job));
         let wait = |idx: wgpu::SubmissionIndex| {
             ctx.device
                 .poll(wgpu::PollType::Wait {
@@ -187,9 +225,18 @@ impl GpuBackend {
                 .map(|_| ())
                 .map_err(|e| EngineError::from(GpuError::Poll(e)))
         };
-        for (k, &(begin, end)) in plan.iter().enumerate() {
-            let job = Job::new(num, n, begin, end);
-            ctx.queue.write_buffer(&b.job, 0, bytemuck::bytes_of(&job));
+        let mut pending: Option<(wgpu::SubmissionIndex, usize)> = None;
+        let mut finished = 0u32;
+        let mut k = 0u32;
+        while finished < n {
+            if k == max_dispatches {
+                return Err(GpuError::Unfinished {
+                    finished,
+                    n,
+                    dispatches: k,
+                }
+                .into());
+            }
             let mut enc = ctx
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -197,6 +244,7 @@ impl GpuBackend {
                 });
             if k == 0 {
                 enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
+                enc.clear_buffer(&b.control, 0, None);
             }
             {
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -207,21 +255,27 @@ impl GpuBackend {
                 pass.set_bind_group(0, &b.bind_group, &[]);
                 pass.dispatch_workgroups(gx, gy, 1);
             }
-            if k + 1 == plan.len() {
-                enc.copy_buffer_to_buffer(&b.summaries, 0, &b.staging, 0, n as u64 * SUMMARY);
-            }
-            in_flight.push_back((ctx.queue.submit([enc.finish()]), end));
-            // Keep one submission queued behind the running one.
-            while in_flight.len() > 1 {
-                let (idx, end) = in_flight.pop_front().expect("non-empty");
-                wait(idx)?;
-                progress(done_before + n as u64 * end as u64 / cycles as u64);
+            let slot = (k % 2) as usize;
+            enc.copy_buffer_to_buffer(&b.control, 0, &b.control_read[slot], 0, CONTROL);
+            let idx = ctx.queue.submit([enc.finish()]);
+            k += 1;
+            // Read the count of the previous dispatch while this one runs.
+            if let Some((prev, prev_slot)) = pending.replace((idx, slot)) {
+                finished = read_count(ctx, &b.control_read[prev_slot], prev)?;
+                progress(done_before + finished as u64);
             }
         }
-        while let Some((idx, end)) = in_flight.pop_front() {
+        // The last dispatch (if the loop ended on its predecessor's count).
+        if let Some((idx, _)) = pending.take() {
             wait(idx)?;
-            progress(done_before + n as u64 * end as u64 / cycles as u64);
         }
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("wing"),
+            });
+        enc.copy_buffer_to_buffer(&b.summaries, 0, &b.staging, 0, n as u64 * SUMMARY);
+        wait(ctx.queue.submit([enc.finish()]))?;
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Run(e).into());
         }
@@ -318,14 +372,4 @@ mod tests {
         }
     }
 
-    #[test]
-    fn plan_covers_every_cycle_once() {
-        assert_eq!(
-            dispatch_plan(16, 4),
-            vec![(0, 4), (4, 8), (8, 12), (12, 16)]
-        );
-        assert_eq!(dispatch_plan(5, 2), vec![(0, 2), (2, 4), (4, 5)]);
-        assert_eq!(dispatch_plan(3, 0), vec![(0, 1), (1, 2), (2, 3)]);
-        assert_eq!(dispatch_plan(1, 8), vec![(0, 1)]);
-    }
 }

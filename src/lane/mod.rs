@@ -71,6 +71,9 @@ pub trait Lane:
     type Mask: LaneMask;
     /// Simulations per value.
     const LANES: usize;
+    /// Machine epsilon of the element type (f64 or f32): sets the noise
+    /// floor of the settling test and of the error bars.
+    const EPS: f64;
     /// An f64 constant rounded to the element type (WGSL: an f32 literal).
     fn c(x: f64) -> Self;
     /// Lane i = `f(i)` rounded to the element type (gathering per-simulation values).
@@ -111,6 +114,7 @@ macro_rules! scalar_lane {
         impl Lane for $t {
             type Mask = bool;
             const LANES: usize = 1;
+            const EPS: f64 = <$t>::EPSILON as f64;
             #[inline(always)]
             fn c(x: f64) -> Self {
                 x as $t

@@ -147,6 +147,7 @@ impl<const N: usize> LaneMask for PackMask<N> {
 impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     type Mask = PackMask<N>;
     const LANES: usize = N;
+    const EPS: f64 = f32::EPSILON as f64;
     #[inline(always)]
     fn c(x: f64) -> Self {
         Pack([x as f32; N])

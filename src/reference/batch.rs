@@ -24,6 +24,14 @@ pub enum Precision {
     F32x8,
 }
 
+/// Simulations per rayon task of the SIMD path: enough for lanes that
+/// finish early to be refilled (up to 64 vectors), few enough that every
+/// thread gets several tasks.
+pub fn lane_batch(n: usize, lanes: usize) -> usize {
+    let per_task = n.div_ceil(4 * rayon::current_num_threads().max(1));
+    per_task.div_ceil(lanes).clamp(1, 64) * lanes
+}
+
 /// One simulation in the chosen precision.
 pub fn run_one(p: &Params, num: &Numerics, precision: Precision) -> Summary {
     match precision {
@@ -50,7 +58,7 @@ pub fn run_batch_at(
         // then put the results back in the caller's order.
         let order = kernel_class_order(params);
         let sorted: Vec<Summary> = order
-            .par_chunks(level.lanes())
+            .par_chunks(lane_batch(params.len(), level.lanes()))
             .flat_map_iter(|chunk| {
                 let sims: Vec<SimParams<f64>> = chunk
                     .iter()

@@ -7,8 +7,9 @@
 
 pub mod batch;
 pub mod rk4;
+pub mod settle;
 pub mod simd;
 
 pub use batch::{run_batch, run_batch_at, Precision};
-pub use rk4::{integrate, simulate, trace, Outcome, Run, Sample, TraceSample};
+pub use rk4::{integrate, simulate, trace, Outcome, Sample, TraceSample};
 pub use simd::SimdLevel;

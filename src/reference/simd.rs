@@ -19,7 +19,6 @@
 //! by f32 round-off ([`SimdLevel::fused`], part of the backend's arithmetic).
 
 use crate::lane::Pack;
-use crate::model::dynamics::Wing;
 use crate::model::sim_params::SimParams;
 use crate::params::{AeroModel, Numerics};
 use crate::summary::Summary;
@@ -142,12 +141,13 @@ impl SimdLevel {
     }
 }
 
-/// The lane kernel on up to `N` simulations, inlined into its caller so it
-/// is compiled with the caller's target features.
+/// The lane kernel on `sims`, `N` at a time with refilling, inlined into
+/// its caller so it is compiled with the caller's target features.
 #[inline(always)]
 fn lanes<const N: usize, const F: bool>(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
-    let w = Wing::new(SimParams::gather::<Pack<N, F>>(sims), AeroModel::Paper);
-    integrate(&w, sims.len(), num, |_| {}).summaries
+    let mut out = vec![Summary::diverged(); sims.len()];
+    integrate::<Pack<N, F>>(sims, AeroModel::Paper, num, |i, s| out[i] = s, |_| {});
+    out
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -170,18 +170,19 @@ fn lanes_scalar(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
     lanes::<1, false>(sims, num)
 }
 
-/// Integrate up to `level.lanes()` simulations (paper coefficients) side by
-/// side at `level` and return their summaries in order.
+/// Integrate `sims` (paper coefficients) `level.lanes()` at a time side by
+/// side at `level`, a finished lane taking the next simulation, and return
+/// their summaries in order.
 ///
 /// Panics when `level` is not [`supported`](SimdLevel::supported) or
-/// `sims` has more than `level.lanes()` entries (callers pick both).
+/// `sims` is empty (callers check both).
 pub fn integrate_lanes(level: SimdLevel, sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
     assert!(
         level.supported(),
         "SIMD level {} not supported",
         level.name()
     );
-    assert!(sims.len() <= level.lanes());
+    assert!(!sims.is_empty());
     match level {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU supports the features (checked above).

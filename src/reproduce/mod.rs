@@ -93,7 +93,7 @@ pub fn numerics(quick: bool) -> Numerics {
     if quick {
         Numerics {
             steps: 64,
-            transient: 6,
+            transient: crate::params::Transient::Fixed(6),
             average: 2,
             ..Numerics::default()
         }

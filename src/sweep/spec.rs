@@ -466,18 +466,25 @@ fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
         }
         if let Some(d) = numeric_def(key) {
             let v = match value {
-                Value::Number(_) => finite(key, value)?,
+                Value::Number(_) => Some(finite(key, value)?),
+                Value::String(w) if d.auto && w == "auto" => None,
                 _ => {
                     return Err(key_err(
                         key,
                         format!(
-                            "{} is not a number (numerics are scalars: they cannot be swept)",
-                            show(value)
+                            "{} is not {} (numerics are scalars: they cannot be swept)",
+                            show(value),
+                            if d.auto {
+                                "a number or \"auto\""
+                            } else {
+                                "a number"
+                            }
                         ),
                     ))
                 }
             };
-            d.check(v).map_err(|e| out_of_range(e, "its fixed value"))?;
+            d.check_value(v)
+                .map_err(|e| out_of_range(e, "its fixed value"))?;
             (d.set)(&mut numerics, v);
             continue;
         }
