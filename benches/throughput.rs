@@ -10,7 +10,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use flapscape::compare::random_params;
 use flapscape::engine::{Backend, CpuBackend};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::params::Numerics;
+use flapscape::params::{Numerics, Transient};
 use flapscape::reference::Precision;
 
 const N: usize = 4096;
@@ -18,8 +18,8 @@ const N: usize = 4096;
 fn throughput(c: &mut Criterion) {
     let num = Numerics {
         steps: 256,
-        transient: 1,
-        average: 1,
+        transient: Transient::Fixed(0),
+        average: 2,
         ..Numerics::default()
     };
     let params = random_params(N, 1);

@@ -22,7 +22,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use flapscape::compare::sweep_cases;
 use flapscape::engine::{open_backend, Backend, BackendChoice};
-use flapscape::params::{HingeKind, Numerics, Params};
+use flapscape::params::{HingeKind, Numerics, Params, Transient};
 use flapscape::reference::Precision;
 use serde_json::{json, Value};
 
@@ -53,7 +53,7 @@ fn check(path: &str) -> Result<()> {
     let get = |k: &str| spec[k].as_u64().map(|v| v as u32);
     let num = Numerics {
         steps: get("steps").unwrap_or(256),
-        transient: get("transient").unwrap_or(12),
+        transient: Transient::Fixed(get("transient").unwrap_or(12)),
         average: get("average").unwrap_or(4),
         ..Numerics::default()
     };
@@ -83,8 +83,8 @@ fn check(path: &str) -> Result<()> {
 
 fn bench(args: &[String]) -> Result<()> {
     let mut num = Numerics {
-        transient: 1,
-        average: 1,
+        transient: Transient::Fixed(0),
+        average: 2,
         ..Numerics::default()
     };
     let mut ns = Vec::new();
@@ -93,7 +93,7 @@ fn bench(args: &[String]) -> Result<()> {
         let mut val = || -> Result<u32> { Ok(it.next().context("missing value")?.parse()?) };
         match a.as_str() {
             "--steps" => num.steps = val()?,
-            "--transient" => num.transient = val()?,
+            "--transient" => num.transient = Transient::Fixed(val()?),
             "--average" => num.average = val()?,
             s => ns.push(s.parse::<usize>().with_context(|| format!("bad n {s}"))?),
         }

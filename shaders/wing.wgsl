@@ -83,7 +83,7 @@ struct Acc {
 
 // What survives between dispatches (host: `SimState`; twin: rk4::Track).
 // Zeroed at chunk start (status 0 = not started). The vec4 come first so
-// the struct has no implicit padding (352 bytes).
+// the struct has no implicit padding (400 bytes).
 struct SimState {
     // (φ, ψ, φ̇, ψ̇).
     y: vec4<f32>,
@@ -111,6 +111,13 @@ struct SimState {
     settle_distance: f32,
     // 0 not started, 1 running, 2 finished.
     status: u32,
+    // The smallest D_k at the last give-up mark, and cycles since it.
+    mark_d: f32,
+    since_mark: f32,
+    // Largest and smallest cycle means in the window of (lift, drag_abs,
+    // yaw, psi_abs, phi_pp).
+    hi: array<f32, 5>,
+    lo: array<f32, 5>,
 }
 
 // The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order).
@@ -162,6 +169,9 @@ const NO_HISTORY: f32 = 1e30;
 const FLOOR: f32 = 7.62939453125e-6;
 const ERR_FLOOR: f32 = 3.0517578125e-5;
 const Q_MAX: f32 = 0.9;
+const MARK: f32 = 32.0;
+const GIVE_UP_FROM: f32 = 96.0;
+const PERIOD_SPLIT: f32 = 1e-3;
 
 // Right-hand side and loads at one state (twin: dynamics::eval).
 struct Eval {
@@ -266,13 +276,16 @@ fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
     c.period = 0.0;
     var dist = NO_HISTORY;
     var least = NO_HISTORY;
+    // Which k may be a period (twin: settle::PERIOD_SPLIT).
+    let apart1 = PERIOD_SPLIT < d.x;
+    let apart = vec4<bool>(true, apart1, apart1, apart1 && PERIOD_SPLIT < d.y);
     for (var kk = 0; kk < 4; kk++) {
         let k = 3 - kk;
         let dk = d[k];
         let q = dk / max(back[k], 1e-30);
         let contracting = back[k] < NO_HISTORY && q < 1.0;
         let tail = select(NO_HISTORY, dk * q / (1.0 - q), contracting);
-        let fits = (dk <= tol && tail <= tol) || dk <= FLOOR;
+        let fits = ((dk <= tol && tail <= tol) || dk <= FLOOR) && apart[k];
         c.settled = c.settled || fits;
         c.period = select(c.period, f32(k + 1), fits);
         dist = select(dist, dk, fits);
@@ -282,16 +295,28 @@ fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
     return c;
 }
 
+// Twin: settle::hopeless.
+fn hopeless(d: f32, d_mark: f32, age: f32, cap: f32, tol: f32) -> bool {
+    let r = d / max(d_mark, 1e-30);
+    let marks_left = (cap - age) / MARK;
+    var reach = d;
+    let marks = u32(ceil(cap / MARK));
+    for (var j = 0u; j < marks; j++) {
+        reach = select(reach, reach * r, f32(j) < marks_left);
+    }
+    return d_mark < NO_HISTORY && tol < reach;
+}
+
 // Twin: settle::error_gain: (window gain, round-off gain).
 fn error_gain(late: f32, early: f32) -> vec2<f32> {
     let q = min(late / max(early, 1e-30), Q_MAX);
     let inv = 1.0 / (1.0 - q);
-    return vec2<f32>(0.5 * (1.0 + q) * inv, inv);
+    return vec2<f32>((1.0 + q) * inv, inv);
 }
 
 // Twin: settle::error_bar.
-fn error_bar(a: f32, b: f32, gain: vec2<f32>, scale: f32) -> f32 {
-    return abs(b - a) * gain.x + ERR_FLOOR * abs(scale) * gain.y;
+fn error_bar(a: f32, b: f32, gain: vec2<f32>, spread: f32, scale: f32) -> f32 {
+    return max(abs(b - a) * gain.x, spread) + ERR_FLOOR * abs(scale) * gain.y;
 }
 
 fn acc_new() -> Acc {
@@ -351,6 +376,12 @@ fn fresh_state() -> SimState {
     s.b = acc_new();
     s.settle_distance = 0.0;
     s.status = STARTED;
+    s.mark_d = NO_HISTORY;
+    s.since_mark = 0.0;
+    for (var k = 0; k < 5; k++) {
+        s.hi[k] = -1e30;
+        s.lo[k] = 1e30;
+    }
     return s;
 }
 
@@ -370,12 +401,17 @@ fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSu
     out.psi_abs_mean = (a.psi_abs + b.psi_abs) * inv_w;
     let inv_omega = 1.0 / (2.0 * PI * p.inv_period);
     let gain = error_gain(distance(s.y, s.y_mid, inv_omega), distance(s.y_mid, s.y_start, inv_omega));
-    out.lift_err = error_bar(a.lift * inv_a, b.lift * inv_b, gain, max(abs(out.lift), out.drag_abs));
-    out.drag_abs_err = error_bar(a.drag_abs * inv_a, b.drag_abs * inv_b, gain, out.drag_abs);
-    out.yaw_err = error_bar(2.0 * a.yaw_moment * inv_a, 2.0 * b.yaw_moment * inv_b, gain, out.drag_abs * p.span);
+    // The spread of cycle means counts where the period is 1 (or none).
+    var spread: array<f32, 5>;
+    for (var k = 0; k < 5; k++) {
+        spread[k] = select(0.0, s.hi[k] - s.lo[k], s.period < 1.5);
+    }
+    out.lift_err = error_bar(a.lift * inv_a, b.lift * inv_b, gain, spread[0], max(abs(out.lift), out.drag_abs));
+    out.drag_abs_err = error_bar(a.drag_abs * inv_a, b.drag_abs * inv_b, gain, spread[1], out.drag_abs);
+    out.yaw_err = error_bar(2.0 * a.yaw_moment * inv_a, 2.0 * b.yaw_moment * inv_b, gain, spread[2], out.drag_abs * p.span);
     out.lift_to_drag_err = (abs(out.lift_to_drag) * out.drag_abs_err + out.lift_err) / out.drag_abs;
-    out.phi_pp_err = error_bar(a.phi_max - a.phi_min, b.phi_max - b.phi_min, gain, out.phi_pp);
-    out.psi_abs_mean_err = error_bar(a.psi_abs * inv_a, b.psi_abs * inv_b, gain, out.psi_abs_mean);
+    out.phi_pp_err = error_bar(a.phi_max - a.phi_min, b.phi_max - b.phi_min, gain, spread[4], out.phi_pp);
+    out.psi_abs_mean_err = error_bar(a.psi_abs * inv_a, b.psi_abs * inv_b, gain, spread[3], out.psi_abs_mean);
     var prev_sig = s.sig[0];
     for (var k = 1; k < 4; k++) {
         prev_sig = select(prev_sig, s.sig[k], s.period == f32(k + 1));
@@ -470,6 +506,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let sig_now = vec4<f32>(cyc.lift, cyc.drag_abs, 2.0 * cyc.yaw_moment, cyc.phi_max - cyc.phi_min);
         let avg = s.mode == 1.0 && !dead;
         if (avg) {
+            let v = array<f32, 5>(cyc.lift, cyc.drag_abs, sig_now.z, cyc.psi_abs, sig_now.w);
+            for (var k = 0; k < 5; k++) {
+                s.hi[k] = max(s.hi[k], v[k]);
+                s.lo[k] = min(s.lo[k], v[k]);
+            }
             if (s.cnt < s.half) {
                 s.a = acc_add(s.a, cyc);
             } else {
@@ -493,7 +534,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         var start = false;
         var period = 1.0;
         if (job.auto_transient != 0u) {
-            start = transient && (c.settled || s.age >= f32(job.max_transient));
+            // Every MARK cycles: give up on a simulation that cannot make it.
+            var gave_up = false;
+            if (transient) {
+                s.since_mark += 1.0;
+                if (s.since_mark >= MARK) {
+                    gave_up = s.age >= GIVE_UP_FROM && !c.settled
+                        && hopeless(c.distance, s.mark_d, s.age, f32(job.max_transient), job.settle_tol);
+                    s.mark_d = c.distance;
+                    s.since_mark = 0.0;
+                }
+            }
+            start = transient && (c.settled || gave_up || s.age >= f32(job.max_transient));
             period = select(0.0, c.period, c.settled);
         } else {
             start = transient && s.age >= f32(job.transient);

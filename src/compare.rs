@@ -14,21 +14,38 @@
 //! * power and power_aero relative to |power|;
 //! * periodicity absolute (it is a round-off-limited relative change).
 //!
-//! Only simulations that both sides call `ok` with periodicity at most
-//! threshold / [`BORDERLINE_FACTOR`] enter the field errors. A run whose
+//! * the error bars (`*_err`) as their fields; settle_distance absolute;
+//!   cycles relative to cycles; period absolute.
+//!
+//! Both sides `ok` with a different period, or with (lift, drag_abs, yaw,
+//! phi_pp) apart by more than both error bars plus 1e-4 of the scale, have
+//! settled on different attractors (wings near κ = 0.5 have mirror-image
+//! orbits, and round-off picks one): counted apart (`different_orbit`),
+//! with the clear status mismatches. Only simulations that both sides call
+//! `ok` with periodicity at most threshold / [`BORDERLINE_FACTOR`], and
+//! whose reference error bars are within [`COMPARABLE_ERROR`] of the
+//! scale, enter the field errors. A run whose
 //! last two cycles still differ by p has averages uncertain to about p (more
 //! when it drifts slowly or is chaotic, as wings that flip over are), and
 //! round-off decides where on that drift it stops; such runs are counted
 //! apart (`near_threshold`). Status disagreements are counted apart too,
 //! and those where either periodicity lies within a factor
-//! [`BORDERLINE_FACTOR`] of the threshold are borderline: f32 round-off
-//! alone can move a run across the threshold there.
+//! [`BORDERLINE_FACTOR`] of the threshold, or the `ok` side took more than
+//! 40 cycles (a chaotic transient — wings flipping over — that round-off
+//! steers into a periodic orbit, a divergence or neither), are borderline:
+//! f32 round-off alone can move a run across there.
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 use crate::params::{HingeKind, Params};
 use crate::summary::{Status, Summary};
+
+/// The largest relative error bar (of lift, drag_abs, yaw, phi_pp, as
+/// scaled by [`error_scale`]) of a reference simulation whose fields are
+/// compared at the 1e-4 tolerances: a slower-settled one can end a cycle
+/// earlier or later on the other side, and differ by its error bar.
+pub const COMPARABLE_ERROR: f64 = 1e-4;
 
 /// A status mismatch is borderline when either run's periodicity is within
 /// this factor of the threshold (either side of it).
@@ -83,11 +100,12 @@ pub fn random_params(n: usize, seed: u64) -> Vec<Params> {
 /// The scale of field `name`'s error for reference summary `r` and span (mm).
 pub fn error_scale(name: &str, r: &Summary, span: f64) -> f64 {
     let tiny = 1e-30;
-    match name {
+    match name.trim_end_matches("_err") {
         "lift" | "drag_abs" => r.drag_abs.abs().max(tiny),
         "yaw" => (r.drag_abs.abs() * span).max(tiny),
         "phi_pp" | "phi_mean" => r.phi_pp.abs().max(tiny),
         "power" | "power_aero" => r.power.abs().max(tiny),
+        "cycles" => r.cycles.abs().max(1.0),
         _ => 1.0,
     }
 }
@@ -100,6 +118,8 @@ pub fn scale_label(name: &str) -> &'static str {
         "phi_pp" | "phi_mean" => "/phi_pp",
         "power" | "power_aero" => "/|power|",
         "psi_max" | "psi_abs_mean" => "rad",
+        "cycles" => "/cycles",
+        n if n.ends_with("_err") => scale_label(n.trim_end_matches("_err")),
         _ => "abs",
     }
 }
@@ -128,6 +148,10 @@ pub struct Comparison {
     pub borderline_mismatches: usize,
     /// Other status disagreements (indices).
     pub mismatches: Vec<usize>,
+    /// Both ok on different attractors (indices; see the module docs).
+    pub different_orbit: Vec<usize>,
+    /// Both ok, settled, with a reference error bar above [`COMPARABLE_ERROR`].
+    pub loose: usize,
 }
 
 impl Comparison {
@@ -147,6 +171,8 @@ impl Comparison {
         let mut near_threshold = 0;
         let mut borderline = 0;
         let mut mismatches = Vec::new();
+        let mut different_orbit = Vec::new();
+        let mut loose_count = 0;
         let near = |s: &Summary| {
             s.periodicity >= periodic_tol / BORDERLINE_FACTOR
                 && s.periodicity <= periodic_tol * BORDERLINE_FACTOR
@@ -154,7 +180,10 @@ impl Comparison {
         for i in 0..a.len() {
             let (x, r) = (&a[i], &b[i]);
             if x.status != r.status {
-                if near(x) || near(r) {
+                // A long transient (more than MARK cycles) that is chaotic
+                // before it settles ends where round-off takes it.
+                let long = |s: &Summary| s.status == Status::Ok && s.cycles > crate::reference::settle::MARK + 8.0;
+                if near(x) || near(r) || long(x) || long(r) {
                     borderline += 1;
                 } else {
                     mismatches.push(i);
@@ -167,6 +196,32 @@ impl Comparison {
             let settled = |s: &Summary| s.periodicity <= periodic_tol / BORDERLINE_FACTOR;
             if !(settled(x) && settled(r)) {
                 near_threshold += 1;
+                continue;
+            }
+            let span = params[i].span;
+            let bars = [
+                ("lift", x.lift - r.lift, x.lift_err + r.lift_err),
+                ("drag_abs", x.drag_abs - r.drag_abs, x.drag_abs_err + r.drag_abs_err),
+                ("yaw", x.yaw - r.yaw, x.yaw_err + r.yaw_err),
+                ("phi_pp", x.phi_pp - r.phi_pp, x.phi_pp_err + r.phi_pp_err),
+            ];
+            let apart = bars
+                .iter()
+                .any(|&(n, d, e)| d.abs() > e + 1e-4 * error_scale(n, r, span));
+            if x.period != r.period || apart {
+                different_orbit.push(i);
+                continue;
+            }
+            let loose = [
+                ("lift", r.lift_err),
+                ("drag_abs", r.drag_abs_err),
+                ("yaw", r.yaw_err),
+                ("phi_pp", r.phi_pp_err),
+            ]
+            .iter()
+            .any(|&(n, e)| e > COMPARABLE_ERROR * error_scale(n, r, span));
+            if loose {
+                loose_count += 1;
                 continue;
             }
             both_ok += 1;
@@ -186,6 +241,8 @@ impl Comparison {
             near_threshold,
             borderline_mismatches: borderline,
             mismatches,
+            different_orbit,
+            loose: loose_count,
         }
     }
 
@@ -237,8 +294,25 @@ pub const CLEAR_MISMATCH_FRACTION: f64 = 0.002;
 /// multiply-adds round differently from Rust's. Measured on lavapipe over
 /// 3 × 4096 random runs: at most 8e-6 (periodicity), 3e-6 for the other
 /// fields; 1e-4 leaves a margin of 12 for GPUs with coarser built-ins.
-fn default_twin_tolerance(_name: &str) -> f64 {
-    1e-4
+fn default_twin_tolerance(name: &str) -> f64 {
+    meta_tolerance(name).unwrap_or(1e-4)
+}
+
+/// The settling fields, compared where both sides settled on the same
+/// orbit: the error bars within 1e-3 of their scale (they measure what is
+/// left of a transient, which either side can end a cycle apart);
+/// settle_distance within 1e-4 rad (both are below ε_s = 1e-4 when
+/// settled); cycles within a factor 5 (a slow transient's tail estimate is
+/// noisy in f32: measured 42 against 77 cycles, both within their error
+/// bars of the long-run value); the period exactly (0.5 absolute).
+fn meta_tolerance(name: &str) -> Option<f64> {
+    match name {
+        n if n.ends_with("_err") => Some(1e-3),
+        "settle_distance" => Some(1e-4),
+        "cycles" => Some(4.0),
+        "period" => Some(0.5),
+        _ => None,
+    }
 }
 
 /// GPU vs f64 reference: f32 round-off (ε = 6e-8) grown over
@@ -246,8 +320,8 @@ fn default_twin_tolerance(_name: &str) -> f64 {
 /// 6e-6 (yaw, periodicity), the same as the CPU f32 twin's own error; 1e-4
 /// is a margin of 15 and still ten times below what the periodicity
 /// threshold (1e-3) lets the averages wander.
-fn default_reference_tolerance(_name: &str) -> f64 {
-    1e-4
+fn default_reference_tolerance(name: &str) -> f64 {
+    meta_tolerance(name).unwrap_or(1e-4)
 }
 
 impl Tolerances {
@@ -282,11 +356,14 @@ impl Tolerances {
             }
         }
         let allowed = (self.clear_mismatch_fraction * n as f64).floor() as usize;
-        if c.mismatches.len() > allowed {
+        let clear = c.mismatches.len() + c.different_orbit.len();
+        if clear > allowed {
+            let first = c.mismatches.iter().chain(&c.different_orbit).min();
             out.push(format!(
-                "{label}: {} clear status mismatches > {allowed} allowed (first at simulation {})",
+                "{label}: {} clear status mismatches and {} different orbits > {allowed} allowed (first at simulation {})",
                 c.mismatches.len(),
-                c.mismatches[0]
+                c.different_orbit.len(),
+                first.map_or("-".into(), |i| i.to_string())
             ));
         }
         if c.both_ok == 0 && n > 0 {
@@ -334,6 +411,15 @@ mod tests {
             power: 4.0,
             power_aero: -4.0,
             periodicity: 1e-6,
+            lift_err: 0.0,
+            drag_abs_err: 0.0,
+            lift_to_drag_err: 0.0,
+            yaw_err: 0.0,
+            phi_pp_err: 0.0,
+            psi_abs_mean_err: 0.0,
+            settle_distance: 0.0,
+            period: 1.0,
+            cycles: 16.0,
             status: Status::Ok,
         };
         let x = Summary {

@@ -820,22 +820,20 @@ impl Numerics {
         }
         let total = self.total_steps();
         if total > MAX_STEPS_PER_SIMULATION {
-            let (field, value, cycles) = match self.transient {
-                Transient::Fixed(n) => ("transient", n.to_string(), "(transient + average)"),
+            let (cycles, parts) = match self.transient {
+                Transient::Fixed(n) => ("(transient + average)", format!("({n} + {})", self.window(1))),
                 Transient::Auto => (
-                    "max_transient",
-                    self.max_transient.to_string(),
                     "(max_transient + average + 8)",
+                    format!("({} + {})", self.max_transient, self.window(4)),
                 ),
             };
             return Err(ParamError {
-                field,
-                value,
+                field: "steps",
+                value: self.steps.to_string(),
                 allowed: format!(
                     "such that {cycles}·steps ≤ {} RK4 steps per simulation \
-                     (here {}·{} = {})",
+                     (here {parts}·{} = {})",
                     fmt_number(MAX_STEPS_PER_SIMULATION as f64),
-                    self.max_cycles(),
                     self.steps,
                     fmt_number(total as f64)
                 ),

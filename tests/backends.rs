@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use flapscape::compare::{random_params, Comparison, Tolerances};
 use flapscape::engine::{Backend, CpuBackend, EngineError};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::params::{HingeKind, Numerics, Params};
+use flapscape::params::{HingeKind, Numerics, Params, Transient};
 use flapscape::reference::{run_batch, run_batch_at, Precision, SimdLevel};
 use flapscape::summary::{Status, Summary};
 
@@ -216,7 +216,12 @@ fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
         }
         match s.status {
             // 1e39 mm overflows f32 (yaw is ±inf), not f64 (yaw is finite).
-            Status::Diverged => assert_eq!(finite, 0, "{name}: NaN fields of {i}: {s:?}"),
+            // Every field NaN but the cycle count and period 0.
+            Status::Diverged => {
+                assert_eq!(finite, 2, "{name}: NaN fields of {i}: {s:?}");
+                assert_eq!(s.period, 0.0);
+                assert!(s.cycles >= 1.0 && s.cycles <= num.max_cycles() as f64, "{s:?}");
+            }
             _ => assert_eq!(finite, Summary::FIELDS.len(), "{name}: {i} is {s:?}"),
         }
     }
@@ -284,7 +289,7 @@ backend_tests! {
 fn simd_levels_of_one_family_agree_bit_for_bit() {
     let num = Numerics {
         steps: 64,
-        transient: 3,
+        transient: Transient::Fixed(3),
         average: 2,
         ..Numerics::default()
     };

@@ -11,7 +11,7 @@
 use flapscape::compare::{random_params, Comparison, Tolerances};
 use flapscape::engine::{open_backend, Backend, BackendChoice, EngineError};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::params::{AeroModel, Numerics, Params};
+use flapscape::params::{AeroModel, Numerics, Params, Transient};
 use flapscape::reference::{run_batch, Precision};
 use flapscape::summary::Summary;
 
@@ -49,9 +49,10 @@ macro_rules! gpu_or_skip {
 fn plumbing() -> Numerics {
     Numerics {
         steps: 32,
-        transient: 2,
+        transient: Transient::Fixed(2),
         average: 2,
         periodic_tol: 1e9,
+        ..Numerics::default()
     }
 }
 
@@ -151,9 +152,10 @@ fn gpu_chunks_give_identical_results() {
 fn gpu_two_dimensional_dispatch() {
     let num = Numerics {
         steps: 8,
-        transient: 0,
-        average: 1,
+        transient: Transient::Fixed(0),
+        average: 2,
         periodic_tol: 1e9,
+        ..Numerics::default()
     };
     let mut narrow = gpu_or_skip!(GpuOptions {
         workgroup_size: Some(1),
@@ -182,7 +184,7 @@ fn gpu_two_dimensional_dispatch() {
 fn gpu_dispatch_splitting_is_exact() {
     let num = Numerics {
         steps: 32,
-        transient: 3,
+        transient: Transient::Fixed(3),
         average: 3,
         ..Numerics::default()
     };

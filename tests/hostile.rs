@@ -49,7 +49,7 @@ fn refused(o: &Output, needles: &[&str]) -> String {
 /// `simulate` on the CPU with short numerics (unless `extra` sets them).
 fn simulate(extra: &[&str]) -> Output {
     let mut args = vec!["simulate", "--backend", "cpu"];
-    for (flag, v) in [("--steps", "32"), ("--transient", "2"), ("--average", "1")] {
+    for (flag, v) in [("--steps", "32"), ("--transient", "2"), ("--average", "2")] {
         if !extra.contains(&flag) {
             args.extend([flag, v]);
         }
@@ -142,16 +142,16 @@ fn cycles_times_steps_is_checked() {
         "--steps",
         "1000000",
         "--transient",
-        "999999",
+        "999998",
         "--average",
-        "1",
+        "2",
     ]);
     refused(
         &o,
         &[
             "invalid steps = 1000000",
             "(transient + average)·steps ≤ 1000000000",
-            "(999999 + 1)·1000000 = 1000000000000",
+            "(999998 + 2)·1000000 = 1000000000000",
         ],
     );
 }
@@ -382,7 +382,7 @@ fn io_errors_name_the_path_once() {
     let spec = d.path().join("spec.json");
     std::fs::write(
         &spec,
-        br#"{"kappa": [0.45, 0.55], "steps": 16, "transient": 1, "average": 1}"#,
+        br#"{"kappa": [0.45, 0.55], "steps": 16, "transient": 1, "average": 2}"#,
     )
     .unwrap();
     let o = flapscape(&[

@@ -1,7 +1,7 @@
 //! MODEL.md §8 facts and §9 identities on the CPU reference (f64), and the
 //! f32 twin against it.
 
-use flapscape::params::{HingeKind, Numerics, Params};
+use flapscape::params::{HingeKind, Numerics, Params, Transient};
 use flapscape::quasi_steady as qs;
 use flapscape::reference::rk4::simulate;
 use flapscape::summary::{Status, Summary};
@@ -46,13 +46,17 @@ fn symmetric_drive_gives_zero_yaw() {
     for p in wings() {
         let s = run(&Params { kappa: 0.5, ..p });
         assert_eq!(s.status, Status::Ok, "{p:?}");
+        // In the periodic limit yaw is 0 to round-off; the auto transient
+        // stops within its error bar of that limit, and the bar is small.
         let scale = s.drag_abs * p.span;
         assert!(
-            s.yaw.abs() < 1e-8 * scale,
-            "yaw {} at κ = 0.5 for {:?}",
+            s.yaw.abs() < s.yaw_err + 1e-8 * scale,
+            "yaw {} ± {} at κ = 0.5 for {:?}",
             s.yaw,
+            s.yaw_err,
             p.hinge
         );
+        assert!(s.yaw_err < 1e-4 * scale, "{s:?}");
     }
 }
 
@@ -68,16 +72,21 @@ fn yaw_is_odd_about_half() {
             assert_eq!(a.status, Status::Ok);
             assert!(a.yaw.abs() > 1e-3, "split cycle must make yaw");
             let scale = a.drag_abs * p.span;
+            // Exact in the periodic limit; each side is within its error
+            // bar of it (and the bars are small).
             assert!(
-                (a.yaw + b.yaw).abs() < 1e-7 * scale,
-                "τ({k}) = {}, τ({}) = {}",
+                (a.yaw + b.yaw).abs() < a.yaw_err + b.yaw_err + 1e-7 * scale,
+                "τ({k}) = {} ± {}, τ({}) = {} ± {}",
                 a.yaw,
+                a.yaw_err,
                 1.0 - k,
-                b.yaw
+                b.yaw,
+                b.yaw_err
             );
+            assert!(a.yaw_err + b.yaw_err < 1e-4 * scale);
             // Everything even in the mirror stays the same.
-            assert!((a.lift - b.lift).abs() < 1e-7 * a.drag_abs);
-            assert!((a.phi_pp - b.phi_pp).abs() < 1e-7);
+            assert!((a.lift - b.lift).abs() < a.lift_err + b.lift_err + 1e-7 * a.drag_abs);
+            assert!((a.phi_pp - b.phi_pp).abs() < a.phi_pp_err + b.phi_pp_err + 1e-7);
         }
     }
 }
@@ -130,8 +139,8 @@ fn rk4_converges_at_fourth_order() {
     let state = |steps: u32| {
         let num = Numerics {
             steps,
-            transient: 1,
-            average: 1,
+            transient: Transient::Fixed(0),
+            average: 2,
             ..Numerics::default()
         };
         simulate::<f64>(&p, &num).state
@@ -330,7 +339,7 @@ fn eight_lane_path_matches_scalar_twin() {
     );
     let num = Numerics {
         steps: 128,
-        transient: 6,
+        transient: Transient::Fixed(6),
         average: 2,
         ..Numerics::default()
     };

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use flapscape::dataset::{Coord, Dataset, Dim, Spacing, Variable};
 use flapscape::engine::{Backend, CpuBackend, EngineError};
-use flapscape::params::{HingeKind, Numerics, Params};
+use flapscape::params::{HingeKind, Numerics, Params, Transient};
 use flapscape::reduce::{reduce_dir, Method};
 use flapscape::reference::batch::run_one;
 use flapscape::reference::Precision;
@@ -333,7 +333,7 @@ fn end_to_end_sweep_agrees_with_reference() {
     assert_eq!(from_store, yaw);
     let num = Numerics {
         steps: 48,
-        transient: 4,
+        transient: Transient::Fixed(4),
         average: 2,
         ..Numerics::default()
     };

@@ -128,7 +128,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         println!("adapter: {adapter}");
         println!(
-            "{} random simulations (seed {}), {} steps/cycle, {} + {} cycles; gpu {:.2} s, cpu f32 {:.2} s, cpu f64 {:.2} s",
+            "{} random simulations (seed {}), {} steps/cycle, transient {}, average {}; gpu {:.2} s, cpu f32 {:.2} s, cpu f64 {:.2} s",
             args.n, args.seed, num.steps, num.transient, num.average, tg, t32, t64
         );
         println!(
@@ -136,12 +136,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             BORDERLINE_FACTOR, gf.both_ok, gd.both_ok, fd.both_ok, gf.near_threshold, gd.near_threshold, fd.near_threshold
         );
         println!(
-            "{:<13} {:>14} {:>11} {:>11} {:>11} {:>10} {:>10}",
+            "{:<16} {:>14} {:>11} {:>11} {:>11} {:>10} {:>10}",
             "field", "scale", "gpu~f32", "gpu~f64", "f32~f64", "tol~f32", "tol~f64"
         );
         for (i, f) in Summary::FIELDS.iter().enumerate() {
             println!(
-                "{:<13} {:>14} {:>11.2e} {:>11.2e} {:>11.2e} {:>10.1e} {:>10.1e}",
+                "{:<16} {:>14} {:>11.2e} {:>11.2e} {:>11.2e} {:>10.1e} {:>10.1e}",
                 f.name,
                 scale_label(f.name),
                 gf.fields[i].max,
@@ -157,9 +157,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         for (name, c) in [("gpu~f32", &gf), ("gpu~f64", &gd), ("f32~f64", &fd)] {
             println!(
-                "  {name}: {} clear, {} borderline",
+                "  {name}: {} clear, {} borderline; both ok: {} compared, {} on different orbits, {} with error bars > {:.0e} (not compared)",
                 c.mismatches.len(),
-                c.borderline_mismatches
+                c.borderline_mismatches,
+                c.both_ok,
+                c.different_orbit.len(),
+                c.loose,
+                crate::compare::COMPARABLE_ERROR
             );
         }
         if failures.is_empty() {

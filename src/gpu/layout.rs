@@ -109,8 +109,14 @@ pub struct SimState {
     pub settle_distance: f32,
     /// 0 not started, 1 running, 2 finished.
     pub status: u32,
+    /// Give-up mark: the smallest Dₖ there, cycles since.
+    pub mark_d: f32,
+    pub since_mark: f32,
+    /// Spread of the window's cycle means of (lift, drag_abs, yaw, psi_abs, phi_pp).
+    pub hi: [f32; 5],
+    pub lo: [f32; 5],
 }
-const _: () = assert!(size_of::<SimState>() == 352);
+const _: () = assert!(size_of::<SimState>() == 400);
 
 /// The MODEL.md §6 record as the kernel writes it, in `Summary::FIELDS`
 /// order. Mirrors WGSL `SimSummary` (storage, read_write, binding 3).
@@ -350,7 +356,11 @@ mod tests {
             half,
             cnt,
             settle_distance,
-            status
+            status,
+            mark_d,
+            since_mark,
+            hi,
+            lo
         });
         layout!(Acc {
             lift,

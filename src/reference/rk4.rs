@@ -332,8 +332,8 @@ fn by_period<L: Lane>(period: L, table: [f64; MAX_PERIOD + 1]) -> L {
 }
 
 /// Integrate every simulation of `sims` from rest until it has finished
-/// (settled and averaged, capped, or diverged) and hand its [`Summary`] to
-/// `emit(index, summary)`, `L::LANES` at a time with refilling. `observe`
+/// (settled and averaged, capped, or diverged) and hand its [`Summary`] and
+/// final state to `emit(index, summary, state)`, `L::LANES` at a time with refilling. `observe`
 /// sees every sample of the first simulation's averaged cycles (pass
 /// `|_| {}` when no trace is wanted).
 #[inline(always)]
@@ -341,7 +341,7 @@ pub fn integrate<L: Lane>(
     sims: &[SimParams<f64>],
     aero: AeroModel,
     num: &Numerics,
-    mut emit: impl FnMut(usize, Summary),
+    mut emit: impl FnMut(usize, Summary, State<f64>),
     mut observe: impl FnMut(&Sample<L>),
 ) {
     assert!(!sims.is_empty());
@@ -357,6 +357,7 @@ pub fn integrate<L: Lane>(
     let n_tr = L::c(fixed.unwrap_or(0) as f64);
     let cap = num.max_transient as f64;
     let mark = L::c(settle::MARK);
+    let give_up_from = L::c(settle::GIVE_UP_FROM);
     let wins: [f64; MAX_PERIOD + 1] = std::array::from_fn(|k| window(num, k as u32).0);
     let halves: [f64; MAX_PERIOD + 1] = std::array::from_fn(|k| window(num, k as u32).1);
     let fresh = Track::<L>::start(num);
@@ -482,6 +483,7 @@ pub fn integrate<L: Lane>(
                 t.since_mark = t.since_mark + L::select(transient, one, zero);
                 let at_mark = transient & !t.since_mark.lt(mark);
                 let gave_up = at_mark
+                    & !t.age.lt(give_up_from)
                     & !c.settled
                     & settle::hopeless(c.distance, t.mark_d, t.age, cap, tol);
                 t.mark_d = L::select(at_mark, c.distance, t.mark_d);
@@ -505,7 +507,7 @@ pub fn integrate<L: Lane>(
             let out = summarize(&t, sig_now, dead, p, num);
             for i in 0..L::LANES {
                 if live[i] && finish.lane(i) {
-                    emit(lane_sim[i], out(i));
+                    emit(lane_sim[i], out(i), y.map(|c| c.lane(i)));
                     if next < sims.len() {
                         lane_sim[i] = next;
                         next += 1;
@@ -654,19 +656,29 @@ fn summarize<'a, L: Lane>(
     }
 }
 
-/// One simulation's outcome.
+/// One simulation's outcome: its summary and final state (φ, ψ, φ̇, ψ̇).
 #[derive(Clone, Copy, Debug)]
 pub struct Outcome {
     pub summary: Summary,
+    pub state: State<f64>,
 }
 
 /// Integrate one validated parameter set in scalar precision `T` (f64 or
 /// f32).
 pub fn simulate<T: Lane<Mask = bool>>(p: &Params, num: &Numerics) -> Outcome {
     let sims = [SimParams::new(p, num.steps)];
-    let mut summary = Summary::diverged();
-    integrate::<T>(&sims, p.aero, num, |_, s| summary = s, |_| {});
-    Outcome { summary }
+    let mut out = Outcome {
+        summary: Summary::diverged(),
+        state: [f64::NAN; 4],
+    };
+    integrate::<T>(
+        &sims,
+        p.aero,
+        num,
+        |_, summary, state| out = Outcome { summary, state },
+        |_| {},
+    );
+    out
 }
 
 /// One sample of a trace, in f64 whatever the precision.
@@ -704,7 +716,7 @@ pub fn trace(
             &sims,
             p.aero,
             num,
-            |_, s| summary = s,
+            |_, s, _| summary = s,
             |s: &Sample<T>| {
                 observe(&TraceSample {
                     t: s.t,

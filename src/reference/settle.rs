@@ -18,10 +18,12 @@
 //! transient (q near 1) satisfies long before it has settled: Eₖ is what
 //! matters. A lane has settled with period k, the smallest k ≤ 4 for which
 //! Dₖ ≤ ε_s and Eₖ ≤ ε_s, or Dₖ is at round-off (≤ 64 ulp: the state
-//! repeats to the last bits, nothing is left to estimate).
+//! repeats to the last bits, nothing is left to estimate); a period k > 1
+//! also needs its points apart ([`PERIOD_SPLIT`]).
 //!
 //! **Giving up.** Every [`MARK`] cycles a lane still in its transient
-//! compares its distance with the one a mark earlier: if even at that
+//! compares its distance with the one a mark earlier: from cycle
+//! [`GIVE_UP_FROM`] on, if even at that
 //! contraction per mark it cannot come within ε_s before the cap
 //! ([`hopeless`]), it stops there as not_periodic instead of idling to the
 //! cap (quasi-periodic and chaotic responses, which never settle).
@@ -58,8 +60,20 @@ pub const ERR_ULPS: f64 = 256.0;
 /// the window has not settled and the bar is |b − a| × 19 (at Q = 0.9).
 pub const Q_MAX: f64 = 0.9;
 
+/// A period k > 1 counts only when the response's points are at least this
+/// far apart (normalised, rad) one and two cycles on (D₁, and D₂ for k = 4):
+/// a transient that spirals into a period-1 orbit with a rotation near
+/// 2π/k per cycle can pass the period-k test first, while its D₁ is
+/// already small.
+pub const PERIOD_SPLIT: f64 = 1e-3;
+
 /// Cycles between the give-up checks of [`hopeless`].
 pub const MARK: f64 = 32.0;
+
+/// The first cycle at which a lane may give up: wings that flip over are
+/// chaotic for tens of cycles before they settle (measured: settled at 77
+/// cycles after 60 chaotic ones), so the first two marks only record.
+pub const GIVE_UP_FROM: f64 = 96.0;
 
 /// Normalised distance between two cycle-start states: the largest of
 /// |Δφ|, |Δψ| (rad) and |Δφ̇|/ω, |Δψ̇|/ω (rad), with `inv_omega` = 1/ω (ms).
@@ -93,6 +107,10 @@ pub fn check<L: Lane>(d: [L; MAX_PERIOD], back: [L; MAX_PERIOD], tol: L) -> Chec
     let big = L::c(NO_HISTORY);
     let tiny = L::c(1e-30);
     let floor = L::c(FLOOR_ULPS * L::EPS);
+    let split = L::c(PERIOD_SPLIT);
+    // Which k may be a period: 1 always; 2 and 3 if D₁ is large; 4 if D₁ and D₂ are.
+    let apart1 = split.lt(d[0]);
+    let apart = [zero.eq(zero), apart1, apart1, apart1 & split.lt(d[1])];
     let mut settled = zero.lt(zero);
     let mut period = zero;
     let mut dist = big;
@@ -103,7 +121,7 @@ pub fn check<L: Lane>(d: [L; MAX_PERIOD], back: [L; MAX_PERIOD], tol: L) -> Chec
         let q = dk / back[k].max(tiny);
         let contracting = back[k].lt(big) & q.lt(one);
         let tail = L::select(contracting, dk * q / (one - q), big);
-        let fits = (dk.le(tol) & tail.le(tol)) | dk.le(floor);
+        let fits = ((dk.le(tol) & tail.le(tol)) | dk.le(floor)) & apart[k];
         settled = settled | fits;
         period = L::select(fits, L::c((k + 1) as f64), period);
         dist = L::select(fits, dk, dist);
@@ -290,7 +308,7 @@ mod tests {
     /// 7 marks, so it is hopeless with fewer marks left, not with more.
     #[test]
     fn hopeless_projects_the_contraction_to_the_cap() {
-        let (d, d_mark, tol) = (1e-2, 2e-2, 1e-4);
+        let (d, d_mark, tol) = (1e-2f64, 2e-2, 1e-4);
         // 2⁻⁷ = 0.0078 ≤ 0.01: seven halvings suffice, six do not.
         assert!(!hopeless(d, d_mark, 100.0, 100.0 + 7.0 * MARK, tol));
         assert!(hopeless(d, d_mark, 100.0, 100.0 + 6.0 * MARK, tol));
@@ -298,7 +316,7 @@ mod tests {
         assert!(!hopeless(d, d_mark, 100.0, 100.0 + 6.5 * MARK, tol));
         // Not contracting: hopeless unless already within tol.
         assert!(hopeless(d, d, 0.0, 400.0, tol));
-        assert!(!hopeless(5e-5, 5e-5, 0.0, 400.0, tol));
+        assert!(!hopeless(5e-5f64, 5e-5, 0.0, 400.0, tol));
         // The first mark has nothing to compare with.
         assert!(!hopeless(d, NO_HISTORY, 32.0, 40.0, tol));
     }

@@ -146,7 +146,7 @@ impl SimdLevel {
 #[inline(always)]
 fn lanes<const N: usize, const F: bool>(sims: &[SimParams<f64>], num: &Numerics) -> Vec<Summary> {
     let mut out = vec![Summary::diverged(); sims.len()];
-    integrate::<Pack<N, F>>(sims, AeroModel::Paper, num, |i, s| out[i] = s, |_| {});
+    integrate::<Pack<N, F>>(sims, AeroModel::Paper, num, |i, s, _| out[i] = s, |_| {});
     out
 }
 
