@@ -10,7 +10,9 @@
 //! [`reduce`] maps [`Dataset`]s to a [`Dataset`]; [`reduce_dir`] reads the
 //! sweep (and `rigid/`) from a store and writes group `reduced/` into it
 //! (arrays `authority`, `lift_to_drag`, `authority_ratio`,
-//! `rigid_authority`, `status`; the κ rule in the group's attributes), and,
+//! `rigid_authority`, each with its error bar `<name>_err` propagated from
+//! the simulations' (absolute values through the κ rule; first order for
+//! the ratio), `status`; the κ rule in the group's attributes), and,
 //! when asked, a CSV table of the reduced cells.
 //!
 //! A reduced cell is NaN in every reduced array, and its status is the
@@ -201,6 +203,15 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
     let used: Vec<bool> = rule.weights.iter().map(|&w| w != 0.0).collect();
     let yaw = &sweep.var("yaw")?.data;
     let authority = contract(yaw, k, &rule.weights);
+    // Error bars add in absolute value through the linear κ rule (worst
+    // case); a store written before error bars existed has none.
+    let abs_weights: Vec<f64> = rule.weights.iter().map(|w| w.abs()).collect();
+    let err_of = |ds: &Dataset, kk: usize, name: &str| {
+        ds.vars
+            .get(name)
+            .map(|v| contract(&v.data.mapv(f64::abs), kk, &abs_weights))
+    };
+    let authority_err = err_of(sweep, k, "yaw_err");
     let mut status = worst(&sweep.status, k, &used);
     let mut out = Dataset::new(dims.clone());
     let mut vars = vec![(
@@ -211,6 +222,16 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
             authority.clone(),
         ),
     )];
+    if let Some(e) = &authority_err {
+        vars.push((
+            "authority_err",
+            var(
+                "uN m",
+                "error bar of authority (the yaw error bars through the kappa rule)",
+                e.clone(),
+            ),
+        ));
+    }
     if let Some(c) = rule.center {
         let ld = sweep
             .var("lift_to_drag")?
@@ -227,6 +248,16 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
             "lift_to_drag",
             var("1", "lift / drag_abs at kappa = 0.5", ld),
         ));
+        if let Some(v) = sweep.vars.get("lift_to_drag_err") {
+            vars.push((
+                "lift_to_drag_err",
+                var(
+                    "1",
+                    "error bar of lift / drag_abs at kappa = 0.5",
+                    v.data.index_axis(Axis(k), c).to_owned(),
+                ),
+            ));
+        }
     }
     if let Some(r) = rigid {
         let rk = r.dim_index("kappa").map_err(|_| ReduceError::NoKappa)?;
@@ -240,6 +271,34 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
             .collect();
         let r_auth = broadcast(&r_dims, &r_auth, &dims)?;
         let r_stat = broadcast(&r_dims, &r_stat, &dims)?;
+        let r_err = err_of(r, rk, "yaw_err")
+            .map(|e| broadcast(&r_dims, &e, &dims))
+            .transpose()?;
+        if let (Some(a_err), Some(r_err)) = (&authority_err, &r_err) {
+            // First order: δ(A/A_r) = (δA + |A/A_r|·δA_r)/|A_r|.
+            let mut ratio_err = a_err.clone();
+            Zip::from(&mut ratio_err)
+                .and(&authority)
+                .and(&r_auth)
+                .and(r_err)
+                .for_each(|e, &a, &ar, &er| *e = (*e + (a / ar).abs() * er) / ar.abs());
+            vars.push((
+                "authority_ratio_err",
+                var(
+                    "1",
+                    "error bar of authority_ratio (first order, from both error bars)",
+                    ratio_err,
+                ),
+            ));
+            vars.push((
+                "rigid_authority_err",
+                var(
+                    "uN m",
+                    "error bar of rigid_authority",
+                    r_err.clone(),
+                ),
+            ));
+        }
         vars.push((
             "authority_ratio",
             var(

@@ -38,12 +38,22 @@ pub struct Args {
     /// capped at 1.2 for authority_ratio].
     #[arg(long, allow_hyphen_values = true)]
     pub limit: Option<f64>,
+    /// Hatch cells whose error bar (the store's `<field>_err`, e.g.
+    /// yaw_err, authority_ratio_err) exceeds this, in the field's unit
+    /// [default: 5 % of the colour limit].
+    #[arg(long, value_name = "ERR", allow_hyphen_values = true)]
+    pub hatch_error: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(l) = args.limit.filter(|l| !(l.is_finite() && *l > 0.0)) {
         return Err(input_error(format!(
             "invalid limit = {l}: must be a finite number > 0 in the field's unit"
+        )));
+    }
+    if let Some(e) = args.hatch_error.filter(|e| !(e.is_finite() && *e >= 0.0)) {
+        return Err(input_error(format!(
+            "invalid hatch-error = {e}: must be a finite number ≥ 0 in the field's unit"
         )));
     }
     let mut at = Vec::new();
@@ -59,6 +69,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         y: args.y,
         at,
         limit: args.limit,
+        hatch_error: args.hatch_error,
         out: args.out,
     };
     let out = plot_dir(&args.dir, &req).map_err(|e| match e {

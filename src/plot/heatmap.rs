@@ -77,6 +77,11 @@ pub struct Heatmap {
     pub strip: Option<Strip>,
     /// A line of text under the map (the colour scale's saturation, …).
     pub note: String,
+    /// Cells hatched (an error bar above `hatch_label`'s threshold), same
+    /// layout as `z` (empty: none).
+    pub hatched: Vec<bool>,
+    /// What hatching means ("error bar > 0.01").
+    pub hatch_label: String,
 }
 
 impl Default for PlotAxis {
@@ -135,12 +140,16 @@ impl Heatmap {
         let mut z = Vec::with_capacity(ix.len() * iy.len());
         let mut masked = Vec::with_capacity(z.capacity());
         let mut edge = Vec::new();
+        let mut hatched = Vec::new();
         for &j in &iy {
             for &i in &ix {
                 z.push(self.z[j * nx + i]);
                 masked.push(self.masked[j * nx + i]);
                 if !self.edge.is_empty() {
                     edge.push(self.edge[j * nx + i]);
+                }
+                if !self.hatched.is_empty() {
+                    hatched.push(self.hatched[j * nx + i]);
                 }
             }
         }
@@ -166,6 +175,7 @@ impl Heatmap {
             z,
             masked,
             edge,
+            hatched,
             strip,
             ..self.clone()
         }
@@ -359,6 +369,16 @@ where
         }
     }
     chart.draw_series(rects).map_err(draw_err)?;
+    // Hatching: one diagonal per cell whose error bar is too large.
+    let hatch = (0..ny).flat_map(|j| (0..nx).map(move |i| (i, j))).filter_map(|(i, j)| {
+        h.hatched.get(j * nx + i).copied().unwrap_or(false).then(|| {
+            PathElement::new(
+                vec![(xe[i], ye[j]), (xe[i + 1], ye[j + 1])],
+                BLACK.mix(0.6).stroke_width(1),
+            )
+        })
+    });
+    chart.draw_series(hatch).map_err(draw_err)?;
     if h.zero_contour {
         chart
             .draw_series(
@@ -536,6 +556,10 @@ fn draw_all<DB: DrawingBackend>(
     }
     if n_edge > 0 {
         notes.push(format!("beige: {} ({n_edge} cells)", h.edge_label));
+    }
+    let n_hatched = h.hatched.iter().filter(|&&x| x).count();
+    if n_hatched > 0 {
+        notes.push(format!("hatched: {} ({n_hatched} cells)", h.hatch_label));
     }
     if !h.note.is_empty() {
         notes.push(h.note.clone());

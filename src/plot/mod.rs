@@ -215,6 +215,9 @@ pub struct PlotRequest {
     pub limit: Option<f64>,
     /// Directory for the files [default: [`default_plot_dir`]].
     pub out: Option<PathBuf>,
+    /// Hatch cells whose error bar (`<field>_err`) exceeds this, in the
+    /// field's unit [default: 5 % of the colour limit].
+    pub hatch_error: Option<f64>,
 }
 
 /// Where plots of the store `dir` go by default: `DIR.plots/` beside it
@@ -230,6 +233,21 @@ pub struct PlotOutput {
     pub files: Vec<PathBuf>,
     /// "hinge = stop (from --at)", "kappa = 0.5 (default: middle)".
     pub slice: Vec<String>,
+}
+
+/// The `q`-quantile of |z| over unmasked finite cells (1 when there are none).
+fn percentile_abs(z: &[f64], masked: &[bool], q: f64) -> f64 {
+    let mut v: Vec<f64> = z
+        .iter()
+        .zip(masked)
+        .filter(|(x, &m)| !m && x.is_finite())
+        .map(|(x, _)| x.abs())
+        .collect();
+    if v.is_empty() {
+        return 1.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Fields drawn with the diverging map and their zero contour.
@@ -372,7 +390,42 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
     } else {
         format!("{field} at {}", at_text.join(", "))
     };
+    // Hatching from the field's error bar, when the store has one.
+    let limit = req.limit.or(if field == "authority_ratio" {
+        Some(1.2)
+    } else {
+        None
+    });
+    let (hatched, hatch_label) = match load_field(dir, &format!("{field}_err")) {
+        Ok(e) if e.values.shape() == f.values.shape() => {
+            let mut errs = Vec::with_capacity(nx * ny);
+            let mut idx = fixed.clone();
+            for j in 0..ny {
+                for i in 0..nx {
+                    idx[xi] = i;
+                    idx[yi] = j;
+                    errs.push(e.values[IxDyn(&idx)]);
+                }
+            }
+            let threshold = req.hatch_error.unwrap_or_else(|| {
+                let scale = limit.unwrap_or_else(|| percentile_abs(&z, &masked, 0.95));
+                0.05 * scale
+            });
+            let hatched: Vec<bool> = errs
+                .iter()
+                .zip(&masked)
+                .map(|(&e, &m)| !m && e > threshold)
+                .collect();
+            (
+                hatched,
+                format!("error bar {field}_err > {}", crate::params::fmt_number(threshold)),
+            )
+        }
+        _ => (Vec::new(), String::new()),
+    };
     let h = Heatmap {
+        hatched,
+        hatch_label,
         title,
         x: axis(xi),
         y: axis(yi),
@@ -381,11 +434,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         bar_label: label(&field, &f.unit),
         diverging,
         zero_contour: zero,
-        limit: req.limit.or(if field == "authority_ratio" {
-            Some(1.2)
-        } else {
-            None
-        }),
+        limit,
         ..Heatmap::default()
     };
     let plots = req.out.clone().unwrap_or_else(|| default_plot_dir(dir));

@@ -211,6 +211,7 @@ pub fn hinge_map(
         points: default_pt.clone(),
         strip: Some(strip(r_l.clone())),
         note: "Black line: ratio = 0 (ticks on the linear strip). ◇: the paper's hinges.".into(),
+        ..Heatmap::default()
     };
     w.extend(render(&ratio_map, &out.join("fig_hinge_map_authority"))?);
     let ld_map = Heatmap {
@@ -228,6 +229,7 @@ pub fn hinge_map(
         points: default_pt,
         strip: Some(strip(l_l.clone())),
         note: "◇: the paper's hinges (k0 = 1.5 µN·m/rad).".into(),
+        ..Heatmap::default()
     };
     w.extend(render(&ld_map, &out.join("fig_hinge_map_lift_to_drag"))?);
 
