@@ -170,7 +170,7 @@ const FLOOR: f32 = 7.62939453125e-6;
 const ERR_FLOOR: f32 = 3.0517578125e-5;
 const Q_MAX: f32 = 0.9;
 const MARK: f32 = 32.0;
-const GIVE_UP_FROM: f32 = 96.0;
+const GIVE_UP_FROM: f32 = 64.0;
 const PERIOD_SPLIT: f32 = 1e-3;
 
 // Right-hand side and loads at one state (twin: dynamics::eval).

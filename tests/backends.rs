@@ -232,6 +232,89 @@ fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
     );
 }
 
+/// A long fixed-transient f64 run (1000 cycles, then 12 = lcm(1…4)
+/// averaged): the independent truth for the settling tests.
+fn long_run(p: &Params) -> Summary {
+    let num = Numerics {
+        transient: Transient::Fixed(1000),
+        average: 12,
+        ..Numerics::default()
+    };
+    run_batch(&[*p], &num, Precision::F64)[0]
+}
+
+/// A soft linear hinge at 240 Hz drifts for over a hundred cycles: fixed
+/// 12 + 4 calls it not_periodic (a grey cell, 4 % of yaw off), the auto
+/// transient runs until it has settled and lands within its error bar of
+/// the long run, a bar below 1e-3·drag_abs·R.
+fn slow_transient(mut b: Box<dyn Backend>, name: &str) {
+    let p = Params {
+        hinge: HingeKind::Linear,
+        freq: 0.240,
+        k0: 0.45,
+        kappa: 0.45,
+        ..Params::default()
+    };
+    let truth = long_run(&p);
+    assert_eq!(truth.status, Status::Ok, "{truth:?}");
+    let scale = truth.drag_abs * p.span;
+    let s = run(b.as_mut(), &[p], &Numerics::default())[0];
+    assert_eq!(s.status, Status::Ok, "{name}: {s:?}");
+    assert_eq!(s.period, 1.0, "{name}");
+    assert!(s.cycles > 60.0, "{name}: settled after {} cycles", s.cycles);
+    let off = (s.yaw - truth.yaw).abs();
+    assert!(off <= s.yaw_err, "{name}: yaw {} ± {} vs {}", s.yaw, s.yaw_err, truth.yaw);
+    assert!(s.yaw_err < 1e-3 * scale, "{name}: {s:?}");
+    assert!((s.lift - truth.lift).abs() <= s.lift_err, "{name}: {s:?}");
+    let fixed = Numerics {
+        transient: Transient::Fixed(12),
+        ..Numerics::default()
+    };
+    let f = run(b.as_mut(), &[p], &fixed)[0];
+    assert_eq!(f.status, Status::NotPeriodic, "{name}: fixed 12 + 4 {f:?}");
+    assert!((f.yaw - truth.yaw).abs() > 1e-2 * scale, "{name}: {f:?}");
+}
+
+/// A soft stop hinge at 120 Hz (k₀ = 0.3 µN·m/rad, ψ₀ = 81.3°, κ = 0.55,
+/// a design-map cell) responds at twice the drive period: checked
+/// independently on the f64 state after 1000, 1001 and 1002 cycles (one
+/// cycle apart 0.09 rad, two cycles apart round-off). Every backend
+/// reports period 2, ok, with the long run's mean within its error bar.
+fn period_two(mut b: Box<dyn Backend>, name: &str) {
+    let p = Params {
+        hinge: HingeKind::Stop,
+        freq: 0.120,
+        kappa: 0.55,
+        k0: 0.3,
+        stop: (20.0f64 + 46.0 * 100.0 / 75.0).to_radians(),
+        ..Params::default()
+    };
+    let state = |n: u32| {
+        let num = Numerics {
+            transient: Transient::Fixed(n),
+            average: 2,
+            ..Numerics::default()
+        };
+        flapscape::reference::simulate::<f64>(&p, &num).state
+    };
+    let inv_omega = 1.0 / (2.0 * std::f64::consts::PI * p.freq);
+    let (a, b1, b2) = (state(1000), state(1001), state(1002));
+    let d1 = flapscape::reference::settle::distance(&a, &b1, inv_omega);
+    let d2 = flapscape::reference::settle::distance(&a, &b2, inv_omega);
+    assert!(d1 > 0.05 && d2 < 1e-12, "period 2: d1 {d1:e}, d2 {d2:e}");
+    let truth = long_run(&p);
+    let s = run(b.as_mut(), &[p], &Numerics::default())[0];
+    assert_eq!((s.status, s.period), (Status::Ok, 2.0), "{name}: {s:?}");
+    assert!(
+        (s.yaw - truth.yaw).abs() <= s.yaw_err,
+        "{name}: yaw {} ± {} vs {}",
+        s.yaw,
+        s.yaw_err,
+        truth.yaw
+    );
+    assert!(s.yaw_err < 1e-3 * truth.drag_abs * p.span, "{name}: {s:?}");
+}
+
 macro_rules! backend_tests {
     ($($module:ident => $make:expr;)*) => {$(
         mod $module {
@@ -263,6 +346,20 @@ macro_rules! backend_tests {
             }
 
             #[test]
+            fn slow_transient_settles_to_the_long_run() {
+                if let Some(b) = backend() {
+                    super::slow_transient(b, stringify!($module));
+                }
+            }
+
+            #[test]
+            fn period_two_response_is_reported() {
+                if let Some(b) = backend() {
+                    super::period_two(b, stringify!($module));
+                }
+            }
+
+            #[test]
             fn reports_divergence() {
                 if let Some(b) = backend() {
                     super::reports_divergence(b, stringify!($module));
@@ -284,17 +381,29 @@ backend_tests! {
 
 /// Levels of one rounding family give the same bits: scalar and SSE (no
 /// fused multiply-add), AVX2 and AVX-512 (fused) — lane width changes
-/// nothing. 200 random simulations, mixed hinge kinds and a partial vector.
+/// nothing, and with the auto transient neither does which lane a
+/// simulation is refilled into. 203 random simulations, mixed hinge kinds
+/// and a partial vector, fixed and auto transients.
 #[test]
 fn simd_levels_of_one_family_agree_bit_for_bit() {
-    let num = Numerics {
+    let fixed = Numerics {
         steps: 64,
         transient: Transient::Fixed(3),
         average: 2,
         ..Numerics::default()
     };
+    let auto = Numerics {
+        steps: 64,
+        ..Numerics::default()
+    };
+    for num in [fixed, auto] {
+        simd_levels_agree(&num);
+    }
+}
+
+fn simd_levels_agree(num: &Numerics) {
     let params = random_params(203, 5);
-    let at = |l: SimdLevel| run_batch_at(&params, &num, Precision::F32x8, l);
+    let at = |l: SimdLevel| run_batch_at(&params, num, Precision::F32x8, l);
     let same = |a: &[Summary], b: &[Summary], what: &str| {
         for (i, (x, y)) in a.iter().zip(b).enumerate() {
             assert_eq!(x.status, y.status, "{what}: status of {i}");

@@ -69,6 +69,12 @@ pub trait Lane:
     + 'static
 {
     type Mask: LaneMask;
+    /// One lane of this type with the same element arithmetic (`Pack<1, F>`
+    /// for `Pack<N, F>`, the scalar itself for f64/f32): what computes a
+    /// single lane's values bit for bit as the full type would.
+    type One: Lane;
+    /// Replace lane `i` by `v`.
+    fn set_lane(&mut self, i: usize, v: Self::One);
     /// Simulations per value.
     const LANES: usize;
     /// Machine epsilon of the element type (f64 or f32): sets the noise
@@ -113,6 +119,11 @@ macro_rules! scalar_lane {
     ($t:ty) => {
         impl Lane for $t {
             type Mask = bool;
+            type One = $t;
+            #[inline(always)]
+            fn set_lane(&mut self, _: usize, v: $t) {
+                *self = v;
+            }
             const LANES: usize = 1;
             const EPS: f64 = <$t>::EPSILON as f64;
             #[inline(always)]

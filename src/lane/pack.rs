@@ -146,6 +146,11 @@ impl<const N: usize> LaneMask for PackMask<N> {
 
 impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     type Mask = PackMask<N>;
+    type One = Pack<1, F>;
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: Pack<1, F>) {
+        self.0[i] = v.0[0];
+    }
     const LANES: usize = N;
     const EPS: f64 = f32::EPSILON as f64;
     #[inline(always)]

@@ -367,13 +367,12 @@ pub fn integrate<L: Lane>(
     let mut lane_sim: Vec<usize> = (0..L::LANES).map(|i| i.min(sims.len() - 1)).collect();
     let mut live: Vec<bool> = (0..L::LANES).map(|i| i < sims.len()).collect();
     let mut next = L::LANES.min(sims.len());
-    let load = |lane_sim: &[usize]| {
+    let wing = |lane_sim: &[usize]| {
         let gathered: Vec<SimParams<f64>> = lane_sim.iter().map(|&i| sims[i]).collect();
-        let w = Wing::new(SimParams::gather::<L>(&gathered), aero);
-        let grid = step_table(&w.p, num.steps);
-        (w, grid)
+        Wing::new(SimParams::gather::<L>(&gathered), aero)
     };
-    let (mut w, mut grid) = load(&lane_sim);
+    let mut w = wing(&lane_sim);
+    let mut grid = step_table(&w.p, num.steps);
     let mut t = fresh;
     let mut dead = L::Mask::splat(false);
     loop {
@@ -527,8 +526,19 @@ pub fn integrate<L: Lane>(
             break;
         }
         if refill {
-            // The finished lanes start their new simulation from rest.
-            (w, grid) = load(&lane_sim);
+            // The finished lanes start their new simulation from rest; their
+            // step-table columns are computed one lane wide (`L::One`, the
+            // same element arithmetic), not the whole table again.
+            w = wing(&lane_sim);
+            for i in (0..L::LANES).filter(|&i| live[i] && finish.lane(i)) {
+                let one = SimParams::gather::<L::One>(&[sims[lane_sim[i]]]);
+                for (g, c) in grid.iter_mut().zip(step_table(&one, num.steps)) {
+                    g.h.set_lane(i, c.h);
+                    g.m_mid.set_lane(i, c.m_mid);
+                    g.m_end.set_lane(i, c.m_end);
+                    g.wt.set_lane(i, c.wt);
+                }
+            }
             t = Track::merge(finish, &fresh, &t);
             dead = dead & !finish;
         }

@@ -73,7 +73,7 @@ pub const MARK: f64 = 32.0;
 /// The first cycle at which a lane may give up: wings that flip over are
 /// chaotic for tens of cycles before they settle (measured: settled at 77
 /// cycles after 60 chaotic ones), so the first two marks only record.
-pub const GIVE_UP_FROM: f64 = 96.0;
+pub const GIVE_UP_FROM: f64 = 64.0;
 
 /// Normalised distance between two cycle-start states: the largest of
 /// |Δφ|, |Δψ| (rad) and |Δφ̇|/ω, |Δψ̇|/ω (rad), with `inv_omega` = 1/ω (ms).
