@@ -60,7 +60,7 @@ fn compare(name: &str, s: &[Summary], reference: &[Summary], params: &[Params]) 
         ok += 1;
         // The reference is truth where its cycle map has converged (a
         // period k ≤ 4 to 1e-9); its fixed-transient status assumes k = 1.
-        if !(r.settle_distance <= 1e-9) {
+        if r.settle_distance.is_nan() || r.settle_distance > 1e-9 {
             ref_not_ok += 1;
             continue;
         }
@@ -69,7 +69,10 @@ fn compare(name: &str, s: &[Summary], reference: &[Summary], params: &[Params]) 
         worst = worst.max(rel);
         over_1e4 += (rel > 1e-4) as usize;
         over_bar += (d > x.yaw_err) as usize;
-        if (d > x.yaw_err || rel > 1e-4) && std::env::var("SHOW").is_ok() && name.starts_with("auto") {
+        if (d > x.yaw_err || rel > 1e-4)
+            && std::env::var("SHOW").is_ok()
+            && name.starts_with("auto")
+        {
             eprintln!(
                 "{name}: f={:.1} k0={:.3} stop={:.1} kappa={} hinge={:?}: yaw {} ref {} d {:.3e} rel {rel:.2e} err {:.3e} cycles {} per {} dist {:.2e} ref_dist {:.2e}",
                 p.freq * 1e3, p.k0, p.stop.to_degrees(), p.kappa, p.hinge, x.yaw, r.yaw, d, x.yaw_err, x.cycles, x.period, x.settle_distance, r.settle_distance
@@ -77,7 +80,11 @@ fn compare(name: &str, s: &[Summary], reference: &[Summary], params: &[Params]) 
         }
     }
     let periods: Vec<usize> = (0..=4)
-        .map(|k| s.iter().filter(|x| x.status == Status::Ok && x.period == k as f64).count())
+        .map(|k| {
+            s.iter()
+                .filter(|x| x.status == Status::Ok && x.period == k as f64)
+                .count()
+        })
         .collect();
     json!({
         "run": name,

@@ -43,8 +43,9 @@ use crate::summary::{Status, Summary};
 
 /// The largest relative error bar (of lift, drag_abs, yaw, phi_pp, as
 /// scaled by [`error_scale`]) of a reference simulation whose fields are
-/// compared at the 1e-4 tolerances: a slower-settled one can end a cycle
-/// earlier or later on the other side, and differ by its error bar.
+/// compared at the 1e-4 tolerances when the two sides integrated different
+/// numbers of cycles: a slower-settled one can end a cycle earlier or later
+/// on the other side, and differ by its error bar.
 pub const COMPARABLE_ERROR: f64 = 1e-4;
 
 /// A status mismatch is borderline when either run's periodicity is within
@@ -182,7 +183,9 @@ impl Comparison {
             if x.status != r.status {
                 // A long transient (more than MARK cycles) that is chaotic
                 // before it settles ends where round-off takes it.
-                let long = |s: &Summary| s.status == Status::Ok && s.cycles > crate::reference::settle::MARK + 8.0;
+                let long = |s: &Summary| {
+                    s.status == Status::Ok && s.cycles > crate::reference::settle::MARK + 8.0
+                };
                 if near(x) || near(r) || long(x) || long(r) {
                     borderline += 1;
                 } else {
@@ -201,7 +204,11 @@ impl Comparison {
             let span = params[i].span;
             let bars = [
                 ("lift", x.lift - r.lift, x.lift_err + r.lift_err),
-                ("drag_abs", x.drag_abs - r.drag_abs, x.drag_abs_err + r.drag_abs_err),
+                (
+                    "drag_abs",
+                    x.drag_abs - r.drag_abs,
+                    x.drag_abs_err + r.drag_abs_err,
+                ),
                 ("yaw", x.yaw - r.yaw, x.yaw_err + r.yaw_err),
                 ("phi_pp", x.phi_pp - r.phi_pp, x.phi_pp_err + r.phi_pp_err),
             ];
@@ -220,7 +227,8 @@ impl Comparison {
             ]
             .iter()
             .any(|&(n, e)| e > COMPARABLE_ERROR * error_scale(n, r, span));
-            if loose {
+            // The same cycles on both sides: only round-off differs.
+            if loose && x.cycles != r.cycles {
                 loose_count += 1;
                 continue;
             }
@@ -442,9 +450,30 @@ mod tests {
             lift: 9.0,
             ..r
         };
-        let params = [p; 4];
-        let c = Comparison::new(&params, &[x, np, far, near], &[r, r, r, r], 1e-3);
-        assert_eq!(c.both_ok, 1);
+        // Apart by more than both error bars: another attractor.
+        let mirror = Summary { yaw: -0.3, ..x };
+        let bars = Summary {
+            lift_err: 0.05,
+            yaw_err: 0.5,
+            ..r
+        };
+        // Error bars too large to compare at 1e-4, after a different
+        // number of cycles: left out; after the same number: compared.
+        let later = Summary {
+            cycles: 40.0,
+            lift: 0.5001,
+            ..bars
+        };
+        let params = [p; 7];
+        let c = Comparison::new(
+            &params,
+            &[x, np, far, near, mirror, later, x],
+            &[bars, r, r, r, r, bars, bars],
+            1e-3,
+        );
+        assert_eq!(c.different_orbit, vec![4]);
+        assert_eq!(c.loose, 1);
+        assert_eq!(c.both_ok, 2);
         assert_eq!(c.near_threshold, 1);
         assert!((c.max("lift") - 0.01).abs() < 1e-12);
         assert!((c.max("yaw") - 0.3 / 30.0).abs() < 1e-12);

@@ -821,7 +821,10 @@ impl Numerics {
         let total = self.total_steps();
         if total > MAX_STEPS_PER_SIMULATION {
             let (cycles, parts) = match self.transient {
-                Transient::Fixed(n) => ("(transient + average)", format!("({n} + {})", self.window(1))),
+                Transient::Fixed(n) => (
+                    "(transient + average)",
+                    format!("({n} + {})", self.window(1)),
+                ),
                 Transient::Auto => (
                     "(max_transient + average + 8)",
                     format!("({} + {})", self.max_transient, self.window(4)),

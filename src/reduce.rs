@@ -292,11 +292,7 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
             ));
             vars.push((
                 "rigid_authority_err",
-                var(
-                    "uN m",
-                    "error bar of rigid_authority",
-                    r_err.clone(),
-                ),
+                var("uN m", "error bar of rigid_authority", r_err.clone()),
             ));
         }
         vars.push((

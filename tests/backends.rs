@@ -220,7 +220,10 @@ fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
             Status::Diverged => {
                 assert_eq!(finite, 2, "{name}: NaN fields of {i}: {s:?}");
                 assert_eq!(s.period, 0.0);
-                assert!(s.cycles >= 1.0 && s.cycles <= num.max_cycles() as f64, "{s:?}");
+                assert!(
+                    s.cycles >= 1.0 && s.cycles <= num.max_cycles() as f64,
+                    "{s:?}"
+                );
             }
             _ => assert_eq!(finite, Summary::FIELDS.len(), "{name}: {i} is {s:?}"),
         }
@@ -263,7 +266,13 @@ fn slow_transient(mut b: Box<dyn Backend>, name: &str) {
     assert_eq!(s.period, 1.0, "{name}");
     assert!(s.cycles > 60.0, "{name}: settled after {} cycles", s.cycles);
     let off = (s.yaw - truth.yaw).abs();
-    assert!(off <= s.yaw_err, "{name}: yaw {} ± {} vs {}", s.yaw, s.yaw_err, truth.yaw);
+    assert!(
+        off <= s.yaw_err,
+        "{name}: yaw {} ± {} vs {}",
+        s.yaw,
+        s.yaw_err,
+        truth.yaw
+    );
     assert!(s.yaw_err < 1e-3 * scale, "{name}: {s:?}");
     assert!((s.lift - truth.lift).abs() <= s.lift_err, "{name}: {s:?}");
     let fixed = Numerics {

@@ -108,7 +108,9 @@ fn synthetic_sweep(
             0
         }
     });
-    for (name, data) in [("yaw", yaw), ("lift_to_drag", ld)] {
+    // Error bars: 0.01 µN·m at κ index 0, 0.02 at index 1, …
+    let yaw_err = ArrayD::from_shape_fn(IxDyn(&shape), |i| 0.01 * (1 + i[1]) as f64);
+    for (name, data) in [("yaw", yaw), ("lift_to_drag", ld), ("yaw_err", yaw_err)] {
         ds.insert(
             name,
             Variable {
@@ -148,19 +150,35 @@ fn reducer_central_difference_on_known_slope() {
     assert!(a[2].is_nan(), "a diverged contributor must give NaN");
     let ld = values(&red, "lift_to_drag");
     assert!((ld[1] - 2.5).abs() < 1e-12);
+    // The bars add through the κ rule: (0.01 + 0.03)/(2·0.05) = 0.4.
+    let ae = values(&red, "authority_err");
+    assert!(
+        (ae[0] - 0.4).abs() < 1e-12 && (ae[1] - 0.4).abs() < 1e-12,
+        "{ae:?}"
+    );
+    assert!(ae[2].is_nan());
     let mask: Vec<u8> = red.status.iter().copied().collect();
     assert_eq!(mask, vec![0, 0, Status::Diverged as u8]);
     assert_eq!(r.counts.diverged, 1);
     let csv = fs::read_to_string(&csv_path).unwrap();
     let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows[0], ["freq", "authority", "lift_to_drag", "status"]);
+    assert_eq!(
+        rows[0],
+        [
+            "freq",
+            "authority",
+            "authority_err",
+            "lift_to_drag",
+            "status"
+        ]
+    );
     assert_eq!(rows.len(), 4);
     assert!(
         (rows[1][1].parse::<f64>().unwrap() - 2.0).abs() < 1e-12,
         "{csv}"
     );
     assert_eq!(rows[3][1], "NaN");
-    assert_eq!(rows[3][3], "diverged");
+    assert_eq!(rows[3][4], "diverged");
 }
 
 #[test]
@@ -414,6 +432,38 @@ fn end_to_end_sweep_agrees_with_reference() {
         .unwrap();
     assert_ok(&out);
     assert!(String::from_utf8_lossy(&out.stderr).contains("kappa = 0.45"));
+    // Hatching: every ok cell's yaw_err exceeds 0, none exceeds 1e9.
+    let svg_of = |hatch: &str| {
+        let plots = d.path().join(format!("hatch{hatch}"));
+        assert_ok(
+            &bin()
+                .arg("plot")
+                .arg(&out_dir)
+                .args([
+                    "--field",
+                    "yaw",
+                    "--at",
+                    "hinge=stop",
+                    "--hatch-error",
+                    hatch,
+                ])
+                .arg("--out")
+                .arg(&plots)
+                .output()
+                .unwrap(),
+        );
+        let svg = fs::read_dir(&plots)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == "svg"))
+            .unwrap();
+        fs::read_to_string(svg).unwrap()
+    };
+    assert!(
+        svg_of("0").contains("hatched: error bar yaw_err"),
+        "hatched cells noted"
+    );
+    assert!(!svg_of("1e9").contains("hatched:"));
     let out = bin()
         .arg("plot")
         .arg(&out_dir)
@@ -425,11 +475,26 @@ fn end_to_end_sweep_agrees_with_reference() {
     let red = store::read(&out_dir, "reduced").unwrap();
     assert_eq!(red.shape(), vec![2, 3, 2]);
     let ratio = values(&red, "authority_ratio");
-    // The rigid hinge row of the ratio is exactly 1 where the cell is ok.
+    let ratio_err = values(&red, "authority_ratio_err");
+    let a = values(&red, "authority");
+    let a_err = values(&red, "authority_err");
+    // The rigid hinge row of the ratio is exactly 1 where the cell is ok,
+    // and its bar is first order in both (equal) bars: 2·δA/|A|.
     for i in 0..2 {
         for l in 0..2 {
-            let v = ratio[(i * 3 + 2) * 2 + l];
-            assert!((v - 1.0).abs() < 1e-12, "{v}");
+            let k = (i * 3 + 2) * 2 + l;
+            assert!((ratio[k] - 1.0).abs() < 1e-12, "{}", ratio[k]);
+            let want = 2.0 * a_err[k] / a[k].abs();
+            assert!(
+                (ratio_err[k] - want).abs() <= 1e-12 * want,
+                "{} vs {want}",
+                ratio_err[k]
+            );
+            assert!(
+                ratio_err[k] > 0.0 && ratio_err[k] < 1e-2,
+                "{}",
+                ratio_err[k]
+            );
         }
     }
 }

@@ -156,37 +156,45 @@ pub fn write_report(
         p.mmax,
         p.kt
     )?;
+    let transient = match num.transient.fixed() {
+        Some(n) => format!("{n} transient cycles"),
+        None => format!(
+            "transient until settled (ε_s = {:.0e}, at most {} cycles)",
+            num.settle_tol, num.max_transient
+        ),
+    };
     writeln!(
         out,
-        "  numerics  {} RK4 steps/cycle, {} transient + {} averaged cycles; {backend}",
-        num.steps, num.transient, num.average
+        "  numerics  {} RK4 steps/cycle, {transient}, ≥ {} averaged; {backend}",
+        num.steps, num.average
     )?;
     writeln!(out)?;
     let deg = |x: f64| x.to_degrees();
     writeln!(
         out,
-        "  yaw torque (wing pair)   τ_yaw   = {:>+12.6} µN·m",
-        s.yaw
+        "  yaw torque (wing pair)   τ_yaw   = {:>+12.6} ± {:.1e} µN·m",
+        s.yaw, s.yaw_err
     )?;
     writeln!(
         out,
-        "  lift (one wing)          L       = {:>12.6} mN",
-        s.lift
+        "  lift (one wing)          L       = {:>12.6} ± {:.1e} mN",
+        s.lift, s.lift_err
     )?;
     writeln!(
         out,
-        "  drag (one wing, |D|)     D̄       = {:>12.6} mN",
-        s.drag_abs
+        "  drag (one wing, |D|)     D̄       = {:>12.6} ± {:.1e} mN",
+        s.drag_abs, s.drag_abs_err
     )?;
     writeln!(
         out,
-        "  lift-to-drag             L/D     = {:>12.6}",
-        s.lift_to_drag
+        "  lift-to-drag             L/D     = {:>12.6} ± {:.1e}",
+        s.lift_to_drag, s.lift_to_drag_err
     )?;
     writeln!(
         out,
-        "  stroke peak-to-peak      φ_pp    = {:>12.4} °",
-        deg(s.phi_pp)
+        "  stroke peak-to-peak      φ_pp    = {:>12.4} ± {:.1e} °",
+        deg(s.phi_pp),
+        deg(s.phi_pp_err)
     )?;
     writeln!(
         out,
@@ -213,12 +221,22 @@ pub fn write_report(
         "  aero + damping power     P̄_aero  = {:>12.6} mW",
         s.power_aero
     )?;
+    let period = match s.period as u32 {
+        0 => "no period ≤ 4 found".to_string(),
+        1 => "period 1 cycle".to_string(),
+        k => format!("period {k} cycles"),
+    };
     writeln!(
         out,
-        "  status                   {} (periodicity {:.2e}, threshold {:.0e})",
+        "  status                   {} ({period}, {} cycles integrated, periodicity {:.2e}, threshold {:.0e})",
         s.status.name(),
+        s.cycles,
         s.periodicity,
         num.periodic_tol
+    )?;
+    writeln!(
+        out,
+        "  (± : error bar of the average against the periodic steady state, round-off included)"
     )?;
     Ok(())
 }

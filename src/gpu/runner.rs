@@ -371,5 +371,4 @@ mod tests {
             assert!(invocations < n as u64 + (x as u64 + 1) * wg as u64);
         }
     }
-
 }

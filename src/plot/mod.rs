@@ -418,7 +418,10 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
                 .collect();
             (
                 hatched,
-                format!("error bar {field}_err > {}", crate::params::fmt_number(threshold)),
+                format!(
+                    "error bar {field}_err > {}",
+                    crate::params::fmt_number(threshold)
+                ),
             )
         }
         _ => (Vec::new(), String::new()),

@@ -452,20 +452,14 @@ pub fn integrate<L: Lane>(
         let in_a = t.cnt.lt(t.half);
         t.a = t.a.add(avg & in_a, &cyc);
         t.b = t.b.add(avg & !in_a, &cyc);
-        let spread_of = [
-            cyc.lift,
-            cyc.drag_abs,
-            sig_now[2],
-            cyc.psi_abs,
-            sig_now[3],
-        ];
+        let spread_of = [cyc.lift, cyc.drag_abs, sig_now[2], cyc.psi_abs, sig_now[3]];
         for (k, v) in spread_of.into_iter().enumerate() {
             t.hi[k] = L::select(avg, t.hi[k].max(v), t.hi[k]);
             t.lo[k] = L::select(avg, t.lo[k].min(v), t.lo[k]);
         }
-        t.cnt = t.cnt + L::select(avg, one, zero);
+        t.cnt += L::select(avg, one, zero);
         t.y_mid = select4(avg & t.cnt.eq(t.half), y, t.y_mid);
-        t.age = t.age + one;
+        t.age += one;
         let finish = (avg & !t.cnt.lt(t.win)) | dead;
 
         let transient = t.mode.eq(zero) & !dead;
@@ -479,7 +473,7 @@ pub fn integrate<L: Lane>(
         let (start, period) = match fixed {
             None => {
                 // Every MARK cycles: give up on a lane that cannot make it.
-                t.since_mark = t.since_mark + L::select(transient, one, zero);
+                t.since_mark += L::select(transient, one, zero);
                 let at_mark = transient & !t.since_mark.lt(mark);
                 let gave_up = at_mark
                     & !t.age.lt(give_up_from)
@@ -582,12 +576,7 @@ fn summarize<'a, L: Lane>(
     };
     let lift_err = bar(a.lift, b.lift, 0, lift.abs().max(drag_abs));
     let drag_abs_err = bar(a.drag_abs, b.drag_abs, 1, drag_abs);
-    let yaw_err = bar(
-        two * a.yaw_moment,
-        two * b.yaw_moment,
-        2,
-        drag_abs * p.span,
-    );
+    let yaw_err = bar(two * a.yaw_moment, two * b.yaw_moment, 2, drag_abs * p.span);
     let lift_to_drag_err = (lift_to_drag.abs().mul_add(drag_abs_err, lift_err)) / drag_abs;
     let phi_pp_err = settle::error_bar(
         a.phi_max - a.phi_min,

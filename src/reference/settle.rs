@@ -192,7 +192,7 @@ mod tests {
         (1..ys.len()).find_map(|n| {
             let d = std::array::from_fn(|k| dk(ys, n, k + 1, 1.0));
             let back = std::array::from_fn(|k| {
-                if n >= k + 1 {
+                if n > k {
                     dk(ys, n - (k + 1), k + 1, 1.0)
                 } else {
                     NO_HISTORY
@@ -243,7 +243,10 @@ mod tests {
                 "zeta {zeta}: stopped at {n}, predicted {predicted}"
             );
             // And it really is within tol of the fixed point 0.
-            assert!(distance(&ys[n], &[0.0; 4], 1.0) <= tol * 1.01, "zeta {zeta}");
+            assert!(
+                distance(&ys[n], &[0.0; 4], 1.0) <= tol * 1.01,
+                "zeta {zeta}"
+            );
             assert!(d <= tol);
         }
     }
@@ -328,17 +331,20 @@ mod tests {
         for &rho in &[0.1f64, 0.5, 0.8] {
             let c0 = 1e-3;
             let h = 2; // cycles per half
-            let m: Vec<f64> = (0..2 * h).map(|n| 7.0 + c0 * rho.powi(n as i32)).collect();
+            let m: Vec<f64> = (0..2 * h).map(|n| 7.0 + c0 * rho.powi(n)).collect();
             let a = (m[0] + m[1]) / 2.0;
             let b = (m[2] + m[3]) / 2.0;
             let mean = (a + b) / 2.0;
             // States decaying at the same rate: start, middle, end of window.
-            let q = rho.powi(h as i32);
+            let q = rho.powi(h);
             let gain = error_gain(q * q, q);
             let bar = error_bar(a, b, gain, 0.0, 0.0);
             let err = (mean - 7.0).abs();
             // Twice the exact geometric estimate.
-            assert!((bar - 2.0 * err).abs() <= 1e-12 * 7.0, "rho {rho}: {bar} vs {err}");
+            assert!(
+                (bar - 2.0 * err).abs() <= 1e-12 * 7.0,
+                "rho {rho}: {bar} vs {err}"
+            );
         }
     }
 }
