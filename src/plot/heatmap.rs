@@ -372,13 +372,13 @@ where
     // Hatching: one diagonal per cell whose error bar is too large.
     let hatch = (0..ny)
         .flat_map(|j| (0..nx).map(move |i| (i, j)))
-        .filter(|&(i, j)| h.hatched
-                .get(j * nx + i)
-                .copied()
-                .unwrap_or(false)).map(|(i, j)| PathElement::new(
-                        vec![(xe[i], ye[j]), (xe[i + 1], ye[j + 1])],
-                        BLACK.mix(0.6).stroke_width(1),
-                    ));
+        .filter(|&(i, j)| h.hatched.get(j * nx + i).copied().unwrap_or(false))
+        .map(|(i, j)| {
+            PathElement::new(
+                vec![(xe[i], ye[j]), (xe[i + 1], ye[j + 1])],
+                BLACK.mix(0.6).stroke_width(1),
+            )
+        });
     chart.draw_series(hatch).map_err(draw_err)?;
     if h.zero_contour {
         chart

@@ -262,16 +262,20 @@ pub fn find_operating_point(
     w: &mut Written,
 ) -> Result<OperatingPoint, ReproduceError> {
     let (a, b, n) = scan_range(quick);
-    let text = format!(
-        r#"{{"freq": {{"linspace": [{a}, {b}, {n}]}}, "kappa": [{k0}, 0.5, {k1}], "hinge": "linear",
-            "steps": {}, "transient": {}, "average": {}, "periodic_tol": {}}}"#,
-        num.steps,
-        num.transient,
-        num.average,
-        num.periodic_tol,
-        k0 = 0.5 - H,
-        k1 = 0.5 + H
-    );
+    // Every numerical setting as the spec spells it (serde, so "auto" and
+    // the settling knobs travel too).
+    let mut spec_json = serde_json::json!({
+        "freq": {"linspace": [a, b, n]},
+        "kappa": [0.5 - H, 0.5, 0.5 + H],
+        "hinge": "linear",
+    });
+    if let (Some(o), serde_json::Value::Object(nums)) = (
+        spec_json.as_object_mut(),
+        serde_json::to_value(num).expect("numerics serialise"),
+    ) {
+        o.extend(nums);
+    }
+    let text = spec_json.to_string();
     let sp = spec::parse(&text)?;
     let (ds, _) = run_spec(&sp, backend, &mut |_, _| {})?;
     let op = operating_point(&ds, None, Criterion::MaxLiftToDrag)?;

@@ -782,6 +782,33 @@ mod tests {
         assert!(e.contains(&format!("`{}…`", "k".repeat(EXCERPT))), "{e}");
     }
 
+    /// Numerics serialised (serde, as reproduce and identities write them)
+    /// parse back as the same numerics: "auto" and fixed transients alike.
+    #[test]
+    fn serialised_numerics_parse_back() {
+        for num in [
+            Numerics::default(),
+            Numerics {
+                transient: crate::params::Transient::Fixed(7),
+                settle_tol: 3e-6,
+                max_transient: 50,
+                ..Numerics::default()
+            },
+        ] {
+            let mut v = serde_json::json!({"kappa": [0.45, 0.55]});
+            if let serde_json::Value::Object(n) = serde_json::to_value(num).unwrap() {
+                v.as_object_mut().unwrap().extend(n);
+            }
+            assert_eq!(parse(&v.to_string()).unwrap().numerics, num, "{v}");
+        }
+        let e = parse(r#"{"transient": "sometimes"}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`transient`") && e.contains("\"auto\""), "{e}");
+        let e = parse(r#"{"average": "auto"}"#).unwrap_err().to_string();
+        assert!(e.contains("`average`") && e.contains("not a number"), "{e}");
+    }
+
     #[test]
     fn every_table_row_is_a_key_with_its_unit() {
         for d in crate::params::PARAMS {

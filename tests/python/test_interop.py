@@ -18,7 +18,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[2]
 BIN = os.environ.get("FLAPSCAPE_BIN", str(ROOT / "target" / "release" / "flapscape"))
 
-NUMERICS = {"steps": 48, "transient": 4, "average": 2}
+NUMERICS = {"steps": 48, "transient": "auto", "average": 2}
 SPEC = {
     "freq": [100, 160],
     "kappa": {"linspace": [0.45, 0.55, 3]},
@@ -42,6 +42,15 @@ FIELDS = [
     "power",
     "power_aero",
     "periodicity",
+    "lift_err",
+    "drag_abs_err",
+    "lift_to_drag_err",
+    "yaw_err",
+    "phi_pp_err",
+    "psi_abs_mean_err",
+    "settle_distance",
+    "period",
+    "cycles",
 ]
 # Cells checked against `simulate`, as (freq, kappa, k0) indices: corners and
 # the middle of the kappa axis.
