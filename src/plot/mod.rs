@@ -235,6 +235,26 @@ pub struct PlotOutput {
     pub slice: Vec<String>,
 }
 
+/// The x–y slice of `a` (row by row, x fastest) with every other axis at
+/// `fixed`; `x`, `y` are (axis index, length).
+fn xy_slice<T: Copy>(
+    a: &ndarray::ArrayD<T>,
+    fixed: &[usize],
+    x: (usize, usize),
+    y: (usize, usize),
+) -> Vec<T> {
+    let mut out = Vec::with_capacity(x.1 * y.1);
+    let mut idx = fixed.to_vec();
+    for j in 0..y.1 {
+        for i in 0..x.1 {
+            idx[x.0] = i;
+            idx[y.0] = j;
+            out.push(a[IxDyn(&idx)]);
+        }
+    }
+    out
+}
+
 /// The `q`-quantile of |z| over unmasked finite cells (1 when there are none).
 fn percentile_abs(z: &[f64], masked: &[bool], q: f64) -> f64 {
     let mut v: Vec<f64> = z
@@ -358,17 +378,9 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         }
     }
     let (nx, ny) = (f.dims[xi].len(), f.dims[yi].len());
-    let mut z = Vec::with_capacity(nx * ny);
-    let mut masked = Vec::with_capacity(nx * ny);
-    let mut idx = fixed.clone();
-    for j in 0..ny {
-        for i in 0..nx {
-            idx[xi] = i;
-            idx[yi] = j;
-            z.push(f.values[IxDyn(&idx)]);
-            masked.push(f.masked[IxDyn(&idx)]);
-        }
-    }
+    let slice_of = |a| xy_slice(a, &fixed, (xi, nx), (yi, ny));
+    let z = slice_of(&f.values);
+    let masked = xy_slice(&f.masked, &fixed, (xi, nx), (yi, ny));
     let axis = |k: usize| {
         let a = &f.dims[k];
         PlotAxis {
@@ -398,15 +410,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
     });
     let (hatched, hatch_label) = match load_field(dir, &format!("{field}_err")) {
         Ok(e) if e.values.shape() == f.values.shape() => {
-            let mut errs = Vec::with_capacity(nx * ny);
-            let mut idx = fixed.clone();
-            for j in 0..ny {
-                for i in 0..nx {
-                    idx[xi] = i;
-                    idx[yi] = j;
-                    errs.push(e.values[IxDyn(&idx)]);
-                }
-            }
+            let errs = slice_of(&e.values);
             let threshold = req.hatch_error.unwrap_or_else(|| {
                 let scale = limit.unwrap_or_else(|| percentile_abs(&z, &masked, 0.95));
                 0.05 * scale
