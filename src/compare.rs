@@ -307,15 +307,17 @@ fn default_twin_tolerance(name: &str) -> f64 {
 }
 
 /// The settling fields, compared where both sides settled on the same
-/// orbit: the error bars within 1e-3 of their scale (they measure what is
-/// left of a transient, which either side can end a cycle apart);
+/// orbit: the error bars within 3e-3 of their scale (they measure what is
+/// left of a transient, which either side can end a cycle apart, and the
+/// f32 side's carry a round-off floor the f64 side's do not: measured on
+/// lavapipe at most 7.8e-4 over 3 × 4096 random wings);
 /// settle_distance within 1e-4 rad (both are below ε_s = 1e-4 when
 /// settled); cycles within a factor 5 (a slow transient's tail estimate is
 /// noisy in f32: measured 42 against 77 cycles, both within their error
 /// bars of the long-run value); the period exactly (0.5 absolute).
 fn meta_tolerance(name: &str) -> Option<f64> {
     match name {
-        n if n.ends_with("_err") => Some(1e-3),
+        n if n.ends_with("_err") => Some(3e-3),
         "settle_distance" => Some(1e-4),
         "cycles" => Some(4.0),
         "period" => Some(0.5),

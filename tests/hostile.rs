@@ -586,3 +586,38 @@ proptest! {
         }
     }
 }
+
+/// "auto" only where a row takes it; the settling knobs are range-checked
+/// like every other numeric.
+#[test]
+fn auto_and_settling_flags_are_checked() {
+    refused(&simulate(&["--transient", "sometimes"]), &["--transient"]);
+    refused(
+        &simulate(&["--average", "auto"]),
+        &["invalid average = auto", "an integer in [2, 1000000]"],
+    );
+    refused(
+        &simulate(&["--settle-tol", "2"]),
+        &["invalid settle_tol = 2", "[1e-12, 1]"],
+    );
+    refused(
+        &simulate(&["--max-transient", "0"]),
+        &["invalid max_transient = 0"],
+    );
+    refused(
+        &simulate(&[
+            "--transient",
+            "auto",
+            "--max-transient",
+            "1000000",
+            "--steps",
+            "1000",
+        ]),
+        &[
+            "invalid steps = 1000",
+            "(max_transient + average + 8)·steps",
+        ],
+    );
+    let ok = simulate(&["--transient", "auto", "--json"]);
+    assert_eq!(ok.status.code(), Some(0), "{}", stderr(&ok));
+}
