@@ -83,7 +83,7 @@ struct Acc {
 
 // What survives between dispatches (host: `SimState`; twin: rk4::Track).
 // Zeroed at chunk start (status 0 = not started). The vec4 come first so
-// the struct has no implicit padding (400 bytes).
+// the struct has no implicit padding (416 bytes).
 struct SimState {
     // (φ, ψ, φ̇, ψ̇).
     y: vec4<f32>,
@@ -96,6 +96,8 @@ struct SimState {
     // States at the window's start and middle.
     y_start: vec4<f32>,
     y_mid: vec4<f32>,
+    // What settling left of (lift, drag_abs, yaw, phi_pp) (twin: Track::tail).
+    tail: vec4<f32>,
     // Sums of cycle means over the window's halves.
     a: Acc,
     b: Acc,
@@ -267,6 +269,7 @@ struct Check {
     settled: bool,
     period: f32,
     distance: f32,
+    gain: f32,
 }
 
 // Twin: settle::check.
@@ -276,6 +279,7 @@ fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
     c.period = 0.0;
     var dist = NO_HISTORY;
     var least = NO_HISTORY;
+    c.gain = 0.0;
     // Which k may be a period (twin: settle::PERIOD_SPLIT).
     let apart1 = PERIOD_SPLIT < d.x;
     let apart = vec4<bool>(true, apart1, apart1, apart1 && PERIOD_SPLIT < d.y);
@@ -284,11 +288,13 @@ fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
         let dk = d[k];
         let q = dk / max(back[k], 1e-30);
         let contracting = back[k] < NO_HISTORY && q < 1.0;
-        let tail = select(NO_HISTORY, dk * q / (1.0 - q), contracting);
+        let g = select(0.0, q / (1.0 - q), contracting);
+        let tail = select(NO_HISTORY, dk * g, contracting);
         let fits = ((dk <= tol && tail <= tol) || dk <= FLOOR) && apart[k];
         c.settled = c.settled || fits;
         c.period = select(c.period, f32(k + 1), fits);
         dist = select(dist, dk, fits);
+        c.gain = select(c.gain, g, fits);
         least = min(least, dk);
     }
     c.distance = select(least, dist, c.settled);
@@ -372,6 +378,7 @@ fn fresh_state() -> SimState {
     s.cnt = 0.0;
     s.y_start = vec4<f32>(0.0);
     s.y_mid = vec4<f32>(0.0);
+    s.tail = vec4<f32>(0.0);
     s.a = acc_new();
     s.b = acc_new();
     s.settle_distance = 0.0;
@@ -402,9 +409,11 @@ fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSu
     let inv_omega = 1.0 / (2.0 * PI * p.inv_period);
     let gain = error_gain(distance(s.y, s.y_mid, inv_omega), distance(s.y_mid, s.y_start, inv_omega));
     // The spread of cycle means counts where the period is 1 (or none).
+    // ...and what settling left of the signature fields counts always.
+    let tail = array<f32, 5>(s.tail.x, s.tail.y, s.tail.z, 0.0, s.tail.w);
     var spread: array<f32, 5>;
     for (var k = 0; k < 5; k++) {
-        spread[k] = select(0.0, s.hi[k] - s.lo[k], s.period < 1.5);
+        spread[k] = max(select(0.0, s.hi[k] - s.lo[k], s.period < 1.5), tail[k]);
     }
     out.lift_err = error_bar(a.lift * inv_a, b.lift * inv_b, gain, spread[0], max(abs(out.lift), out.drag_abs));
     out.drag_abs_err = error_bar(a.drag_abs * inv_a, b.drag_abs * inv_b, gain, spread[1], out.drag_abs);
@@ -550,7 +559,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         } else {
             start = transient && s.age >= f32(job.transient);
         }
+        // The change of each cycle mean over the detected period, as far as
+        // the contraction says is still to come (twin: the tail in integrate).
+        var sig_back = s.sig[0];
+        for (var k = 1; k < 4; k++) {
+            sig_back = select(sig_back, s.sig[k], c.period == f32(k + 1));
+        }
         if (start) {
+            s.tail = abs(sig_now - sig_back) * c.gain;
             let k = u32(max(period, 1.0)) - 1u;
             s.period = period;
             s.win = job.wins[k];

@@ -96,6 +96,8 @@ pub struct SimState {
     pub sig: [[f32; 4]; 4],
     pub y_start: [f32; 4],
     pub y_mid: [f32; 4],
+    /// What settling left of (lift, drag_abs, yaw, phi_pp).
+    pub tail: [f32; 4],
     /// Window halves.
     pub a: Acc,
     pub b: Acc,
@@ -116,7 +118,7 @@ pub struct SimState {
     pub hi: [f32; 5],
     pub lo: [f32; 5],
 }
-const _: () = assert!(size_of::<SimState>() == 400);
+const _: () = assert!(size_of::<SimState>() == 416);
 
 /// The MODEL.md §6 record as the kernel writes it, in `Summary::FIELDS`
 /// order. Mirrors WGSL `SimSummary` (storage, read_write, binding 3).
@@ -347,6 +349,7 @@ mod tests {
             sig,
             y_start,
             y_mid,
+            tail,
             a,
             b,
             mode,

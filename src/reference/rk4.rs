@@ -239,6 +239,9 @@ struct Track<L: Lane> {
     /// States at the window's start and middle.
     y_start: State<L>,
     y_mid: State<L>,
+    /// What the settling test left of (lift, drag_abs, yaw, phi_pp) when
+    /// the transient ended: their change over the last period × q/(1 − q).
+    tail: [L; 4],
     /// Sums of cycle means over the window's halves.
     a: CycleAcc<L>,
     b: CycleAcc<L>,
@@ -276,6 +279,7 @@ impl<L: Lane> Track<L> {
             cnt: zero,
             y_start: [zero; 4],
             y_mid: [zero; 4],
+            tail: [zero; 4],
             a: CycleAcc::new(),
             b: CycleAcc::new(),
             settle_distance: zero,
@@ -304,6 +308,7 @@ impl<L: Lane> Track<L> {
             cnt: s(a.cnt, b.cnt),
             y_start: s4(a.y_start, b.y_start),
             y_mid: s4(a.y_mid, b.y_mid),
+            tail: s4(a.tail, b.tail),
             a: CycleAcc::merge(m, &a.a, &b.a),
             b: CycleAcc::merge(m, &a.b, &b.b),
             settle_distance: s(a.settle_distance, b.settle_distance),
@@ -494,6 +499,14 @@ pub fn integrate<L: Lane>(
         t.mode = L::select(start, one, t.mode);
         t.y_start = select4(start, y, t.y_start);
         t.settle_distance = L::select(start, c.distance, t.settle_distance);
+        // The change of each cycle mean over the settled period, as far as
+        // the contraction says is still to come.
+        let mut sig_back = t.sig[0];
+        for k in 1..MAX_PERIOD {
+            sig_back = select4(c.period.eq(L::c((k + 1) as f64)), t.sig[k], sig_back);
+        }
+        let tail: [L; 4] = std::array::from_fn(|f| (sig_now[f] - sig_back[f]).abs() * c.gain);
+        t.tail = select4(start, tail, t.tail);
 
         let mut refill = false;
         if finish.any() {
@@ -570,7 +583,9 @@ fn summarize<'a, L: Lane>(
     );
     // The spread of cycle means counts where the period is 1 (or none).
     let one_cycle = t.period.lt(L::c(1.5));
-    let spread = |k: usize| L::select(one_cycle, t.hi[k] - t.lo[k], L::c(0.0));
+    // …and what settling left of the signature fields counts always.
+    let tail_of = [t.tail[0], t.tail[1], t.tail[2], L::c(0.0), t.tail[3]];
+    let spread = |k: usize| L::select(one_cycle, t.hi[k] - t.lo[k], L::c(0.0)).max(tail_of[k]);
     let bar = |x: L, y: L, k: usize, scale: L| {
         settle::error_bar(x * inv_a, y * inv_b, gain, spread(k), scale)
     };

@@ -38,7 +38,9 @@
 //! measured against long f64 runs the plain estimate is exceeded by up to
 //! 1.7×. Where the period is 1 the bar is at least the spread of the
 //! window's cycle means, which covers a transient that oscillates as it
-//! decays (two half means can average it out). To it is added a round-off floor of 256 ulp of the field's scale,
+//! decays (two half means can average it out); for every period it is at
+//! least what the settling test left of the cycle means' last change over
+//! a period (|Δ|·q/(1 − q) when the transient ended). To it is added a round-off floor of 256 ulp of the field's scale,
 //! amplified by 1/(1 − Q) as round-off is in a slowly contracting map.
 
 use crate::lane::Lane;
@@ -96,6 +98,9 @@ pub struct Check<L: Lane> {
     /// Dₖ of that k; where not settled, the smallest Dₖ over k (the "last
     /// distance" a not_periodic simulation reports).
     pub distance: L,
+    /// q/(1 − q) of that k (0 where not settled or not contracting): a
+    /// change over one period times this is what is left of it.
+    pub gain: L,
 }
 
 /// The test of [`module docs`](self): `d[k−1]` = Dₖ(n) ([`NO_HISTORY`]
@@ -115,22 +120,26 @@ pub fn check<L: Lane>(d: [L; MAX_PERIOD], back: [L; MAX_PERIOD], tol: L) -> Chec
     let mut period = zero;
     let mut dist = big;
     let mut least = big;
+    let mut gain = zero;
     // From the longest period down, so the smallest k that fits wins.
     for k in (0..MAX_PERIOD).rev() {
         let dk = d[k];
         let q = dk / back[k].max(tiny);
         let contracting = back[k].lt(big) & q.lt(one);
-        let tail = L::select(contracting, dk * q / (one - q), big);
+        let g = L::select(contracting, q / (one - q), zero);
+        let tail = L::select(contracting, dk * g, big);
         let fits = ((dk.le(tol) & tail.le(tol)) | dk.le(floor)) & apart[k];
         settled = settled | fits;
         period = L::select(fits, L::c((k + 1) as f64), period);
         dist = L::select(fits, dk, dist);
+        gain = L::select(fits, g, gain);
         least = least.min(dk);
     }
     Check {
         settled,
         period,
         distance: L::select(settled, dist, least),
+        gain,
     }
 }
 
