@@ -15,6 +15,7 @@
 //! | `psi_abs_mean` | rad | stroke-averaged \|ψ\| at κ = 0.5 there |
 //! | `authority` | uN m | ∂τ_yaw/∂κ at κ = 0.5 there ([`crate::reduce::kappa_rule`]) |
 //! | `rigid_authority`, `authority_ratio` | uN m, 1 | with rigid twins |
+//! | `authority_err`, `rigid_authority_err`, `authority_ratio_err` | uN m, uN m, 1 | error bars, where the sweep has `yaw_err` (as `reduce`) |
 //! | `edge` | 1 | −1 / +1: the maximum lies on the lowest / highest usable frequency sample, 0: inside |
 //!
 //! A design whose maximum lies on the first or last frequency sample (or
@@ -215,7 +216,7 @@ pub fn operating_point(
                     return Err(OperatingPointError::RigidAxes(need.to_string()));
                 }
             }
-            Some((r, pos, r.var("yaw")?))
+            Some((r, pos, r.var("yaw")?, r.vars.get("yaw_err")))
         }
     };
 
@@ -237,6 +238,14 @@ pub fn operating_point(
     let (mut v_freq, mut v_ld, mut v_pp, mut v_psi, mut v_auth) =
         (nan(), nan(), nan(), nan(), nan());
     let (mut v_rauth, mut v_ratio) = (nan(), nan());
+    // Error bars, where the sweep has them (absolute through the κ rule,
+    // first order for the ratio, as `reduce`).
+    let yaw_err = sweep
+        .vars
+        .get("yaw_err")
+        .map(|v| v.data.iter().copied().collect::<Vec<f64>>());
+    let has_err = yaw_err.is_some() && rigid_map.as_ref().is_none_or(|m| m.3.is_some());
+    let (mut v_auth_err, mut v_rauth_err, mut v_ratio_err) = (nan(), nan(), nan());
     let mut v_edge = vec![0.0; n_out];
     let mut status = vec![0u8; n_out];
     let mut counts = EdgeCounts {
@@ -292,18 +301,24 @@ pub fn operating_point(
                 } else {
                     let mut s = 0u8;
                     let mut a = 0.0;
+                    let mut a_err = 0.0;
                     for (k, &w) in rule.weights.iter().enumerate() {
                         if w != 0.0 {
                             s = s.max(sdata[at(f, k)]);
                             a += w * yaw[at(f, k)];
+                            if let Some(e) = &yaw_err {
+                                a_err += w.abs() * e[at(f, k)].abs();
+                            }
                         }
                     }
+                    v_auth_err[cell] = a_err;
                     v_ld[cell] = ld[at(f, kc)];
                     v_pp[cell] = pp[at(f, kc)];
                     v_psi[cell] = psi[at(f, kc)];
                     v_auth[cell] = a;
-                    if let Some((r, pos, ryaw)) = &rigid_map {
+                    if let Some((r, pos, ryaw, ryaw_err)) = &rigid_map {
                         let mut ra = 0.0;
+                        let mut ra_err = 0.0;
                         let rs_data = &r.status;
                         for (k, &w) in rule.weights.iter().enumerate() {
                             if w == 0.0 {
@@ -321,9 +336,14 @@ pub fn operating_point(
                             }
                             s = s.max(rs_data[IxDyn(&ridx)]);
                             ra += w * ryaw.data[IxDyn(&ridx)];
+                            if let Some(e) = ryaw_err {
+                                ra_err += w.abs() * e.data[IxDyn(&ridx)].abs();
+                            }
                         }
                         v_rauth[cell] = ra;
                         v_ratio[cell] = a / ra;
+                        v_rauth_err[cell] = ra_err;
+                        v_ratio_err[cell] = (a_err + (a / ra).abs() * ra_err) / ra.abs();
                     }
                     status[cell] = s;
                     if s == ok {
@@ -342,6 +362,9 @@ pub fn operating_point(
                 &mut v_auth,
                 &mut v_rauth,
                 &mut v_ratio,
+                &mut v_auth_err,
+                &mut v_rauth_err,
+                &mut v_ratio_err,
             ] {
                 v[cell] = f64::NAN;
             }
@@ -426,6 +449,34 @@ pub fn operating_point(
                 v_ratio,
             ),
         )?;
+    }
+    if has_err {
+        out.insert(
+            "authority_err",
+            var(
+                &units_of("yaw")?,
+                "error bar of authority (the yaw error bars through the kappa rule)".into(),
+                v_auth_err,
+            ),
+        )?;
+        if rigid.is_some() {
+            out.insert(
+                "rigid_authority_err",
+                var(
+                    &units_of("yaw")?,
+                    "error bar of rigid_authority".into(),
+                    v_rauth_err,
+                ),
+            )?;
+            out.insert(
+                "authority_ratio_err",
+                var(
+                    "1",
+                    "error bar of authority_ratio (first order, from both error bars)".into(),
+                    v_ratio_err,
+                ),
+            )?;
+        }
     }
     out.insert(
         "edge",
@@ -552,6 +603,8 @@ mod tests {
             .unwrap();
         ds.insert("yaw", v(fill(&|d, f, k| auth(d, f) * (k - 0.5))))
             .unwrap();
+        // Error bars 1e-3·f (f in Hz): the κ rule adds |±10| of two.
+        ds.insert("yaw_err", v(fill(&|_, f, _| 1e-3 * f))).unwrap();
         let st = ArrayD::from_shape_fn(IxDyn(&shape), |ix| {
             let pos = |n: &str| ix[order.iter().position(|&o| o == n).unwrap()];
             status(pos("design"), pos("freq"), pos("kappa"))
@@ -565,15 +618,18 @@ mod tests {
         let yaw = ArrayD::from_shape_fn(IxDyn(&[11, 3]), |ix| {
             rigid_auth(FREQS[ix[0]]) * (KAPPAS[ix[1]] - 0.5)
         });
-        ds.insert(
-            "yaw",
-            Variable {
-                units: "uN m".into(),
-                long_name: String::new(),
-                data: yaw,
-            },
-        )
-        .unwrap();
+        let yaw_err = ArrayD::from_elem(IxDyn(&[11, 3]), 0.5);
+        for (name, data) in [("yaw", yaw), ("yaw_err", yaw_err)] {
+            ds.insert(
+                name,
+                Variable {
+                    units: "uN m".into(),
+                    long_name: String::new(),
+                    data,
+                },
+            )
+            .unwrap();
+        }
         ds.set_status(ArrayD::zeros(IxDyn(&[11, 3]))).unwrap();
         ds
     }
@@ -610,6 +666,13 @@ mod tests {
                 assert!(close(v("rigid_authority", d), rigid_auth(f)));
                 assert!(close(v("authority_ratio", d), auth(d, f) / rigid_auth(f)));
                 assert_eq!(v("edge", d), 0.0);
+                // Bars at the operating frequency: 20·1e-3·f and 20·0.5.
+                let (a_err, r_err) = (20.0 * 1e-3 * f, 10.0);
+                assert!(close(v("authority_err", d), a_err));
+                assert!(close(v("rigid_authority_err", d), r_err));
+                let ratio = auth(d, f) / rigid_auth(f);
+                let want = (a_err + ratio.abs() * r_err) / rigid_auth(f).abs();
+                assert!(close(v("authority_ratio_err", d), want));
             }
             // Design 2 still rises at 200 Hz, design 3 falls from 100 Hz.
             assert_eq!(op.status[IxDyn(&[2])], STATUS_EDGE);
