@@ -607,17 +607,20 @@
 
   function drawSimulation(sim) {
     const r = sim.response, s = r.summary, tr = r.trace;
-    const T = r.period_ms, cycles = r.numerics.average;
+    // The trace covers the averaging window: whole periods, ≥ `average` cycles.
+    const T = r.period_ms, cycles = Math.round(tr.t.length / r.numerics.steps) || r.numerics.average;
     const tt = tr.t.map((t) => t / T);
     const st = s.status === "ok" ? s.status : `<span class="st-bad">${esc(s.status)}</span>`;
     const g = sweep.groups.find((q) => q.name === sim.group);
     const unitOf = (k) => { const d = g && g.dims.find((q) => q.name === k); return d ? prettyUnit(d.units) : ""; };
     const params = Object.entries(sim.query).map(([k, v]) => `${k} = ${typeof v === "number" ? fmt(v, 4) : v}${unitOf(k) ? " " + unitOf(k) : ""}`).join(", ");
     const kappaNote = "kappa" in sim.query ? "" : " (κ = 0.5)";
-    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st}; CPU f64 reference`;
+    const settled = s.period ? `period ${s.period}, ${s.cycles} cycles` : `no period ≤ 4 in ${s.cycles} cycles`;
+    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st} (${esc(settled)}); CPU f64 reference`;
+    const deg = (v) => (v === null ? null : v * DEG);
     const rows = [
-      ["τ_yaw (pair)", s.yaw, "µN·m"], ["lift L", s.lift, "mN"], ["drag |D|", s.drag_abs, "mN"], ["L/D", s.lift_to_drag, ""],
-      ["φ peak-to-peak", s.phi_pp === null ? null : s.phi_pp * DEG, "°"], ["φ̄ (bias)", s.phi_mean === null ? null : s.phi_mean * DEG, "°"],
+      ["τ_yaw (pair)", s.yaw, "µN·m", s.yaw_err], ["lift L", s.lift, "mN", s.lift_err], ["drag |D|", s.drag_abs, "mN", s.drag_abs_err], ["L/D", s.lift_to_drag, "", s.lift_to_drag_err],
+      ["φ peak-to-peak", deg(s.phi_pp), "°", deg(s.phi_pp_err)], ["φ̄ (bias)", deg(s.phi_mean), "°"],
       ["|ψ| max", s.psi_max === null ? null : s.psi_max * DEG, "°"], ["mean |ψ|", s.psi_abs_mean === null ? null : s.psi_abs_mean * DEG, "°"],
       ["power P̄", s.power, "mW"], ["∂τ/∂κ at 0.5", r.kappa_scan.d_yaw_d_kappa, "µN·m"],
     ];
@@ -625,7 +628,9 @@
     let html = "<table>";
     for (let k = 0; k < half; k++) {
       const a = rows[k], b = rows[k + half];
-      html += `<tr><td>${a[0]}</td><td class="v">${fmt(a[1], 5)}</td><td>${a[2]}</td>` + (b ? `<td>&nbsp;&nbsp;${b[0]}</td><td class="v">${fmt(b[1], 5)}</td><td>${b[2]}</td>` : "") + "</tr>";
+      // A value and, where it has one, its error bar (± against the periodic steady state).
+      const val = (x) => fmt(x[1], 5) + (x[3] === undefined || x[3] === null ? "" : ` ± ${fmt(x[3], 2)}`);
+      html += `<tr><td>${a[0]}</td><td class="v">${val(a)}</td><td>${a[2]}</td>` + (b ? `<td>&nbsp;&nbsp;${b[0]}</td><td class="v">${val(b)}</td><td>${b[2]}</td>` : "") + "</tr>";
     }
     $("simSummary").innerHTML = html + "</table>";
     const box = $("plots");
