@@ -719,7 +719,7 @@ numerics_table! {
     average: u32 {
         symbol: "n_avg", value_name: "N", integer: true, auto: false, default: Some(4.0),
         range: Range::closed(2.0, 1.0e6),
-        doc: "Cycles averaged (auto: at least this many, rounded up to an even number of periods); the error bars compare the window's two halves",
+        doc: "Cycles averaged (a period of 2–4 cycles found by auto: rounded up to an even number of periods); the error bars compare the window's two halves",
         why: "two halves to compare for the error bars; (transient + average)·steps ≤ 10⁹ per simulation",
     },
     settle_tol: f64 {
@@ -799,12 +799,22 @@ impl Numerics {
         self.average.div_ceil(two_k).saturating_mul(two_k)
     }
 
+    /// The longest window a simulation can average: `average` with a fixed
+    /// transient, the largest [`Numerics::window`] over k = 1…4 with auto
+    /// (less than average + 8).
+    pub fn longest_window(&self) -> u32 {
+        match self.transient {
+            Transient::Fixed(_) => self.window(1),
+            Transient::Auto => (1..=4).map(|k| self.window(k)).max().expect("four periods"),
+        }
+    }
+
     /// The most cycles one simulation integrates: n_tr + window with a
-    /// fixed transient, n_cap + the longest window (period 4) with auto.
+    /// fixed transient, n_cap + the longest window with auto.
     pub fn max_cycles(&self) -> u32 {
         match self.transient {
             Transient::Fixed(n) => n.saturating_add(self.window(1)),
-            Transient::Auto => self.max_transient.saturating_add(self.window(4)),
+            Transient::Auto => self.max_transient.saturating_add(self.longest_window()),
         }
     }
 
@@ -827,7 +837,7 @@ impl Numerics {
                 ),
                 Transient::Auto => (
                     "(max_transient + average + 8)",
-                    format!("({} + {})", self.max_transient, self.window(4)),
+                    format!("({} + {})", self.max_transient, self.longest_window()),
                 ),
             };
             return Err(ParamError {
@@ -940,6 +950,33 @@ pub fn kernel_class_order(params: &[Params]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Windows are whole periods, even in number, and the longest one
+    /// bounds every simulation's window (average 7: period 3 needs 12).
+    #[test]
+    fn windows_are_whole_even_periods() {
+        for average in 2..40 {
+            let n = Numerics {
+                average,
+                ..Numerics::default()
+            };
+            assert_eq!(n.window(1), average);
+            for k in 2..=4 {
+                let w = n.window(k);
+                assert!(
+                    w >= average && w % (2 * k) == 0 && w < average + 2 * k,
+                    "{average} {k}"
+                );
+                assert!(w <= n.longest_window());
+            }
+            assert!(n.longest_window() < average + 8);
+        }
+        let n = Numerics {
+            average: 7,
+            ..Numerics::default()
+        };
+        assert_eq!((n.window(3), n.window(4), n.longest_window()), (12, 8, 12));
+    }
 
     #[test]
     fn defaults_are_valid_and_match_model_md() {

@@ -77,7 +77,7 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     /// Write the time series of the averaged cycles to this CSV file (CPU
-    /// reference; average·steps ≤ 1000000 rows).
+    /// reference; window·steps ≤ 1000000 rows, the window being --average cycles rounded up to whole periods).
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
 }
@@ -88,11 +88,14 @@ pub const MAX_TRACE_ROWS: u64 = 1_000_000;
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (p, num) = args.wing.to_params()?;
-    let rows = num.average as u64 * num.steps as u64;
+    // The window is `average` cycles, or up to an even number of periods
+    // (≤ 8 cycles more) when the auto transient finds a period of 2–4.
+    let window = num.longest_window();
+    let rows = window as u64 * num.steps as u64;
     if args.trace.is_some() && rows > MAX_TRACE_ROWS {
         return Err(crate::cli::input_error(format!(
-            "--trace would write average·steps = {}·{} = {rows} rows; at most {MAX_TRACE_ROWS} (lower --average or --steps)",
-            num.average, num.steps
+            "--trace could write window·steps = {window}·{} = {rows} rows (window: average = {} cycles, rounded up to whole periods); at most {MAX_TRACE_ROWS} (lower --average or --steps)",
+            num.steps, num.average
         )));
     }
     if let Some(path) = args.trace.as_ref().filter(|p| p.is_dir()) {

@@ -92,7 +92,7 @@ impl Limits {
                 ),
             ));
         }
-        let window = num.window(4).max(num.window(1)) as u64;
+        let window = num.longest_window() as u64;
         if steps * window > self.max_trace_samples {
             return Err(ApiError::bad(
                 "average",
