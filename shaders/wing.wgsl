@@ -392,6 +392,16 @@ fn fresh_state() -> SimState {
     return s;
 }
 
+// The signature one period (1 where `period` is 0) before the cycle just
+// completed (twin: Track::period_back).
+fn period_back(sig: array<vec4<f32>, 4>, period: f32) -> vec4<f32> {
+    var back = sig[0];
+    for (var k = 1; k < 4; k++) {
+        back = select(back, sig[k], period == f32(k + 1));
+    }
+    return back;
+}
+
 // Twin: rk4::summarize.
 fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSummary {
     let a = s.a;
@@ -421,11 +431,7 @@ fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSu
     out.lift_to_drag_err = (abs(out.lift_to_drag) * out.drag_abs_err + out.lift_err) / out.drag_abs;
     out.phi_pp_err = error_bar(a.phi_max - a.phi_min, b.phi_max - b.phi_min, gain, spread[4], out.phi_pp);
     out.psi_abs_mean_err = error_bar(a.psi_abs * inv_a, b.psi_abs * inv_b, gain, spread[3], out.psi_abs_mean);
-    var prev_sig = s.sig[0];
-    for (var k = 1; k < 4; k++) {
-        prev_sig = select(prev_sig, s.sig[k], s.period == f32(k + 1));
-    }
-    let per = periodicity(prev_sig, sig_now, p.span);
+    let per = periodicity(period_back(s.sig, s.period), sig_now, p.span);
     out.phi_mean = (a.phi + b.phi) * inv_w;
     out.psi_max = max(a.psi_max, b.psi_max);
     out.power = (a.power + b.power) * inv_w;
@@ -559,14 +565,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         } else {
             start = transient && s.age >= f32(job.transient);
         }
-        // The change of each cycle mean over the detected period, as far as
-        // the contraction says is still to come (twin: the tail in integrate).
-        var sig_back = s.sig[0];
-        for (var k = 1; k < 4; k++) {
-            sig_back = select(sig_back, s.sig[k], c.period == f32(k + 1));
-        }
         if (start) {
-            s.tail = abs(sig_now - sig_back) * c.gain;
+            // The change of each cycle mean over the detected period, as far
+            // as the contraction says is still to come (twin: the tail in
+            // integrate).
+            s.tail = abs(sig_now - period_back(s.sig, c.period)) * c.gain;
             let k = u32(max(period, 1.0)) - 1u;
             s.period = period;
             s.win = job.wins[k];

@@ -525,23 +525,21 @@ pub trait NumericValue: Copy {
     fn from_table(v: Option<f64>) -> Self;
 }
 
-impl NumericValue for u32 {
-    fn to_table(self) -> Option<f64> {
-        Some(self as f64)
-    }
-    fn from_table(v: Option<f64>) -> Self {
-        v.expect("checked: this row has no auto") as u32
-    }
+/// Plain numbers: no auto (the range check runs before `from_table`).
+macro_rules! plain_numeric {
+    ($($t:ty),*) => {$(
+        impl NumericValue for $t {
+            fn to_table(self) -> Option<f64> {
+                Some(self as f64)
+            }
+            fn from_table(v: Option<f64>) -> Self {
+                v.expect("checked: this row has no auto") as $t
+            }
+        }
+    )*};
 }
 
-impl NumericValue for f64 {
-    fn to_table(self) -> Option<f64> {
-        Some(self)
-    }
-    fn from_table(v: Option<f64>) -> Self {
-        v.expect("checked: this row has no auto")
-    }
-}
+plain_numeric!(u32, f64);
 
 impl NumericValue for Transient {
     fn to_table(self) -> Option<f64> {
@@ -964,7 +962,7 @@ mod tests {
             for k in 2..=4 {
                 let w = n.window(k);
                 assert!(
-                    w >= average && w % (2 * k) == 0 && w < average + 2 * k,
+                    w >= average && w.is_multiple_of(2 * k) && w < average + 2 * k,
                     "{average} {k}"
                 );
                 assert!(w <= n.longest_window());

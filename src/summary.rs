@@ -204,12 +204,6 @@ impl Summary {
         },
     ];
 
-    /// The error-bar field of `name` (`yaw` → `yaw_err`), if it has one.
-    pub fn error_field(name: &str) -> Option<&'static Field> {
-        let want = format!("{name}_err");
-        Summary::FIELDS.iter().find(|f| f.name == want)
-    }
-
     /// The record of a simulation that diverged: NaN everywhere, status says why.
     pub fn diverged() -> Summary {
         Summary::diverged_after(f64::NAN)

@@ -290,6 +290,17 @@ impl<L: Lane> Track<L> {
         }
     }
 
+    /// The signature of the cycle one period (`period` cycles; 1 where
+    /// it is 0) before the cycle just completed.
+    #[inline(always)]
+    fn period_back(&self, period: L) -> [L; 4] {
+        let mut s = self.sig[0];
+        for k in 1..MAX_PERIOD {
+            s = select4(period.eq(L::c((k + 1) as f64)), self.sig[k], s);
+        }
+        s
+    }
+
     /// `a` in the lanes of `m`, else `b`.
     #[inline(always)]
     fn merge(m: L::Mask, a: &Self, b: &Self) -> Self {
@@ -501,10 +512,7 @@ pub fn integrate<L: Lane>(
         t.settle_distance = L::select(start, c.distance, t.settle_distance);
         // The change of each cycle mean over the settled period, as far as
         // the contraction says is still to come.
-        let mut sig_back = t.sig[0];
-        for k in 1..MAX_PERIOD {
-            sig_back = select4(c.period.eq(L::c((k + 1) as f64)), t.sig[k], sig_back);
-        }
+        let sig_back = t.period_back(c.period);
         let tail: [L; 4] = std::array::from_fn(|f| (sig_now[f] - sig_back[f]).abs() * c.gain);
         t.tail = select4(start, tail, t.tail);
 
@@ -601,14 +609,7 @@ fn summarize<'a, L: Lane>(
         phi_pp,
     );
     let psi_abs_mean_err = bar(a.psi_abs, b.psi_abs, 3, psi_abs_mean);
-    let prev_sig = {
-        let mut s = t.sig[0];
-        for k in 1..MAX_PERIOD {
-            s = select4(t.period.eq(L::c((k + 1) as f64)), t.sig[k], s);
-        }
-        s
-    };
-    let per = periodicity(prev_sig, sig_now, p.span);
+    let per = periodicity(t.period_back(t.period), sig_now, p.span);
     let cols = [
         lift,
         drag_abs,
