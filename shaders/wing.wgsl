@@ -81,9 +81,10 @@ struct Acc {
     psi_max: f32,
 }
 
-// What survives between dispatches (host: `SimState`; twin: rk4::Track).
-// Zeroed at chunk start (status 0 = not started). The vec4 come first so
-// the struct has no implicit padding (416 bytes).
+// What survives between dispatches (host: `SimState`, which is
+// rk4::Track<f32> and the status; twin: rk4::Track). Zeroed at chunk start
+// (status 0 = not started). The vec4 come first so the struct has no
+// implicit padding (416 bytes).
 struct SimState {
     // (φ, ψ, φ̇, ψ̇).
     y: vec4<f32>,
@@ -111,8 +112,6 @@ struct SimState {
     half: f32,
     cnt: f32,
     settle_distance: f32,
-    // 0 not started, 1 running, 2 finished.
-    status: u32,
     // The smallest D_k at the last give-up mark, and cycles since it.
     mark_d: f32,
     since_mark: f32,
@@ -120,6 +119,8 @@ struct SimState {
     // yaw, psi_abs, phi_pp).
     hi: array<f32, 5>,
     lo: array<f32, 5>,
+    // 0 not started, 1 running, 2 finished (GPU only).
+    status: u32,
 }
 
 // The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order).
@@ -162,11 +163,13 @@ struct Control {
 
 override WG: u32 = 64u;
 
+// Constants of the model and of settling. Each one is its Rust twin's value
+// rounded to f32 (`gpu::layout`'s naga test compares them, name by name,
+// with `KERNEL_CONSTANTS`); the status codes are `Status`'s.
 const PI: f32 = 3.141592653589793;
 const STATUS_DIVERGED: u32 = 2u;
 const STARTED: u32 = 1u;
 const FINISHED: u32 = 2u;
-// Twins: settle::NO_HISTORY, FLOOR_ULPS·ε, ERR_ULPS·ε, Q_MAX (ε = 2⁻²³).
 const NO_HISTORY: f32 = 1e30;
 const FLOOR: f32 = 7.62939453125e-6;
 const ERR_FLOOR: f32 = 3.0517578125e-5;
@@ -174,6 +177,10 @@ const Q_MAX: f32 = 0.9;
 const MARK: f32 = 32.0;
 const GIVE_UP_FROM: f32 = 64.0;
 const PERIOD_SPLIT: f32 = 1e-3;
+// The paper's fits: C_D = CD_MEAN + CD_AMP cos 2ψ, s·C_L = 2·CL_AMP sin ψ cos ψ.
+const CD_MEAN: f32 = 1.9;
+const CD_AMP: f32 = 1.5;
+const CL_AMP2: f32 = 3.6;
 
 // Right-hand side and loads at one state (twin: dynamics::eval).
 struct Eval {
@@ -185,7 +192,7 @@ struct Eval {
     power_aero: f32,
 }
 
-// ln(1 + eˣ) without overflow (twin: hinge::softplus).
+// ln(1 + eˣ) without overflow (twin: Lane::softplus).
 fn softplus(x: f32) -> f32 {
     return max(x, 0.0) + log(1.0 + exp(-abs(x)));
 }
@@ -199,14 +206,14 @@ fn eval(p: SimParams, y: vec4<f32>, m_act: f32) -> Eval {
     let cp = cos(psi);
     // The paper's coefficients (twin: aero::paper).
     let cos2 = cp * cp - sp * sp;
-    let cd = 1.9 + 1.5 * cos2;
-    let cl_signed = 3.6 * sp * cp;
+    let cd = CD_MEAN + CD_AMP * cos2;
+    let cl_signed = CL_AMP2 * sp * cp;
     let cn = cl_signed * sp + cd * cp;
     let q = dphi * abs(dphi);
     let drag_torque = q * cd * p.c_s3;
     let q_phi = m_act - p.kt * phi - drag_torque;
     let pitch_moment = q * cn * p.c_p2 - p.c_q4 * dpsi * abs(dpsi);
-    // Hinge (twin: HingeLaw::torque).
+    // Hinge (twin: hinge::torque).
     var tau = p.k0 * psi;
     if (p.stop_coef != 0.0) {
         let a = softplus((psi - p.psi0) * p.inv_width);
@@ -402,7 +409,7 @@ fn period_back(sig: array<vec4<f32>, 4>, period: f32) -> vec4<f32> {
     return back;
 }
 
-// Twin: rk4::summarize.
+// The summary (twin: rk4::summarize).
 fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSummary {
     let a = s.a;
     let b = s.b;
@@ -441,17 +448,124 @@ fn summarize(s: SimState, sig_now: vec4<f32>, dead: bool, p: SimParams) -> SimSu
     out.period = s.period;
     out.cycles = s.age;
     out.status = select(1u, 0u, per <= job.periodic_tol && s.period != 0.0);
-    // A summary with a non-finite field is never ok (twin: rk4::summarize).
+    // A summary with a non-finite field is never ok (every field, in
+    // `Summary::FIELDS` order; twin: rk4::summarize).
     let fin = finite(out.lift) && finite(out.drag_abs) && finite(out.lift_to_drag)
         && finite(out.yaw) && finite(out.phi_pp) && finite(out.phi_mean)
         && finite(out.psi_max) && finite(out.psi_abs_mean) && finite(out.power)
-        && finite(out.power_aero) && finite(per) && finite(out.lift_err)
+        && finite(out.power_aero) && finite(out.periodicity) && finite(out.lift_err)
         && finite(out.drag_abs_err) && finite(out.lift_to_drag_err) && finite(out.yaw_err)
-        && finite(out.phi_pp_err) && finite(out.psi_abs_mean_err) && finite(out.settle_distance);
+        && finite(out.phi_pp_err) && finite(out.psi_abs_mean_err) && finite(out.settle_distance)
+        && finite(out.period) && finite(out.cycles);
     if (dead || !fin) {
         out.status = STATUS_DIVERGED;
     }
     return out;
+}
+
+// What a cycle boundary hands back to `main` (twin: rk4::Boundary).
+struct Boundary {
+    sig_now: vec4<f32>,
+    finish: bool,
+    d: vec4<f32>,
+}
+
+// The cycle boundary after a cycle whose sums are `acc` (`s.y` is the state
+// at its end): window halves and spread, settling and the give-up marks,
+// and where the transient ends the period, window and tail
+// (twin: rk4::Track::boundary, statement by statement).
+fn boundary(s: ptr<function, SimState>, acc: Acc, dead: bool, p: SimParams) -> Boundary {
+    let y = s.y;
+    let ip = p.inv_period;
+    var cyc = acc;
+    cyc.lift = acc.lift * ip;
+    cyc.drag_abs = acc.drag_abs * ip;
+    cyc.yaw_moment = acc.yaw_moment * ip;
+    cyc.power = acc.power * ip;
+    cyc.power_aero = acc.power_aero * ip;
+    cyc.phi = acc.phi * ip;
+    cyc.psi_abs = acc.psi_abs * ip;
+    let sig_now = vec4<f32>(cyc.lift, cyc.drag_abs, 2.0 * cyc.yaw_moment, cyc.phi_max - cyc.phi_min);
+    let avg = s.mode == 1.0 && !dead;
+    if (avg) {
+        let v = array<f32, 5>(cyc.lift, cyc.drag_abs, sig_now.z, cyc.psi_abs, sig_now.w);
+        for (var k = 0; k < 5; k++) {
+            s.hi[k] = max(s.hi[k], v[k]);
+            s.lo[k] = min(s.lo[k], v[k]);
+        }
+        if (s.cnt < s.half) {
+            s.a = acc_add(s.a, cyc);
+        } else {
+            s.b = acc_add(s.b, cyc);
+        }
+        s.cnt += 1.0;
+        if (s.cnt == s.half) {
+            s.y_mid = y;
+        }
+    }
+    s.age += 1.0;
+    let finish = (avg && s.cnt >= s.win) || dead;
+
+    let transient = s.mode == 0.0 && !dead;
+    let inv_omega = 1.0 / (2.0 * PI * p.inv_period);
+    var d = vec4<f32>(NO_HISTORY);
+    for (var k = 0; k < 4; k++) {
+        d[k] = select(distance(y, s.hist[k], inv_omega), NO_HISTORY, s.age < f32(k + 1));
+    }
+    let back = vec4<f32>(s.dist[0].x, s.dist[1].y, s.dist[2].z, s.dist[3].w);
+    let c = settle_check(d, back, job.settle_tol);
+    var start = false;
+    var period = 1.0;
+    if (job.auto_transient != 0u) {
+        // Every MARK cycles: give up on a simulation that cannot make it.
+        var gave_up = false;
+        if (transient) {
+            s.since_mark += 1.0;
+            if (s.since_mark >= MARK) {
+                gave_up = s.age >= GIVE_UP_FROM && !c.settled
+                    && hopeless(c.distance, s.mark_d, s.age, f32(job.max_transient), job.settle_tol);
+                s.mark_d = c.distance;
+                s.since_mark = 0.0;
+            }
+        }
+        start = transient && (c.settled || gave_up || s.age >= f32(job.max_transient));
+        period = select(0.0, c.period, c.settled);
+    } else {
+        start = transient && s.age >= f32(job.transient);
+    }
+    if (start) {
+        let k = u32(max(period, 1.0)) - 1u;
+        s.period = period;
+        s.win = job.wins[k];
+        s.half = job.halves[k];
+        s.mode = 1.0;
+        s.y_start = y;
+        s.settle_distance = c.distance;
+        // The change of each cycle mean over the detected period, as far
+        // as the contraction says is still to come.
+        s.tail = abs(sig_now - period_back(s.sig, c.period)) * c.gain;
+    }
+    var b: Boundary;
+    b.sig_now = sig_now;
+    b.finish = finish;
+    b.d = d;
+    return b;
+}
+
+// The boundary's distances, state and signature into the histories,
+// newest first (twin: rk4::Track::push_history).
+fn push_history(s: ptr<function, SimState>, b: Boundary) {
+    for (var k = 0; k < 4; k++) {
+        s.dist[k] = vec4<f32>(b.d[k], s.dist[k].x, s.dist[k].y, s.dist[k].z);
+    }
+    s.hist[3] = s.hist[2];
+    s.hist[2] = s.hist[1];
+    s.hist[1] = s.hist[0];
+    s.hist[0] = s.y;
+    s.sig[3] = s.sig[2];
+    s.sig[2] = s.sig[1];
+    s.sig[1] = s.sig[0];
+    s.sig[0] = b.sig_now;
 }
 
 @compute @workgroup_size(WG)
@@ -468,7 +582,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         s = fresh_state();
     }
     let p = params[i];
-    let inv_omega = 1.0 / (2.0 * PI * p.inv_period);
     for (var cycle = 0u; cycle < job.cycles; cycle++) {
         var acc = acc_new();
         var y = s.y;
@@ -508,94 +621,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
         s.y = y;
 
-        // The cycle boundary (twin: the end of rk4::integrate's cycle loop).
-        let ip = p.inv_period;
-        var cyc = acc;
-        cyc.lift = acc.lift * ip;
-        cyc.drag_abs = acc.drag_abs * ip;
-        cyc.yaw_moment = acc.yaw_moment * ip;
-        cyc.power = acc.power * ip;
-        cyc.power_aero = acc.power_aero * ip;
-        cyc.phi = acc.phi * ip;
-        cyc.psi_abs = acc.psi_abs * ip;
-        let sig_now = vec4<f32>(cyc.lift, cyc.drag_abs, 2.0 * cyc.yaw_moment, cyc.phi_max - cyc.phi_min);
-        let avg = s.mode == 1.0 && !dead;
-        if (avg) {
-            let v = array<f32, 5>(cyc.lift, cyc.drag_abs, sig_now.z, cyc.psi_abs, sig_now.w);
-            for (var k = 0; k < 5; k++) {
-                s.hi[k] = max(s.hi[k], v[k]);
-                s.lo[k] = min(s.lo[k], v[k]);
-            }
-            if (s.cnt < s.half) {
-                s.a = acc_add(s.a, cyc);
-            } else {
-                s.b = acc_add(s.b, cyc);
-            }
-            s.cnt += 1.0;
-            if (s.cnt == s.half) {
-                s.y_mid = y;
-            }
-        }
-        s.age += 1.0;
-        let finish = (avg && s.cnt >= s.win) || dead;
-
-        let transient = s.mode == 0.0 && !dead;
-        var d = vec4<f32>(NO_HISTORY);
-        for (var k = 0; k < 4; k++) {
-            d[k] = select(distance(y, s.hist[k], inv_omega), NO_HISTORY, s.age < f32(k + 1));
-        }
-        let back = vec4<f32>(s.dist[0].x, s.dist[1].y, s.dist[2].z, s.dist[3].w);
-        let c = settle_check(d, back, job.settle_tol);
-        var start = false;
-        var period = 1.0;
-        if (job.auto_transient != 0u) {
-            // Every MARK cycles: give up on a simulation that cannot make it.
-            var gave_up = false;
-            if (transient) {
-                s.since_mark += 1.0;
-                if (s.since_mark >= MARK) {
-                    gave_up = s.age >= GIVE_UP_FROM && !c.settled
-                        && hopeless(c.distance, s.mark_d, s.age, f32(job.max_transient), job.settle_tol);
-                    s.mark_d = c.distance;
-                    s.since_mark = 0.0;
-                }
-            }
-            start = transient && (c.settled || gave_up || s.age >= f32(job.max_transient));
-            period = select(0.0, c.period, c.settled);
-        } else {
-            start = transient && s.age >= f32(job.transient);
-        }
-        if (start) {
-            // The change of each cycle mean over the detected period, as far
-            // as the contraction says is still to come (twin: the tail in
-            // integrate).
-            s.tail = abs(sig_now - period_back(s.sig, c.period)) * c.gain;
-            let k = u32(max(period, 1.0)) - 1u;
-            s.period = period;
-            s.win = job.wins[k];
-            s.half = job.halves[k];
-            s.mode = 1.0;
-            s.y_start = y;
-            s.settle_distance = c.distance;
-        }
-        if (finish) {
-            summaries[i] = summarize(s, sig_now, dead, p);
+        let b = boundary(&s, acc, dead, p);
+        if (b.finish) {
+            summaries[i] = summarize(s, b.sig_now, dead, p);
             s.status = FINISHED;
             atomicAdd(&control.finished, 1u);
             break;
         }
-        // Histories, newest first.
-        for (var k = 0; k < 4; k++) {
-            s.dist[k] = vec4<f32>(d[k], s.dist[k].x, s.dist[k].y, s.dist[k].z);
-        }
-        s.hist[3] = s.hist[2];
-        s.hist[2] = s.hist[1];
-        s.hist[1] = s.hist[0];
-        s.hist[0] = y;
-        s.sig[3] = s.sig[2];
-        s.sig[2] = s.sig[1];
-        s.sig[1] = s.sig[0];
-        s.sig[0] = sig_now;
+        push_history(&s, b);
     }
     states[i] = s;
 }

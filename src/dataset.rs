@@ -8,11 +8,18 @@
 //! `explore` take and give `Dataset`s.
 //!
 //! Layout: row-major (C order), dimensions in `dims` order, the last fastest,
-//! exactly as a sweep spec lists its axes.
+//! exactly as a sweep spec lists its axes. [`grid_dims`] labels a grid and
+//! [`SummaryColumns`] gathers its summaries: the sweep, the in-memory runs
+//! and the tests build datasets of grids this one way. Units are UDUNITS
+//! spellings; [`crate::units::pretty`] makes them readable at display.
 
 use indexmap::IndexMap;
 use ndarray::{ArrayD, IxDyn};
 use serde::{Deserialize, Serialize};
+
+use crate::summary::Summary;
+use crate::sweep::grid::Grid;
+use crate::sweep::spec::{Axis, AxisValues};
 
 /// How an axis was written in the spec (kept so plots can use log axes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -220,6 +227,103 @@ impl Dataset {
     }
 }
 
+/// The dimension of a sweep-spec axis: its key, the parameter table's
+/// UDUNITS unit and doc (the hinge axis: its labels), spacing and values.
+pub fn axis_dim(a: &Axis) -> Dim {
+    Dim {
+        name: a.key.clone(),
+        units: a.unit().to_string(),
+        long_name: a.def().map_or("hinge model", |d| d.doc).to_string(),
+        spacing: a.spacing,
+        coord: match &a.values {
+            AxisValues::Number(v) => Coord::Number(v.clone()),
+            AxisValues::Hinge(v) => Coord::Label(v.iter().map(|h| h.name().to_string()).collect()),
+        },
+    }
+}
+
+/// The dimensions of a grid, in its axes' (the spec's) order: the one way a
+/// sweep, an in-memory run and a test label a grid.
+pub fn grid_dims(g: &Grid) -> Vec<Dim> {
+    g.axes.iter().map(axis_dim).collect()
+}
+
+/// Summaries gathered cell by cell (in a grid's flat order) into a
+/// dataset's variables — every field of the summary table, with its unit
+/// and long name — and its status.
+#[derive(Clone, Debug, Default)]
+pub struct SummaryColumns {
+    fields: Vec<Vec<f64>>,
+    status: Vec<u8>,
+}
+
+impl SummaryColumns {
+    /// Room for `n` cells.
+    pub fn with_capacity(n: usize) -> SummaryColumns {
+        SummaryColumns {
+            fields: vec![Vec::with_capacity(n); Summary::COUNT],
+            status: Vec::with_capacity(n),
+        }
+    }
+
+    /// The next cell's summary.
+    pub fn push(&mut self, s: &Summary) {
+        if self.fields.is_empty() {
+            self.fields = vec![Vec::new(); Summary::COUNT];
+        }
+        for (column, v) in self.fields.iter_mut().zip(s.record().values()) {
+            column.push(v);
+        }
+        self.status.push(s.status as u8);
+    }
+
+    /// The dataset over `dims` (one summary per cell, row-major).
+    pub fn into_dataset(self, dims: Vec<Dim>) -> Result<Dataset, DatasetError> {
+        let mut ds = Dataset::new(dims);
+        let shape = ds.shape();
+        let array = |name: &str, v: Vec<f64>| {
+            let got = vec![v.len()];
+            ArrayD::from_shape_vec(IxDyn(&shape), v).map_err(|_| DatasetError::Shape {
+                name: name.to_string(),
+                got,
+                want: shape.clone(),
+            })
+        };
+        let mut fields = self.fields;
+        fields.resize(Summary::COUNT, Vec::new());
+        for (f, v) in Summary::FIELDS.iter().zip(fields) {
+            let data = array(f.name, v)?;
+            ds.insert(
+                f.name,
+                Variable {
+                    units: f.unit.to_string(),
+                    long_name: f.long_name.to_string(),
+                    data,
+                },
+            )?;
+        }
+        let got = vec![self.status.len()];
+        let status = ArrayD::from_shape_vec(IxDyn(&shape), self.status).map_err(|_| {
+            DatasetError::Shape {
+                name: "status".into(),
+                got,
+                want: shape.clone(),
+            }
+        })?;
+        ds.set_status(status)?;
+        Ok(ds)
+    }
+}
+
+/// The summaries of every cell of `g`, in its flat order, as a dataset.
+pub fn from_summaries(g: &Grid, out: &[Summary]) -> Result<Dataset, DatasetError> {
+    let mut c = SummaryColumns::with_capacity(out.len());
+    for s in out {
+        c.push(s);
+    }
+    c.into_dataset(grid_dims(g))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -258,5 +362,37 @@ mod tests {
         ));
         assert_eq!(ds.status_counts().get(&STATUS_NOT_RUN), Some(&6));
         assert!(ds.ok_mask().iter().all(|&m| !m));
+    }
+
+    /// A grid's summaries become one variable per summary field, with the
+    /// table's UDUNITS unit and long name, over the grid's labelled axes.
+    #[test]
+    fn summaries_of_a_grid() {
+        let spec = crate::sweep::spec::parse(
+            r#"{"freq": [100, 150], "k0": {"logspace": [0.5, 4, 3]}, "hinge": ["linear", "stop"]}"#,
+        )
+        .unwrap();
+        let g = Grid::new(&spec);
+        let mut out = vec![Summary::diverged_after(3.0); g.len() as usize];
+        out[5].yaw = 0.25;
+        out[5].status = crate::summary::Status::Ok;
+        let ds = from_summaries(&g, &out).unwrap();
+        assert_eq!(ds.shape(), vec![2, 3, 2]);
+        assert_eq!(ds.dims[1].units, "uN m rad-1");
+        assert_eq!(ds.dims[1].spacing, Spacing::Logspace);
+        assert_eq!(
+            ds.dims[2].coord,
+            Coord::Label(vec!["linear".into(), "stop".into()])
+        );
+        let yaw = ds.var("yaw").unwrap();
+        assert_eq!(
+            (yaw.units.as_str(), yaw.long_name.as_str()),
+            ("uN m", "mean yaw torque of the wing pair")
+        );
+        assert_eq!(yaw.data[[0, 2, 1]], 0.25);
+        assert_eq!(ds.status[[0, 2, 1]], 0);
+        assert_eq!(ds.var("cycles").unwrap().data[[1, 0, 0]], 3.0);
+        assert_eq!(ds.vars.len(), Summary::COUNT);
+        assert!(from_summaries(&g, &out[..3]).is_err());
     }
 }

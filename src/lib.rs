@@ -25,3 +25,4 @@ pub mod slurm;
 pub mod store;
 pub mod summary;
 pub mod sweep;
+pub mod units;

@@ -8,11 +8,11 @@
 //!
 //! Everything here is dimensionless unless stated (speeds are v = βẋ).
 
-use crate::model::aero::{cd_paper, cl_paper};
+use crate::model::aero::{cd_paper, cl_paper, CD_AMP, CD_MEAN};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// C_D of a rigid (vertical, ψ = 0) wing: the constant-C_D model's value.
-pub const CD_RIGID: f64 = 3.4;
+pub use crate::model::aero::CD_RIGID;
 
 /// ln 99: the logistic fit's offset, C_D_fit(0) = 3·0.99 + 0.4.
 pub const LN_99: f64 = 4.59511985013459;
@@ -65,10 +65,11 @@ pub fn lift_to_drag_of_speed(v: f64) -> f64 {
     cl_paper(psi) / cd_paper(psi)
 }
 
-/// The pitch ψ* = ½ arccos(−1.5/1.9) that maximises C_L/C_D (rad), the
-/// maximum L/D there, and the dimensionless speed v* that reaches it.
+/// The pitch ψ* = ½ arccos(−CD_AMP/CD_MEAN) = ½ arccos(−1.5/1.9) that
+/// maximises C_L/C_D (rad), the maximum L/D there, and the dimensionless
+/// speed v* that reaches it.
 pub fn max_lift_to_drag() -> (f64, f64, f64) {
-    let psi = 0.5 * (-1.5f64 / 1.9).acos();
+    let psi = 0.5 * (-CD_AMP / CD_MEAN).acos();
     (psi, cl_paper(psi) / cd_paper(psi), speed_of_psi(psi))
 }
 

@@ -88,7 +88,7 @@ fn field_slices_are_the_dataset_values() {
             assert_eq!(v["status"][j][i], json!(sweep.status[[j, i, 2]]));
         }
     }
-    assert_eq!(v["units"], json!("uN*m"));
+    assert_eq!(v["units"], json!("uN m"));
     assert_eq!(v["x"]["name"], json!("k0"));
     assert_eq!(v["zero_contour"], json!(true));
     // Defaults: the first two axes, the third at its middle value.

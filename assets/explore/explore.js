@@ -19,15 +19,17 @@
   };
 
   // ---------- units and numbers ----------
-  const UNITS = [
-    [/^uN[ *·]m[ /]rad(-1)?$|^uN m rad-1$|^uN\*m\/rad$/, "µN·m/rad"],
-    [/^uN[ *]m$/, "µN·m"], [/^mg[ *]mm(\^?2)$/, "mg·mm²"], [/^mm(\^?2)$/, "mm²"],
-    [/^(deg|degree|degrees)$/, "°"], [/^rad\/ms$/, "rad/ms"], [/^(1|)$/, ""],
-  ];
+  // Data carry UDUNITS units; the server sends each with its readable
+  // spelling (`unit_text`, from the one Rust function), learnt here.
+  const UNIT_TEXT = { "": "", "1": "" };
+  function learnUnits(sw) {
+    const learn = (o) => { if (o && typeof o.units === "string" && typeof o.unit_text === "string") UNIT_TEXT[o.units] = o.unit_text; };
+    for (const g of sw.groups || []) for (const d of g.dims || []) learn(d);
+    for (const f of sw.fields || []) learn(f);
+  }
   function prettyUnit(u) {
     u = u || "";
-    for (const [re, out] of UNITS) if (re.test(u)) return out;
-    return u;
+    return u in UNIT_TEXT ? UNIT_TEXT[u] : u;
   }
   function withUnit(name, u) { const p = prettyUnit(u); return p ? `${name} [${p}]` : name; }
   function fmt(x, digits) {
@@ -660,6 +662,7 @@
   async function init() {
     try {
       sweep = await api.sweep();
+      learnUnits(sweep);
       const c = sweep.status_counts;
       $("counts").textContent = `${sweep.groups[0].cells} cells: ${c.ok} ok, ${c.not_periodic} not periodic, ${c.diverged} diverged` + (c.not_run ? `, ${c.not_run} not run` : "") + (state.mode === "static" ? " · static page (no simulation)" : "");
       state.field = sweep.default_field;

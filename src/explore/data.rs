@@ -77,6 +77,7 @@ pub fn dim_json(d: &Dim) -> Value {
     json!({
         "name": d.name,
         "units": d.units,
+        "unit_text": crate::units::pretty(&d.units),
         "long_name": d.long_name,
         "spacing": match d.spacing {
             Spacing::List => "list",
@@ -229,6 +230,7 @@ impl Explorer {
                             "group": g.name,
                             "var": name,
                             "units": v.units,
+                            "unit_text": crate::units::pretty(&v.units),
                             "long_name": v.long_name,
                             "signed": signed,
                             "zero_contour": zero,
@@ -240,6 +242,7 @@ impl Explorer {
                     "group": g.name,
                     "var": STATUS_FIELD,
                     "units": "",
+                    "unit_text": "",
                     "long_name": "status (0 ok, 1 not_periodic, 2 diverged, 255 not run)",
                     "signed": false,
                     "zero_contour": false,
@@ -395,6 +398,7 @@ impl Explorer {
             "name": name,
             "group": g.name,
             "var": var.unwrap_or(STATUS_FIELD),
+            "unit_text": crate::units::pretty(&units),
             "units": units,
             "long_name": long_name,
             "signed": signed,

@@ -8,7 +8,8 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::params::Numerics;
-use crate::summary::{Status, Summary};
+use crate::reference::rk4::Track;
+use crate::summary::{Record, Status, Summary};
 
 /// Batch-wide settings of one dispatch. Mirrors WGSL `Job` (uniform, binding 0).
 #[repr(C)]
@@ -62,93 +63,35 @@ impl Job {
 /// kernels read too. Mirrors WGSL `SimParams` (storage, read, binding 1).
 pub type SimParams = crate::model::sim_params::SimParams<f32>;
 
-/// Sums over a cycle or over cycles of their means, and extrema. Mirrors
-/// WGSL `Acc` (twin: `rk4::CycleAcc`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct Acc {
-    pub lift: f32,
-    pub drag_abs: f32,
-    pub yaw_moment: f32,
-    pub power: f32,
-    pub power_aero: f32,
-    pub phi: f32,
-    pub psi_abs: f32,
-    pub phi_max: f32,
-    pub phi_min: f32,
-    pub psi_max: f32,
-}
+/// Sums over a cycle or over cycles of their means, and extrema: the Rust
+/// kernel's record in f32. Mirrors WGSL `Acc`.
+pub type Acc = crate::reference::rk4::CycleAcc<f32>;
 const _: () = assert!(size_of::<Acc>() == 40);
 
-/// What survives between dispatches; only the GPU reads and writes it (the
-/// host clears it at chunk start: status 0 = not started). Mirrors WGSL
-/// `SimState` (storage, read_write, binding 2; twin: `rk4::Track`).
+/// What survives between dispatches: the Rust kernel's per-lane
+/// [`Track`] in f32, then the GPU's own run status; only the GPU reads and
+/// writes it (the host clears it at chunk start: status 0 = not started).
+/// Mirrors WGSL `SimState` (storage, read_write, binding 2).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct SimState {
-    /// State (φ, ψ, φ̇, ψ̇).
-    pub y: [f32; 4],
-    /// Cycle-start states of the last 4 boundaries, newest first.
-    pub hist: [[f32; 4]; 4],
-    /// `dist[k − 1][j]`: Dₖ at boundary n − 1 − j.
-    pub dist: [[f32; 4]; 4],
-    /// Signatures of the last cycles, newest first.
-    pub sig: [[f32; 4]; 4],
-    pub y_start: [f32; 4],
-    pub y_mid: [f32; 4],
-    /// What settling left of (lift, drag_abs, yaw, phi_pp).
-    pub tail: [f32; 4],
-    /// Window halves.
-    pub a: Acc,
-    pub b: Acc,
-    /// 0 transient, 1 averaging.
-    pub mode: f32,
-    pub age: f32,
-    pub period: f32,
-    pub win: f32,
-    pub half: f32,
-    pub cnt: f32,
-    pub settle_distance: f32,
+    pub track: Track<f32>,
     /// 0 not started, 1 running, 2 finished.
     pub status: u32,
-    /// Give-up mark: the smallest Dₖ there, cycles since.
-    pub mark_d: f32,
-    pub since_mark: f32,
-    /// Spread of the window's cycle means of (lift, drag_abs, yaw, psi_abs, phi_pp).
-    pub hi: [f32; 5],
-    pub lo: [f32; 5],
 }
 const _: () = assert!(size_of::<SimState>() == 416);
 
-/// The MODEL.md §6 record as the kernel writes it, in `Summary::FIELDS`
-/// order. Mirrors WGSL `SimSummary` (storage, read_write, binding 3).
+/// The MODEL.md §6 record as the kernel writes it: the summary table's
+/// [`Record<f32>`] (the fields in `Summary::FIELDS` order), then the status
+/// code. Mirrors WGSL `SimSummary` (storage, read_write, binding 3).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct SimSummary {
-    pub lift: f32,
-    pub drag_abs: f32,
-    pub lift_to_drag: f32,
-    pub yaw: f32,
-    pub phi_pp: f32,
-    pub phi_mean: f32,
-    pub psi_max: f32,
-    pub psi_abs_mean: f32,
-    pub power: f32,
-    pub power_aero: f32,
-    pub periodicity: f32,
-    pub lift_err: f32,
-    pub drag_abs_err: f32,
-    pub lift_to_drag_err: f32,
-    pub yaw_err: f32,
-    pub phi_pp_err: f32,
-    pub psi_abs_mean_err: f32,
-    pub settle_distance: f32,
-    pub period: f32,
-    pub cycles: f32,
+    pub fields: Record<f32>,
     /// 0 ok, 1 not_periodic, 2 diverged.
     pub status: u32,
 }
-const _: () = assert!(size_of::<SimSummary>() == 84);
+const _: () = assert!(size_of::<SimSummary>() == 4 * Summary::COUNT + 4);
 
 /// The chunk's count of finished simulations. Mirrors WGSL `Control`
 /// (storage, read_write, binding 4; an atomic there).
@@ -165,32 +108,9 @@ impl SimSummary {
     pub fn to_summary(&self) -> Option<Summary> {
         let status = Status::from_code(self.status)?;
         if status == Status::Diverged {
-            return Some(Summary::diverged_after(self.cycles as f64));
+            return Some(Summary::diverged_after(self.fields.cycles as f64));
         }
-        let f = |x: f32| x as f64;
-        Some(Summary {
-            lift: f(self.lift),
-            drag_abs: f(self.drag_abs),
-            lift_to_drag: f(self.lift_to_drag),
-            yaw: f(self.yaw),
-            phi_pp: f(self.phi_pp),
-            phi_mean: f(self.phi_mean),
-            psi_max: f(self.psi_max),
-            psi_abs_mean: f(self.psi_abs_mean),
-            power: f(self.power),
-            power_aero: f(self.power_aero),
-            periodicity: f(self.periodicity),
-            lift_err: f(self.lift_err),
-            drag_abs_err: f(self.drag_abs_err),
-            lift_to_drag_err: f(self.lift_to_drag_err),
-            yaw_err: f(self.yaw_err),
-            phi_pp_err: f(self.phi_pp_err),
-            psi_abs_mean_err: f(self.psi_abs_mean_err),
-            settle_distance: f(self.settle_distance),
-            period: f(self.period),
-            cycles: f(self.cycles),
-            status,
-        })
+        Some(Summary::from_record(self.fields.map(f64::from), status))
     }
 }
 
@@ -249,10 +169,41 @@ pub const MAX_STRIDE: u64 = {
 pub const BYTES_PER_SIM: u64 =
     (size_of::<SimParams>() + size_of::<SimState>() + 2 * size_of::<SimSummary>()) as u64;
 
+/// Every `const` of `shaders/wing.wgsl` and the Rust value it is (rounded
+/// to f32, or the u32 code): the model's and settling's constants are
+/// defined in Rust once and the naga test `wgsl_constants_are_the_rust_ones`
+/// holds the shader to them, name by name. A new WGSL constant needs a row.
+pub const KERNEL_CONSTANTS: [(&str, f64); 16] = {
+    use crate::model::aero;
+    use crate::reference::settle;
+    const EPS: f64 = f32::EPSILON as f64;
+    [
+        ("PI", std::f64::consts::PI),
+        ("STATUS_DIVERGED", Status::Diverged as u32 as f64),
+        // `SimState::status` codes (only the GPU reads them).
+        ("STARTED", 1.0),
+        ("FINISHED", 2.0),
+        ("NO_HISTORY", settle::NO_HISTORY),
+        ("FLOOR", settle::FLOOR_ULPS * EPS),
+        ("ERR_FLOOR", settle::ERR_ULPS * EPS),
+        ("Q_MAX", settle::Q_MAX),
+        ("MARK", settle::MARK),
+        ("GIVE_UP_FROM", settle::GIVE_UP_FROM),
+        ("PERIOD_SPLIT", settle::PERIOD_SPLIT),
+        ("CD_MEAN", aero::CD_MEAN),
+        ("CD_AMP", aero::CD_AMP),
+        ("CL_AMP2", 2.0 * aero::CL_AMP),
+        // Workgroup size default (an `override`, set by the pipeline).
+        ("WG", 64.0),
+        ("MAX_PERIOD", settle::MAX_PERIOD as f64),
+    ]
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::params::Params;
+    use crate::reference::settle;
     use std::mem::offset_of;
 
     /// The kernel source, as the GPU backend embeds it.
@@ -342,69 +293,18 @@ mod tests {
 
     #[test]
     fn sim_state_matches_wgsl() {
-        layout!(SimState {
-            y,
-            hist,
-            dist,
-            sig,
-            y_start,
-            y_mid,
-            tail,
-            a,
-            b,
-            mode,
-            age,
-            period,
-            win,
-            half,
-            cnt,
-            settle_distance,
-            status,
-            mark_d,
-            since_mark,
-            hi,
-            lo
-        });
-        layout!(Acc {
-            lift,
-            drag_abs,
-            yaw_moment,
-            power,
-            power_aero,
-            phi,
-            psi_abs,
-            phi_max,
-            phi_min,
-            psi_max
-        });
+        let mut members = Track::<f32>::offsets();
+        members.push(("status", offset_of!(SimState, status)));
+        check("SimState", size_of::<SimState>(), &members);
+        check("Acc", size_of::<Acc>(), &Acc::offsets());
         layout!(Control { finished });
     }
 
     #[test]
     fn sim_summary_matches_wgsl() {
-        layout!(SimSummary {
-            lift,
-            drag_abs,
-            lift_to_drag,
-            yaw,
-            phi_pp,
-            phi_mean,
-            psi_max,
-            psi_abs_mean,
-            power,
-            power_aero,
-            periodicity,
-            lift_err,
-            drag_abs_err,
-            lift_to_drag_err,
-            yaw_err,
-            phi_pp_err,
-            psi_abs_mean_err,
-            settle_distance,
-            period,
-            cycles,
-            status
-        });
+        let mut members = Record::<f32>::offsets();
+        members.push(("status", offset_of!(SimSummary, status)));
+        check("SimSummary", size_of::<SimSummary>(), &members);
     }
 
     /// Bind group 0 of the shader is [`BINDINGS`]: the same bindings, the
@@ -457,38 +357,23 @@ mod tests {
     /// (so a reader of either sees the same record).
     #[test]
     fn summary_fields_in_storage_order() {
-        let s = SimSummary {
-            lift: 1.0,
-            drag_abs: 2.0,
-            lift_to_drag: 3.0,
-            yaw: 4.0,
-            phi_pp: 5.0,
-            phi_mean: 6.0,
-            psi_max: 7.0,
-            psi_abs_mean: 8.0,
-            power: 9.0,
-            power_aero: 10.0,
-            periodicity: 11.0,
-            lift_err: 12.0,
-            drag_abs_err: 13.0,
-            lift_to_drag_err: 14.0,
-            yaw_err: 15.0,
-            phi_pp_err: 16.0,
-            psi_abs_mean_err: 17.0,
-            settle_distance: 18.0,
-            period: 19.0,
-            cycles: 20.0,
-            status: 1,
-        };
+        let mut k = 0.0;
+        let fields = Record::<f32>::zeroed().map(|_| {
+            k += 1.0;
+            k
+        });
+        let s = SimSummary { fields, status: 1 };
+        let raw: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(&s));
         let h = s.to_summary().unwrap();
         for (i, f) in Summary::FIELDS.iter().enumerate() {
             assert_eq!((f.get)(&h), (i + 1) as f64, "{}", f.name);
+            assert_eq!(raw[i], (i + 1) as f32, "{} at word {i}", f.name);
         }
         assert_eq!(h.status, Status::NotPeriodic);
         let d = SimSummary { status: 2, ..s }.to_summary().unwrap();
         assert_eq!(d.status, Status::Diverged);
         assert!(d.lift.is_nan() && d.periodicity.is_nan() && d.yaw_err.is_nan());
-        assert_eq!((d.cycles, d.period), (20.0, 0.0));
+        assert_eq!((d.cycles, d.period), (Summary::COUNT as f64, 0.0));
         assert!(SimSummary { status: 7, ..s }.to_summary().is_none());
     }
 
@@ -511,5 +396,251 @@ mod tests {
         assert_eq!(s.rigid, 0.0);
         assert_eq!(SimParams::gpu(&p.rigid_twin(), 256).rigid, 1.0);
         assert_eq!(bytemuck::bytes_of(&s).len(), 96);
+    }
+
+    /// The value of a constant expression of the module (a literal).
+    fn literal(m: &naga::Module, e: naga::Handle<naga::Expression>) -> f64 {
+        match m.global_expressions[e] {
+            naga::Expression::Literal(naga::Literal::F32(v)) => v as f64,
+            naga::Expression::Literal(naga::Literal::U32(v)) => v as f64,
+            naga::Expression::Literal(naga::Literal::I32(v)) => v as f64,
+            ref other => panic!("not a literal: {other:?}"),
+        }
+    }
+
+    /// Every `const` (and the `override`) of the shader is its Rust twin's
+    /// value rounded to f32, and every row of [`KERNEL_CONSTANTS`] is in
+    /// the shader.
+    #[test]
+    fn wgsl_constants_are_the_rust_ones() {
+        let m = module();
+        let mut seen = Vec::new();
+        let named = m
+            .constants
+            .iter()
+            .map(|(_, c)| (c.name.clone(), c.init))
+            .chain(
+                m.overrides
+                    .iter()
+                    .filter_map(|(_, o)| Some((o.name.clone(), o.init?))),
+            );
+        for (name, init) in named {
+            let name = name.unwrap_or_default();
+            let &(_, rust) = KERNEL_CONSTANTS
+                .iter()
+                .find(|(n, _)| *n == name)
+                .unwrap_or_else(|| {
+                    panic!(
+                        "wing.wgsl const {name} has no Rust twin in gpu::layout::KERNEL_CONSTANTS"
+                    )
+                });
+            let wgsl = literal(&m, init);
+            assert_eq!(
+                wgsl.to_bits(),
+                (rust as f32 as f64).to_bits(),
+                "wing.wgsl const {name} = {wgsl}, its Rust twin is {rust} (as f32 {})",
+                rust as f32
+            );
+            seen.push(name);
+        }
+        for (name, _) in KERNEL_CONSTANTS {
+            // MAX_PERIOD is the shader's array length 4 and loop bound.
+            if name != "MAX_PERIOD" {
+                assert!(
+                    seen.iter().any(|s| s == name),
+                    "wing.wgsl lacks const {name}"
+                );
+            }
+        }
+        assert_eq!(
+            settle::MAX_PERIOD,
+            4,
+            "wing.wgsl's histories are vec4 / array<_, 4>"
+        );
+    }
+
+    /// The body of WGSL function `name` (its lines up to the closing brace).
+    fn wgsl_fn(name: &str) -> &'static str {
+        let head = format!("\nfn {name}(");
+        let start = SHADER
+            .find(&head)
+            .unwrap_or_else(|| panic!("wing.wgsl has no fn {name}"));
+        let body = &SHADER[start + 1..];
+        &body[..body.find("\n}\n").expect("a closing brace")]
+    }
+
+    /// Every name in `fields` is assigned as `<var>.<field> =` (or `+=`) in
+    /// WGSL function `func`; the message names the missing line.
+    fn assert_written(func: &str, var: &str, fields: &[&str], why: &str) {
+        let body = wgsl_fn(func);
+        for f in fields {
+            let at = format!("{var}.{f} ");
+            let written = body.match_indices(&at).any(|(i, _)| {
+                let rest = &body[i + at.len()..];
+                rest.starts_with("= ") || rest.starts_with("+= ")
+            });
+            assert!(
+                written,
+                "wing.wgsl fn {func} never writes {var}.{f}: add `{var}.{f} = …;` ({why})"
+            );
+        }
+    }
+
+    /// The shader writes every field of the summary table and checks it is
+    /// finite, sets every member of the lane state at a fresh start, and
+    /// handles every accumulator in `acc_new`, `acc_add` and the means.
+    #[test]
+    fn wgsl_writes_every_field() {
+        let fields = Record::<f64>::NAMES;
+        assert_written("summarize", "out", &fields, "a summary table row");
+        let body = wgsl_fn("summarize");
+        for f in fields {
+            assert!(
+                body.contains(&format!("finite(out.{f})")),
+                "wing.wgsl fn summarize: `fin` lacks `finite(out.{f})` (a summary table row)"
+            );
+        }
+        let mut state: Vec<&str> = Track::<f32>::NAMES.to_vec();
+        state.push("status");
+        // hist, dist, sig, hi, lo are set element by element.
+        let whole: Vec<&str> = state
+            .iter()
+            .copied()
+            .filter(|f| !matches!(*f, "hist" | "dist" | "sig" | "hi" | "lo"))
+            .collect();
+        assert_written("fresh_state", "s", &whole, "a lane_state! row in rk4.rs");
+        let body = wgsl_fn("fresh_state");
+        for f in ["hist", "dist", "sig", "hi", "lo"] {
+            assert!(
+                body.contains(&format!("s.{f}[k] =")),
+                "fresh_state: s.{f}[k]"
+            );
+        }
+        assert_written("acc_new", "a", Acc::NAMES, "a cycle_acc! row in rk4.rs");
+        assert_written("acc_add", "o", Acc::NAMES, "a cycle_acc! row in rk4.rs");
+        let sums: Vec<&str> = Acc::NAMES
+            .iter()
+            .copied()
+            .filter(|f| !matches!(*f, "phi_max" | "phi_min" | "psi_max"))
+            .collect();
+        assert_written(
+            "boundary",
+            "cyc",
+            &sums,
+            "the cycle means of a `sum` accumulator",
+        );
+        let main = wgsl_fn("main");
+        for f in Acc::NAMES {
+            assert!(
+                main.contains(&format!("acc.{f} ")),
+                "wing.wgsl fn main never accumulates acc.{f}"
+            );
+        }
+    }
+
+    /// The Rust items that "twin:" comments name, in the shader and in the
+    /// Rust kernel, exist; the WGSL functions Rust comments name exist.
+    #[test]
+    fn twin_references_exist() {
+        let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let files = rust_files(&src);
+        let mut refs = twin_refs(SHADER);
+        for (_, text) in &files {
+            refs.extend(twin_refs(text));
+        }
+        assert!(refs.len() > 20, "found only {} twin references", refs.len());
+        for r in &refs {
+            match r.strip_prefix("wing.wgsl ") {
+                Some(f) => assert!(
+                    SHADER.contains(&format!("\nfn {f}(")),
+                    "a twin comment names wing.wgsl fn {f}, which does not exist"
+                ),
+                None => assert!(
+                    resolves(r, &files),
+                    "a twin comment names {r}, which does not exist in src/"
+                ),
+            }
+        }
+    }
+
+    fn rust_files(dir: &std::path::Path) -> Vec<(String, String)> {
+        let mut out = Vec::new();
+        for e in std::fs::read_dir(dir).expect("src/") {
+            let path = e.expect("entry").path();
+            if path.is_dir() {
+                out.extend(rust_files(&path));
+            } else if path.extension().is_some_and(|x| x == "rs") {
+                let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+                let stem = match stem.as_str() {
+                    // A module's `mod.rs` is named by its directory.
+                    "mod" => path
+                        .parent()
+                        .unwrap()
+                        .file_name()
+                        .unwrap()
+                        .to_string_lossy()
+                        .into(),
+                    _ => stem,
+                };
+                out.push((stem, std::fs::read_to_string(&path).expect("read")));
+            }
+        }
+        out
+    }
+
+    /// The references after "twin:" or "Twin:": Rust paths
+    /// (`rk4::Track::boundary`) or "wing.wgsl NAME".
+    fn twin_refs(text: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        let at = text
+            .match_indices("twin: ")
+            .chain(text.match_indices("Twin: "));
+        for (i, _) in at {
+            let rest = &text[i + "twin: ".len()..];
+            let line = rest.lines().next().unwrap_or("");
+            if let Some(w) = line.strip_prefix("wing.wgsl `") {
+                out.push(format!(
+                    "wing.wgsl {}",
+                    &w[..w.find('`').expect("closing `")]
+                ));
+                continue;
+            }
+            for part in line.split(", ") {
+                let path: String = part
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
+                    .collect();
+                let path = path.trim_end_matches(':');
+                if !path.contains("::") {
+                    break;
+                }
+                out.push(path.to_string());
+            }
+        }
+        out
+    }
+
+    /// Whether `a::b::item` names an item: the last segment is defined
+    /// (fn, struct, const, field, …) in a file that is, or defines, every
+    /// segment before it.
+    fn resolves(path: &str, files: &[(String, String)]) -> bool {
+        let segs: Vec<&str> = path.split("::").collect();
+        let (item, owners) = segs.split_last().expect("a path");
+        let defines = |text: &str, name: &str| {
+            [
+                "fn ", "struct ", "enum ", "trait ", "type ", "const ", "mod ",
+            ]
+            .iter()
+            .any(|k| {
+                text.contains(&format!("{k}{name}("))
+                    || text.contains(&format!("{k}{name} "))
+                    || text.contains(&format!("{k}{name}<"))
+                    || text.contains(&format!("{k}{name}:"))
+            }) || text.contains(&format!("    {name}: "))
+                || text.contains(&format!("pub {name}: "))
+        };
+        files.iter().any(|(stem, text)| {
+            owners.iter().all(|o| stem == o || defines(text, o)) && defines(text, item)
+        })
     }
 }

@@ -3,9 +3,22 @@
 //! ψ is the hinge angle from the vertical and α = π/2 − s·ψ with s = sign(φ̇).
 //! With the paper's fits the sign s drops out except through q = ½ρφ̇|φ̇|:
 //! C_D(ψ) = 1.9 + 1.5 cos 2ψ, s·C_L = 1.8 sin 2ψ, C_N = s·C_L sin ψ + C_D cos ψ.
+//! The fits' numbers are [`CD_MEAN`], [`CD_AMP`], [`CL_AMP`], here only: the
+//! kernels, [`cd_paper`]/[`cl_paper`] and `quasi_steady` read them, and the
+//! WGSL's twins are checked against them (`gpu::layout`).
 
 use crate::lane::Lane;
 use crate::params::AeroModel;
+
+/// The paper's C_D fit, C_D(ψ) = CD_MEAN + CD_AMP·cos 2ψ: its mean…
+pub const CD_MEAN: f64 = 1.9;
+/// …and its amplitude.
+pub const CD_AMP: f64 = 1.5;
+/// The paper's C_L fit, C_L(ψ) = CL_AMP·sin 2ψ.
+pub const CL_AMP: f64 = 1.8;
+/// C_D of a rigid (vertical, ψ = 0) wing, CD_MEAN + CD_AMP = 3.4: the
+/// constant-C_D model's value.
+pub const CD_RIGID: f64 = CD_MEAN + CD_AMP;
 
 /// Coefficients at one pitch angle, in the forms the equations of motion use.
 #[derive(Clone, Copy, Debug)]
@@ -19,13 +32,13 @@ pub struct Coefficients<T> {
 }
 
 /// The paper's coefficients from sin ψ and cos ψ, in the kernel's operation
-/// order (`shaders/wing.wgsl`, `aero_paper`): no transcendental beyond the
+/// order (`shaders/wing.wgsl`, `eval`): no transcendental beyond the
 /// caller's sin and cos.
 #[inline(always)]
 pub fn paper<T: Lane>(sp: T, cp: T) -> Coefficients<T> {
     let cos2 = (-sp).mul_add(sp, cp * cp);
-    let cd = T::c(1.5).mul_add(cos2, T::c(1.9));
-    let cl_signed = T::c(3.6) * sp * cp;
+    let cd = T::c(CD_AMP).mul_add(cos2, T::c(CD_MEAN));
+    let cl_signed = T::c(2.0 * CL_AMP) * sp * cp;
     let cn = cl_signed.mul_add(sp, cd * cp);
     Coefficients { cl_signed, cd, cn }
 }
@@ -63,12 +76,12 @@ pub fn coefficients<T: Lane>(model: AeroModel, sp: T, cp: T, psi: T, dphi: T) ->
 
 /// C_D of the paper's fit at pitch ψ (rad).
 pub fn cd_paper(psi: f64) -> f64 {
-    1.9 + 1.5 * (2.0 * psi).cos()
+    CD_MEAN + CD_AMP * (2.0 * psi).cos()
 }
 
 /// C_L of the paper's fit for a wing pitched by ψ ≥ 0 against the flow.
 pub fn cl_paper(psi: f64) -> f64 {
-    1.8 * (2.0 * psi).sin()
+    CL_AMP * (2.0 * psi).sin()
 }
 
 #[cfg(test)]
@@ -92,6 +105,8 @@ mod tests {
             }
         }
         assert!((cd_paper(0.0) - 3.4).abs() < 1e-15);
+        assert_eq!(CD_RIGID, 3.4, "the rigid wing's C_D, bit for bit");
+        assert_eq!(2.0 * CL_AMP, 3.6);
         assert!((cd_paper(std::f64::consts::FRAC_PI_2) - 0.4).abs() < 1e-15);
     }
 

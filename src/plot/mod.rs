@@ -69,31 +69,6 @@ pub fn with_suffix(base: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Units as people write them: the parameter table's UDUNITS spellings
-/// ("uN m rad-1" → "µN·m/rad", "degree" → "°"), the store's field units
-/// ("uN m" → "µN·m") and the crate's ASCII ones ("uN*m", "mm^2", "deg").
-pub fn pretty_unit(u: &str) -> String {
-    if let Some(d) = crate::params::PARAMS.iter().find(|d| d.unit == u) {
-        return d.unit_text.to_string();
-    }
-    match u {
-        "uN m rad-1" | "uN*m/rad" => "µN·m/rad".into(),
-        "uN m" | "uN*m" => "µN·m".into(),
-        "mg mm2" | "mg*mm^2" => "mg·mm²".into(),
-        "mm2" | "mm^2" => "mm²".into(),
-        "degree" | "deg" => "°".into(),
-        other => other.to_string(),
-    }
-}
-
-/// "name [unit]" (no brackets for dimensionless).
-pub fn label(name: &str, unit: &str) -> String {
-    match unit {
-        "" | "1" => name.to_string(),
-        u => format!("{name} [{}]", pretty_unit(u)),
-    }
-}
-
 /// An array loaded for plotting: its dimensions, values and mask.
 pub struct FieldData {
     pub name: String,
@@ -384,7 +359,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
     let axis = |k: usize| {
         let a = &f.dims[k];
         PlotAxis {
-            label: label(&a.name, &a.units),
+            label: crate::units::label(&a.name, &a.units),
             values: a.coord.numbers().expect("numeric axis").to_vec(),
             log: a.spacing == Spacing::Logspace,
         }
@@ -438,7 +413,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         y: axis(yi),
         z,
         masked,
-        bar_label: label(&field, &f.unit),
+        bar_label: crate::units::label(&field, &f.unit),
         diverging,
         zero_contour: zero,
         limit,

@@ -1,8 +1,12 @@
 //! The one integrator: fixed-step classic RK4 over whole drive cycles, the
 //! §6 cycle means, settling, periods, error bars and the summary, generic
 //! over the [`Lane`] type (f64 reference, f32 twin, SIMD packs).
-//! `shaders/wing.wgsl` (`main`, `boundary`) is its transcription, in the
-//! same operation order.
+//! `shaders/wing.wgsl` is its transcription, in the same operation order and
+//! the same shape: `main` (a cycle of steps, then `boundary`, the summary of
+//! a lane that finished, `push_history`) is [`integrate`]'s loop ([`cycle`],
+//! [`Track::boundary`], [`summarize`], [`Track::push_history`]). The
+//! records the two share are written once: [`Track`] and [`CycleAcc`] here
+//! (WGSL `SimState`, `Acc`), the summary in [`crate::summary`].
 //!
 //! * The kink of the drive sits on a step boundary (MODEL.md §6): n₁ steps of
 //!   h₁ = κT/n₁, then N − n₁ steps of h₂ = (1 − κ)T/(N − n₁).
@@ -35,7 +39,7 @@ use crate::lane::{Lane, LaneMask};
 use crate::model::dynamics::{eval, Loads, State, Wing};
 use crate::model::sim_params::SimParams;
 use crate::params::{AeroModel, Numerics, Params, Transient};
-use crate::summary::{Status, Summary};
+use crate::summary::{Record, Status, Summary};
 
 /// One sample of the averaged cycles, handed to a trace observer.
 #[derive(Clone, Copy, Debug)]
@@ -48,89 +52,101 @@ pub struct Sample<T> {
     pub loads: Loads<T>,
 }
 
-/// Sums over one cycle's samples (weights × values) or over cycles of
-/// their means, and extrema.
-#[derive(Clone, Copy, Debug)]
-struct CycleAcc<T> {
-    lift: T,
-    drag_abs: T,
-    yaw_moment: T,
-    power: T,
-    power_aero: T,
-    phi: T,
-    psi_abs: T,
-    phi_max: T,
-    phi_min: T,
-    psi_max: T,
+/// `a` in the lanes of `m`, else `b`: a lane value, an array of them, or a
+/// record of them (what `Track::merge` does field by field).
+pub trait Select<L: Lane>: Copy {
+    fn pick(m: L::Mask, a: Self, b: Self) -> Self;
 }
 
-impl<T: Lane> CycleAcc<T> {
+impl<L: Lane> Select<L> for L {
     #[inline(always)]
-    fn new() -> Self {
-        let z = T::c(0.0);
-        CycleAcc {
-            lift: z,
-            drag_abs: z,
-            yaw_moment: z,
-            power: z,
-            power_aero: z,
-            phi: z,
-            psi_abs: z,
-            phi_max: T::c(-1e30),
-            phi_min: T::c(1e30),
-            psi_max: z,
-        }
+    fn pick(m: L::Mask, a: L, b: L) -> L {
+        <L as Lane>::select(m, a, b)
     }
+}
 
-    /// One cycle's sums scaled by 1/T: its means (extrema unchanged).
+impl<L: Lane, T: Select<L>, const N: usize> Select<L> for [T; N] {
     #[inline(always)]
-    fn means(&self, ip: T) -> Self {
-        CycleAcc {
-            lift: self.lift * ip,
-            drag_abs: self.drag_abs * ip,
-            yaw_moment: self.yaw_moment * ip,
-            power: self.power * ip,
-            power_aero: self.power_aero * ip,
-            phi: self.phi * ip,
-            psi_abs: self.psi_abs * ip,
-            ..*self
-        }
+    fn pick(m: L::Mask, a: Self, b: Self) -> Self {
+        std::array::from_fn(|k| T::pick(m, a[k], b[k]))
     }
+}
 
-    /// Add one cycle's means `c` in the lanes of `m`.
-    #[inline(always)]
-    fn add(&self, m: T::Mask, c: &Self) -> Self {
-        let z = T::c(0.0);
-        let add = |a: T, b: T| a + T::select(m, b, z);
-        CycleAcc {
-            lift: add(self.lift, c.lift),
-            drag_abs: add(self.drag_abs, c.drag_abs),
-            yaw_moment: add(self.yaw_moment, c.yaw_moment),
-            power: add(self.power, c.power),
-            power_aero: add(self.power_aero, c.power_aero),
-            phi: add(self.phi, c.phi),
-            psi_abs: add(self.psi_abs, c.psi_abs),
-            phi_max: T::select(m, self.phi_max.max(c.phi_max), self.phi_max),
-            phi_min: T::select(m, self.phi_min.min(c.phi_min), self.phi_min),
-            psi_max: T::select(m, self.psi_max.max(c.psi_max), self.psi_max),
+macro_rules! cycle_acc {
+    ($( $(#[doc = $doc:literal])* $f:ident: $kind:ident from $init:literal ),* $(,)?) => {
+        /// Sums over one cycle's samples (weights × values) or over cycles
+        /// of their means (`sum`), and extrema (`max`, `min`). One record
+        /// for the Rust kernel and the GPU: `CycleAcc<f32>` is WGSL `Acc`
+        /// (`gpu::layout`'s naga test checks it member by member).
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct CycleAcc<T> {
+            $( $(#[doc = $doc])* pub $f: T, )*
         }
-    }
 
-    #[inline(always)]
-    fn merge(m: T::Mask, a: &Self, b: &Self) -> Self {
-        let s = |x: T, y: T| T::select(m, x, y);
-        CycleAcc {
-            lift: s(a.lift, b.lift),
-            drag_abs: s(a.drag_abs, b.drag_abs),
-            yaw_moment: s(a.yaw_moment, b.yaw_moment),
-            power: s(a.power, b.power),
-            power_aero: s(a.power_aero, b.power_aero),
-            phi: s(a.phi, b.phi),
-            psi_abs: s(a.psi_abs, b.psi_abs),
-            phi_max: s(a.phi_max, b.phi_max),
-            phi_min: s(a.phi_min, b.phi_min),
-            psi_max: s(a.psi_max, b.psi_max),
+        impl<T: Lane> CycleAcc<T> {
+            /// Nothing accumulated (twin: wing.wgsl `acc_new`).
+            #[inline(always)]
+            pub fn new() -> Self {
+                CycleAcc { $($f: T::c($init),)* }
+            }
+
+            /// One cycle's sums scaled by 1/T: its means (extrema unchanged).
+            #[inline(always)]
+            fn means(&self, ip: T) -> Self {
+                CycleAcc { $($f: cycle_acc!(@mean $kind, self.$f, ip),)* }
+            }
+
+            /// Add one cycle's means `c` in the lanes of `m`.
+            /// Twin: wing.wgsl `acc_add`.
+            #[inline(always)]
+            fn add(&self, m: T::Mask, c: &Self) -> Self {
+                let z = T::c(0.0);
+                CycleAcc { $($f: cycle_acc!(@add $kind, m, self.$f, c.$f, z),)* }
+            }
         }
+
+        impl<T: Lane> Select<T> for CycleAcc<T> {
+            #[inline(always)]
+            fn pick(m: T::Mask, a: Self, b: Self) -> Self {
+                CycleAcc { $($f: <T as Lane>::select(m, a.$f, b.$f),)* }
+            }
+        }
+
+        impl CycleAcc<f32> {
+            /// The field names in storage order.
+            pub const NAMES: &'static [&'static str] = &[$(stringify!($f)),*];
+
+            /// (field name, byte offset) in storage order, for the naga test.
+            pub fn offsets() -> Vec<(&'static str, usize)> {
+                vec![$((stringify!($f), std::mem::offset_of!(CycleAcc<f32>, $f))),*]
+            }
+        }
+    };
+    (@mean sum, $x:expr, $ip:expr) => { $x * $ip };
+    (@mean $other:ident, $x:expr, $ip:expr) => { $x };
+    (@add sum, $m:expr, $a:expr, $b:expr, $z:expr) => { $a + <T as Lane>::select($m, $b, $z) };
+    (@add max, $m:expr, $a:expr, $b:expr, $z:expr) => { <T as Lane>::select($m, $a.max($b), $a) };
+    (@add min, $m:expr, $a:expr, $b:expr, $z:expr) => { <T as Lane>::select($m, $a.min($b), $a) };
+}
+
+cycle_acc! {
+    lift: sum from 0.0,
+    drag_abs: sum from 0.0,
+    yaw_moment: sum from 0.0,
+    power: sum from 0.0,
+    power_aero: sum from 0.0,
+    phi: sum from 0.0,
+    psi_abs: sum from 0.0,
+    phi_max: max from -1e30,
+    phi_min: min from 1e30,
+    /// |ψ| ≥ 0: starts at 0.
+    psi_max: max from 0.0,
+}
+
+impl<T: Lane> Default for CycleAcc<T> {
+    fn default() -> Self {
+        Self::new()
     }
 }
 
@@ -213,10 +229,41 @@ pub fn periodicity<T: Lane>(prev: [T; 4], last: [T; 4], span: T) -> T {
     r_lift.max(r_drag).max(r_yaw).max(r_phi)
 }
 
-/// Per-lane bookkeeping of the cycle loop (one value per lane; a refilled
-/// lane is reset with [`Track::merge`]).
-#[derive(Clone, Copy, Debug)]
-struct Track<L: Lane> {
+macro_rules! lane_state {
+    ($( $(#[doc = $doc:literal])* $f:ident: $t:ty ),* $(,)?) => {
+        /// Per-lane bookkeeping of the cycle loop (one value per lane; a
+        /// refilled lane is reset with [`Track::merge`]). One record for the
+        /// Rust kernel and the GPU: `Track<f32>` is WGSL `SimState` but its
+        /// last member (`gpu::layout::SimState`; the naga test checks it
+        /// member by member). The vectors come first, so the WGSL struct
+        /// has no implicit padding.
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug)]
+        pub struct Track<L: Lane> {
+            $( $(#[doc = $doc])* pub $f: $t, )*
+        }
+
+        impl<L: Lane> Track<L> {
+            /// `a` in the lanes of `m`, else `b`.
+            #[inline(always)]
+            fn merge(m: L::Mask, a: &Self, b: &Self) -> Self {
+                Track { $($f: <$t as Select<L>>::pick(m, a.$f, b.$f),)* }
+            }
+        }
+
+        impl Track<f32> {
+            /// The field names in storage order.
+            pub const NAMES: &'static [&'static str] = &[$(stringify!($f)),*];
+
+            /// (field name, byte offset) in storage order, for the naga test.
+            pub fn offsets() -> Vec<(&'static str, usize)> {
+                vec![$((stringify!($f), std::mem::offset_of!(Track<f32>, $f))),*]
+            }
+        }
+    };
+}
+
+lane_state! {
     /// State at the current step.
     y: State<L>,
     /// Cycle-start states of the last [`MAX_PERIOD`] boundaries, newest
@@ -226,6 +273,15 @@ struct Track<L: Lane> {
     dist: [[L; MAX_PERIOD]; MAX_PERIOD],
     /// Signatures (lift, drag_abs, yaw, phi_pp) of the last cycles, newest first.
     sig: [[L; 4]; MAX_PERIOD],
+    /// States at the window's start and middle.
+    y_start: State<L>,
+    y_mid: State<L>,
+    /// What the settling test left of (lift, drag_abs, yaw, phi_pp) when
+    /// the transient ended: their change over the last period × q/(1 − q).
+    tail: [L; 4],
+    /// Sums of cycle means over the window's halves.
+    a: CycleAcc<L>,
+    b: CycleAcc<L>,
     /// 0 in the transient, 1 averaging.
     mode: L,
     /// Cycles integrated.
@@ -236,15 +292,6 @@ struct Track<L: Lane> {
     win: L,
     half: L,
     cnt: L,
-    /// States at the window's start and middle.
-    y_start: State<L>,
-    y_mid: State<L>,
-    /// What the settling test left of (lift, drag_abs, yaw, phi_pp) when
-    /// the transient ended: their change over the last period × q/(1 − q).
-    tail: [L; 4],
-    /// Sums of cycle means over the window's halves.
-    a: CycleAcc<L>,
-    b: CycleAcc<L>,
     /// Dₖ when the transient ended.
     settle_distance: L,
     /// The smallest Dₖ at the last give-up mark, and cycles since it.
@@ -256,8 +303,15 @@ struct Track<L: Lane> {
     lo: [L; 5],
 }
 
+// SAFETY: `Track<f32>` and `CycleAcc<f32>` are `repr(C)` with only `f32`
+// fields and arrays of them (no padding), so every bit pattern is valid.
+unsafe impl bytemuck::Zeroable for CycleAcc<f32> {}
+unsafe impl bytemuck::Pod for CycleAcc<f32> {}
+unsafe impl bytemuck::Zeroable for Track<f32> {}
+unsafe impl bytemuck::Pod for Track<f32> {}
+
 impl<L: Lane> Track<L> {
-    /// A lane at rest before its first cycle.
+    /// A lane at rest before its first cycle (twin: wing.wgsl `fresh_state`).
     fn start(num: &Numerics) -> Self {
         let zero = L::c(0.0);
         let big = L::c(settle::NO_HISTORY);
@@ -271,17 +325,17 @@ impl<L: Lane> Track<L> {
             hist: [[zero; 4], none, none, none],
             dist: [none; MAX_PERIOD],
             sig: [[zero; 4]; MAX_PERIOD],
+            y_start: [zero; 4],
+            y_mid: [zero; 4],
+            tail: [zero; 4],
+            a: CycleAcc::new(),
+            b: CycleAcc::new(),
             mode: L::c(averaging as u8 as f64),
             age: zero,
             period: L::c(averaging as u8 as f64),
             win: L::c(win),
             half: L::c(half),
             cnt: zero,
-            y_start: [zero; 4],
-            y_mid: [zero; 4],
-            tail: [zero; 4],
-            a: CycleAcc::new(),
-            b: CycleAcc::new(),
             settle_distance: zero,
             mark_d: big,
             since_mark: zero,
@@ -299,35 +353,6 @@ impl<L: Lane> Track<L> {
             s = select4(period.eq(L::c((k + 1) as f64)), self.sig[k], s);
         }
         s
-    }
-
-    /// `a` in the lanes of `m`, else `b`.
-    #[inline(always)]
-    fn merge(m: L::Mask, a: &Self, b: &Self) -> Self {
-        let s = |x: L, y: L| L::select(m, x, y);
-        let s4 = |x: [L; 4], y: [L; 4]| select4(m, x, y);
-        Track {
-            y: s4(a.y, b.y),
-            hist: std::array::from_fn(|k| s4(a.hist[k], b.hist[k])),
-            dist: std::array::from_fn(|k| s4(a.dist[k], b.dist[k])),
-            sig: std::array::from_fn(|k| s4(a.sig[k], b.sig[k])),
-            mode: s(a.mode, b.mode),
-            age: s(a.age, b.age),
-            period: s(a.period, b.period),
-            win: s(a.win, b.win),
-            half: s(a.half, b.half),
-            cnt: s(a.cnt, b.cnt),
-            y_start: s4(a.y_start, b.y_start),
-            y_mid: s4(a.y_mid, b.y_mid),
-            tail: s4(a.tail, b.tail),
-            a: CycleAcc::merge(m, &a.a, &b.a),
-            b: CycleAcc::merge(m, &a.b, &b.b),
-            settle_distance: s(a.settle_distance, b.settle_distance),
-            mark_d: s(a.mark_d, b.mark_d),
-            since_mark: s(a.since_mark, b.since_mark),
-            hi: std::array::from_fn(|k| s(a.hi[k], b.hi[k])),
-            lo: std::array::from_fn(|k| s(a.lo[k], b.lo[k])),
-        }
     }
 }
 
@@ -347,116 +372,61 @@ fn by_period<L: Lane>(period: L, table: [f64; MAX_PERIOD + 1]) -> L {
     v
 }
 
-/// Integrate every simulation of `sims` from rest until it has finished
-/// (settled and averaged, capped, or diverged) and hand its [`Summary`] and
-/// final state to `emit(index, summary, state)`, `L::LANES` at a time with refilling. `observe`
-/// sees every sample of the first simulation's averaged cycles (pass
-/// `|_| {}` when no trace is wanted).
-#[inline(always)]
-pub fn integrate<L: Lane>(
-    sims: &[SimParams<f64>],
-    aero: AeroModel,
-    num: &Numerics,
-    mut emit: impl FnMut(usize, Summary, State<f64>),
-    mut observe: impl FnMut(&Sample<L>),
-) {
-    assert!(!sims.is_empty());
-    let zero = L::c(0.0);
-    let one = L::c(1.0);
-    let half = L::c(0.5);
-    let sixth = L::c(1.0 / 6.0);
-    let two = L::c(2.0);
-    let pi = L::c(std::f64::consts::PI);
-    let big = L::c(settle::NO_HISTORY);
-    let tol = L::c(num.settle_tol);
-    let fixed = num.transient.fixed();
-    let n_tr = L::c(fixed.unwrap_or(0) as f64);
-    let cap = num.max_transient as f64;
-    let mark = L::c(settle::MARK);
-    let give_up_from = L::c(settle::GIVE_UP_FROM);
-    let wins: [f64; MAX_PERIOD + 1] = std::array::from_fn(|k| window(num, k as u32).0);
-    let halves: [f64; MAX_PERIOD + 1] = std::array::from_fn(|k| window(num, k as u32).1);
-    let fresh = Track::<L>::start(num);
+/// The batch-wide numbers the cycle boundary reads (the WGSL's `Job`).
+struct Rules<L: Lane> {
+    /// Settling tolerance ε_s.
+    tol: L,
+    /// Fixed transient n_tr, or None (auto).
+    fixed: Option<L>,
+    /// Auto: the most transient cycles.
+    cap: f64,
+    /// Window length and first half (cycles) by period 0..=MAX_PERIOD.
+    wins: [f64; MAX_PERIOD + 1],
+    halves: [f64; MAX_PERIOD + 1],
+}
 
-    // Lane i runs simulation `lane_sim[i]`; `live[i]` until it finished and
-    // no simulation was left to refill it.
-    let mut lane_sim: Vec<usize> = (0..L::LANES).map(|i| i.min(sims.len() - 1)).collect();
-    let mut live: Vec<bool> = (0..L::LANES).map(|i| i < sims.len()).collect();
-    let mut next = L::LANES.min(sims.len());
-    let wing = |lane_sim: &[usize]| {
-        let gathered: Vec<SimParams<f64>> = lane_sim.iter().map(|&i| sims[i]).collect();
-        Wing::new(SimParams::gather::<L>(&gathered), aero)
-    };
-    let mut w = wing(&lane_sim);
-    let mut grid = step_table(&w.p, num.steps);
-    let mut t = fresh;
-    let mut dead = L::Mask::splat(false);
-    loop {
-        let p = &w.p;
-        let observing = lane_sim[0] == 0 && live[0] && t.mode.lane(0) == 1.0;
-        let window_t0 = t.cnt.lane(0) / p.inv_period.lane(0);
-        let mut acc = CycleAcc::<L>::new();
-        let mut y = t.y;
-        let mut m_start = p.mmax; // cos θ(0) = 1, exactly, at every cycle start
-        for j in 0..num.steps {
-            let StepConsts {
-                h,
-                m_mid,
-                m_end,
-                wt,
-            } = grid[j as usize];
-            let k1 = eval(&w, &y, m_start);
-            let l = &k1.loads;
-            acc.lift = wt.mul_add(l.lift, acc.lift);
-            acc.drag_abs = wt.mul_add(l.drag.abs(), acc.drag_abs);
-            acc.yaw_moment = wt.mul_add(l.yaw_moment, acc.yaw_moment);
-            acc.power = wt.mul_add(l.power, acc.power);
-            acc.power_aero = wt.mul_add(l.power_aero, acc.power_aero);
-            acc.phi = wt.mul_add(y[0], acc.phi);
-            acc.psi_abs = wt.mul_add(y[1].abs(), acc.psi_abs);
-            acc.phi_max = acc.phi_max.max(y[0]);
-            acc.phi_min = acc.phi_min.min(y[0]);
-            acc.psi_max = acc.psi_max.max(y[1].abs());
-            if observing {
-                observe(&Sample {
-                    t: window_t0 + p.step_start_time(j),
-                    state: y,
-                    m_act: m_start,
-                    loads: k1.loads,
-                });
-            }
-            let hh = half * h;
-            let k2 = eval(&w, &axpy(&y, hh, &k1.dy), m_mid).dy;
-            let k3 = eval(&w, &axpy(&y, hh, &k2), m_mid).dy;
-            let k4 = eval(&w, &axpy(&y, h, &k3), m_end).dy;
-            let h6 = sixth * h;
-            let d = k1.dy;
-            // Written out: a closure here was not inlined into the
-            // `#[target_feature]` instantiations (a call per component).
-            let s0 = two.mul_add(k2[0] + k3[0], d[0]) + k4[0];
-            let s1 = two.mul_add(k2[1] + k3[1], d[1]) + k4[1];
-            let s2 = two.mul_add(k2[2] + k3[2], d[2]) + k4[2];
-            let s3 = two.mul_add(k2[3] + k3[3], d[3]) + k4[3];
-            y = [
-                h6.mul_add(s0, y[0]),
-                h6.mul_add(s1, y[1]),
-                h6.mul_add(s2, y[2]),
-                h6.mul_add(s3, y[3]),
-            ];
-            m_start = m_end;
-            let ok = y[0].is_finite()
-                & y[1].is_finite()
-                & y[2].is_finite()
-                & y[3].is_finite()
-                & y[1].abs().le(pi);
-            dead = dead | !ok;
-            if dead.all() {
-                break;
-            }
+impl<L: Lane> Rules<L> {
+    fn new(num: &Numerics) -> Self {
+        Rules {
+            tol: L::c(num.settle_tol),
+            fixed: num.transient.fixed().map(|n| L::c(n as f64)),
+            cap: num.max_transient as f64,
+            wins: std::array::from_fn(|k| window(num, k as u32).0),
+            halves: std::array::from_fn(|k| window(num, k as u32).1),
         }
-        t.y = y;
+    }
+}
 
-        // The cycle boundary: window halves, settling, histories.
+/// What a cycle boundary hands back to the cycle loop.
+struct Boundary<L: Lane> {
+    /// The cycle's signature (lift, drag_abs, yaw, phi_pp).
+    sig_now: [L; 4],
+    /// The lanes that finished (averaged their window, or diverged).
+    finish: L::Mask,
+    /// Dₖ(n), k = 1..=MAX_PERIOD, for the histories.
+    d: [L; MAX_PERIOD],
+}
+
+impl<L: Lane> Track<L> {
+    /// The cycle boundary after a cycle whose sums are `acc` (the lanes in
+    /// `dead` diverged in it; `self.y` is the state at its end): the
+    /// window's halves and spread, settling and the give-up marks, and where
+    /// the transient ends, the period, window and tail. The finished lanes'
+    /// summaries are read after it, and then [`Track::push_history`] runs.
+    /// Twin: wing.wgsl `boundary`, statement by statement.
+    #[inline(always)]
+    fn boundary(
+        &mut self,
+        acc: &CycleAcc<L>,
+        dead: L::Mask,
+        p: &SimParams<L>,
+        r: &Rules<L>,
+    ) -> Boundary<L> {
+        let (zero, one, two) = (L::c(0.0), L::c(1.0), L::c(2.0));
+        let pi = L::c(std::f64::consts::PI);
+        let big = L::c(settle::NO_HISTORY);
+        let t = self;
+        let y = t.y;
         let cyc = acc.means(p.inv_period);
         let sig_now = [
             cyc.lift,
@@ -485,28 +455,28 @@ pub fn integrate<L: Lane>(
             L::select(t.age.lt(L::c((k + 1) as f64)), big, dk)
         });
         let back: [L; MAX_PERIOD] = std::array::from_fn(|k| t.dist[k][k]);
-        let c = settle::check(d, back, tol);
-        let (start, period) = match fixed {
+        let c = settle::check(d, back, r.tol);
+        let (start, period) = match r.fixed {
             None => {
                 // Every MARK cycles: give up on a lane that cannot make it.
                 t.since_mark += L::select(transient, one, zero);
-                let at_mark = transient & !t.since_mark.lt(mark);
+                let at_mark = transient & !t.since_mark.lt(L::c(settle::MARK));
                 let gave_up = at_mark
-                    & !t.age.lt(give_up_from)
+                    & !t.age.lt(L::c(settle::GIVE_UP_FROM))
                     & !c.settled
-                    & settle::hopeless(c.distance, t.mark_d, t.age, cap, tol);
+                    & settle::hopeless(c.distance, t.mark_d, t.age, r.cap, r.tol);
                 t.mark_d = L::select(at_mark, c.distance, t.mark_d);
                 t.since_mark = L::select(at_mark, zero, t.since_mark);
                 (
-                    transient & (c.settled | gave_up | !t.age.lt(L::c(cap))),
+                    transient & (c.settled | gave_up | !t.age.lt(L::c(r.cap))),
                     L::select(c.settled, c.period, zero),
                 )
             }
-            Some(_) => (transient & !t.age.lt(n_tr), one),
+            Some(n_tr) => (transient & !t.age.lt(n_tr), one),
         };
         t.period = L::select(start, period, t.period);
-        t.win = L::select(start, by_period(period, wins), t.win);
-        t.half = L::select(start, by_period(period, halves), t.half);
+        t.win = L::select(start, by_period(period, r.wins), t.win);
+        t.half = L::select(start, by_period(period, r.halves), t.half);
         t.mode = L::select(start, one, t.mode);
         t.y_start = select4(start, y, t.y_start);
         t.settle_distance = L::select(start, c.distance, t.settle_distance);
@@ -515,38 +485,194 @@ pub fn integrate<L: Lane>(
         let sig_back = t.period_back(c.period);
         let tail: [L; 4] = std::array::from_fn(|f| (sig_now[f] - sig_back[f]).abs() * c.gain);
         t.tail = select4(start, tail, t.tail);
+        Boundary { sig_now, finish, d }
+    }
+
+    /// The boundary's distances, state and signature into the histories,
+    /// newest first (twin: the end of wing.wgsl `boundary`).
+    #[inline(always)]
+    fn push_history(&mut self, b: &Boundary<L>) {
+        let (t, d) = (self, &b.d);
+        t.dist = std::array::from_fn(|k| [d[k], t.dist[k][0], t.dist[k][1], t.dist[k][2]]);
+        t.hist = [t.y, t.hist[0], t.hist[1], t.hist[2]];
+        t.sig = [b.sig_now, t.sig[0], t.sig[1], t.sig[2]];
+    }
+}
+
+/// One drive cycle of RK4 steps from `y` (WGSL: the step loop of `main`):
+/// the cycle's sums, the state at its end, and `dead` with the lanes that
+/// diverged in it. `observe` sees lane 0's samples when `window_t0` (the
+/// time since the window started) is given.
+#[inline(always)]
+fn cycle<L: Lane>(
+    w: &Wing<L>,
+    grid: &[StepConsts<L>],
+    mut y: State<L>,
+    mut dead: L::Mask,
+    window_t0: Option<f64>,
+    observe: &mut impl FnMut(&Sample<L>),
+) -> (CycleAcc<L>, State<L>, L::Mask) {
+    let half = L::c(0.5);
+    let sixth = L::c(1.0 / 6.0);
+    let two = L::c(2.0);
+    let pi = L::c(std::f64::consts::PI);
+    let p = &w.p;
+    let mut acc = CycleAcc::<L>::new();
+    let mut m_start = p.mmax; // cos θ(0) = 1, exactly, at every cycle start
+    for (j, step) in grid.iter().enumerate() {
+        let StepConsts {
+            h,
+            m_mid,
+            m_end,
+            wt,
+        } = *step;
+        let k1 = eval(w, &y, m_start);
+        let l = &k1.loads;
+        acc.lift = wt.mul_add(l.lift, acc.lift);
+        acc.drag_abs = wt.mul_add(l.drag.abs(), acc.drag_abs);
+        acc.yaw_moment = wt.mul_add(l.yaw_moment, acc.yaw_moment);
+        acc.power = wt.mul_add(l.power, acc.power);
+        acc.power_aero = wt.mul_add(l.power_aero, acc.power_aero);
+        acc.phi = wt.mul_add(y[0], acc.phi);
+        acc.psi_abs = wt.mul_add(y[1].abs(), acc.psi_abs);
+        acc.phi_max = acc.phi_max.max(y[0]);
+        acc.phi_min = acc.phi_min.min(y[0]);
+        acc.psi_max = acc.psi_max.max(y[1].abs());
+        if let Some(t0) = window_t0 {
+            observe(&Sample {
+                t: t0 + p.step_start_time(j as u32),
+                state: y,
+                m_act: m_start,
+                loads: k1.loads,
+            });
+        }
+        let hh = half * h;
+        let k2 = eval(w, &axpy(&y, hh, &k1.dy), m_mid).dy;
+        let k3 = eval(w, &axpy(&y, hh, &k2), m_mid).dy;
+        let k4 = eval(w, &axpy(&y, h, &k3), m_end).dy;
+        let h6 = sixth * h;
+        let d = k1.dy;
+        // Written out: a closure here was not inlined into the
+        // `#[target_feature]` instantiations (a call per component).
+        let s0 = two.mul_add(k2[0] + k3[0], d[0]) + k4[0];
+        let s1 = two.mul_add(k2[1] + k3[1], d[1]) + k4[1];
+        let s2 = two.mul_add(k2[2] + k3[2], d[2]) + k4[2];
+        let s3 = two.mul_add(k2[3] + k3[3], d[3]) + k4[3];
+        y = [
+            h6.mul_add(s0, y[0]),
+            h6.mul_add(s1, y[1]),
+            h6.mul_add(s2, y[2]),
+            h6.mul_add(s3, y[3]),
+        ];
+        m_start = m_end;
+        let ok = y[0].is_finite()
+            & y[1].is_finite()
+            & y[2].is_finite()
+            & y[3].is_finite()
+            & y[1].abs().le(pi);
+        dead = dead | !ok;
+        if dead.all() {
+            break;
+        }
+    }
+    (acc, y, dead)
+}
+
+/// Which simulation each lane runs: lane i runs `sim[i]`, `live[i]` until
+/// it finished and no simulation was left to refill it.
+struct Lanes {
+    sim: Vec<usize>,
+    live: Vec<bool>,
+    next: usize,
+    total: usize,
+}
+
+impl Lanes {
+    fn new(lanes: usize, total: usize) -> Lanes {
+        Lanes {
+            sim: (0..lanes).map(|i| i.min(total - 1)).collect(),
+            live: (0..lanes).map(|i| i < total).collect(),
+            next: lanes.min(total),
+            total,
+        }
+    }
+
+    /// Lane `i` finished: give it the next simulation (true) or retire it.
+    fn refill(&mut self, i: usize) -> bool {
+        if self.next < self.total {
+            self.sim[i] = self.next;
+            self.next += 1;
+            true
+        } else {
+            self.live[i] = false;
+            false
+        }
+    }
+}
+
+/// Integrate every simulation of `sims` from rest until it has finished
+/// (settled and averaged, capped, or diverged) and hand its [`Summary`] and
+/// final state to `emit(index, summary, state)`, `L::LANES` at a time with
+/// refilling. `observe` sees every sample of the first simulation's
+/// averaged cycles (pass `|_| {}` when no trace is wanted). Each pass of the
+/// loop is wing.wgsl `main`'s: [`cycle`], [`Track::boundary`], the
+/// finished lanes' summaries, [`Track::push_history`].
+#[inline(always)]
+pub fn integrate<L: Lane>(
+    sims: &[SimParams<f64>],
+    aero: AeroModel,
+    num: &Numerics,
+    mut emit: impl FnMut(usize, Summary, State<f64>),
+    mut observe: impl FnMut(&Sample<L>),
+) {
+    assert!(!sims.is_empty());
+    let rules = Rules::<L>::new(num);
+    let fresh = Track::<L>::start(num);
+    let mut lanes = Lanes::new(L::LANES, sims.len());
+    let wing = |lane_sim: &[usize]| {
+        let gathered: Vec<SimParams<f64>> = lane_sim.iter().map(|&i| sims[i]).collect();
+        Wing::new(SimParams::gather::<L>(&gathered), aero)
+    };
+    let mut w = wing(&lanes.sim);
+    let mut grid = step_table(&w.p, num.steps);
+    let mut t = fresh;
+    let mut dead = L::Mask::splat(false);
+    loop {
+        let observing = lanes.sim[0] == 0 && lanes.live[0] && t.mode.lane(0) == 1.0;
+        let window_t0 = t.cnt.lane(0) / w.p.inv_period.lane(0);
+        let (acc, y, now_dead) = cycle(
+            &w,
+            &grid,
+            t.y,
+            dead,
+            observing.then_some(window_t0),
+            &mut observe,
+        );
+        (t.y, dead) = (y, now_dead);
+        let b = t.boundary(&acc, dead, &w.p, &rules);
 
         let mut refill = false;
-        if finish.any() {
-            let out = summarize(&t, sig_now, dead, p, num);
+        if b.finish.any() {
+            let out = summarize(&t, b.sig_now, dead, &w.p, num);
             for i in 0..L::LANES {
-                if live[i] && finish.lane(i) {
-                    emit(lane_sim[i], out(i), y.map(|c| c.lane(i)));
-                    if next < sims.len() {
-                        lane_sim[i] = next;
-                        next += 1;
-                        refill = true;
-                    } else {
-                        live[i] = false;
-                    }
+                if lanes.live[i] && b.finish.lane(i) {
+                    emit(lanes.sim[i], out(i), t.y.map(|c| c.lane(i)));
+                    refill |= lanes.refill(i);
                 }
             }
         }
-        // Histories, newest first.
-        t.dist = std::array::from_fn(|k| [d[k], t.dist[k][0], t.dist[k][1], t.dist[k][2]]);
-        t.hist = [y, t.hist[0], t.hist[1], t.hist[2]];
-        t.sig = [sig_now, t.sig[0], t.sig[1], t.sig[2]];
+        t.push_history(&b);
 
-        if !live.iter().any(|&l| l) {
+        if !lanes.live.iter().any(|&l| l) {
             break;
         }
         if refill {
             // The finished lanes start their new simulation from rest; their
             // step-table columns are computed one lane wide (`L::One`, the
             // same element arithmetic), not the whole table again.
-            w = wing(&lane_sim);
-            for i in (0..L::LANES).filter(|&i| live[i] && finish.lane(i)) {
-                let one = SimParams::gather::<L::One>(&[sims[lane_sim[i]]]);
+            w = wing(&lanes.sim);
+            for i in (0..L::LANES).filter(|&i| lanes.live[i] && b.finish.lane(i)) {
+                let one = SimParams::gather::<L::One>(&[sims[lanes.sim[i]]]);
                 for (g, c) in grid.iter_mut().zip(step_table(&one, num.steps)) {
                     g.h.set_lane(i, c.h);
                     g.m_mid.set_lane(i, c.m_mid);
@@ -554,8 +680,8 @@ pub fn integrate<L: Lane>(
                     g.wt.set_lane(i, c.wt);
                 }
             }
-            t = Track::merge(finish, &fresh, &t);
-            dead = dead & !finish;
+            t = Track::merge(b.finish, &fresh, &t);
+            dead = dead & !b.finish;
         }
     }
 }
@@ -563,7 +689,8 @@ pub fn integrate<L: Lane>(
 /// The summaries of the lanes of `t` at a boundary (those in `finish` are
 /// read): window means, error bars, period, status. A dead lane, or one
 /// with any non-finite field (e.g. L/D = 0/0 without drive, or an overflow
-/// that stayed finite in the state), is [`Summary::diverged`].
+/// that stayed finite in the state), is [`Summary::diverged`]. Twin:
+/// wing.wgsl `summarize`.
 #[inline(always)]
 fn summarize<'a, L: Lane>(
     t: &Track<L>,
@@ -609,65 +736,45 @@ fn summarize<'a, L: Lane>(
         phi_pp,
     );
     let psi_abs_mean_err = bar(a.psi_abs, b.psi_abs, 3, psi_abs_mean);
-    let per = periodicity(t.period_back(t.period), sig_now, p.span);
-    let cols = [
+    let periodicity = periodicity(t.period_back(t.period), sig_now, p.span);
+    // Every field by name (the summary table's; the compiler asks for a new one).
+    let rec = Record {
         lift,
         drag_abs,
         lift_to_drag,
         yaw,
         phi_pp,
-        (a.phi + b.phi) * inv_w,
-        a.psi_max.max(b.psi_max),
+        phi_mean: (a.phi + b.phi) * inv_w,
+        psi_max: a.psi_max.max(b.psi_max),
         psi_abs_mean,
-        (a.power + b.power) * inv_w,
-        (a.power_aero + b.power_aero) * inv_w,
-        per,
+        power: (a.power + b.power) * inv_w,
+        power_aero: (a.power_aero + b.power_aero) * inv_w,
+        periodicity,
         lift_err,
         drag_abs_err,
         lift_to_drag_err,
         yaw_err,
         phi_pp_err,
         psi_abs_mean_err,
-        t.settle_distance,
-    ];
+        settle_distance: t.settle_distance,
+        period: t.period,
+        cycles: t.age,
+    };
     let mut finite = !dead;
-    for c in &cols {
+    for c in rec.values() {
         finite = finite & c.is_finite();
     }
-    let ok = per.le(L::c(num.periodic_tol)) & !t.period.eq(L::c(0.0));
-    let (period, age) = (t.period, t.age);
+    let ok = periodicity.le(L::c(num.periodic_tol)) & !t.period.eq(L::c(0.0));
     move |i| {
         if !finite.lane(i) {
-            return Summary::diverged_after(age.lane(i));
+            return Summary::diverged_after(rec.cycles.lane(i));
         }
-        let f = |k: usize| cols[k].lane(i);
-        Summary {
-            lift: f(0),
-            drag_abs: f(1),
-            lift_to_drag: f(2),
-            yaw: f(3),
-            phi_pp: f(4),
-            phi_mean: f(5),
-            psi_max: f(6),
-            psi_abs_mean: f(7),
-            power: f(8),
-            power_aero: f(9),
-            periodicity: f(10),
-            lift_err: f(11),
-            drag_abs_err: f(12),
-            lift_to_drag_err: f(13),
-            yaw_err: f(14),
-            phi_pp_err: f(15),
-            psi_abs_mean_err: f(16),
-            settle_distance: f(17),
-            period: period.lane(i),
-            cycles: age.lane(i),
-            status: if ok.lane(i) {
-                Status::Ok
-            } else {
-                Status::NotPeriodic
-            },
-        }
+        let status = if ok.lane(i) {
+            Status::Ok
+        } else {
+            Status::NotPeriodic
+        };
+        Summary::from_record(rec.map(|x| x.lane(i)), status)
     }
 }
 

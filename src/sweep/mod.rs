@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 use zarrs::array::Array;
 
-use crate::dataset::{Coord, Dim, STATUS_NOT_RUN};
+use crate::dataset::{Dim, STATUS_NOT_RUN};
 use crate::engine::{Backend, BackendChoice, EngineError};
 use crate::reference::Precision;
 use crate::store::{self, fs as sfs, ChunkLayout, DirStore, Elem, StoreError};
@@ -43,7 +43,7 @@ use crate::summary::{Status, Summary};
 use grid::Grid;
 pub use identity::Identity;
 pub use shard::{Shard, ShardError};
-use spec::{Axis, AxisValues, Spec, SpecError};
+use spec::{Spec, SpecError};
 
 /// The one place sweeps and `reproduce` pick their backend:
 /// [`crate::engine::open_backend`] (`auto` takes a GPU adapter when wgpu
@@ -244,51 +244,6 @@ fn now_unix() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// UDUNITS spelling of the summary fields' ASCII units ("uN*m" → "uN m");
-/// axes take theirs from the parameter table.
-pub fn udunits(unit: &str) -> String {
-    match unit {
-        "deg" => "degree".into(),
-        "uN*m/rad" => "uN m rad-1".into(),
-        "uN*m" => "uN m".into(),
-        "mm^2" => "mm2".into(),
-        "mg*mm^2" => "mg mm2".into(),
-        u => u.to_string(),
-    }
-}
-
-/// In words, for a summary field.
-pub fn field_long_name(name: &str) -> &'static str {
-    match name {
-        "lift" => "mean lift of one wing",
-        "drag_abs" => "mean absolute drag of one wing",
-        "lift_to_drag" => "lift over absolute drag",
-        "yaw" => "mean yaw torque of the wing pair",
-        "phi_pp" => "peak-to-peak stroke angle",
-        "phi_mean" => "mean stroke angle",
-        "psi_max" => "largest absolute pitch angle",
-        "psi_abs_mean" => "mean absolute pitch angle",
-        "power" => "mean actuator power of one wing",
-        "power_aero" => "mean aerodynamic and damping power of one wing",
-        "periodicity" => "relative change between the last two cycles",
-        _ => "summary field",
-    }
-}
-
-/// The dataset dimension of a spec axis.
-pub fn axis_dim(a: &Axis) -> Dim {
-    Dim {
-        name: a.key.clone(),
-        units: a.unit().to_string(),
-        long_name: a.def().map_or("hinge model", |d| d.doc).to_string(),
-        spacing: a.spacing,
-        coord: match &a.values {
-            AxisValues::Number(v) => Coord::Number(v.clone()),
-            AxisValues::Hinge(v) => Coord::Label(v.iter().map(|h| h.name().to_string()).collect()),
-        },
-    }
-}
-
 /// Array names of a stage: the summary fields, then `status`.
 fn array_names() -> Vec<&'static str> {
     Summary::FIELDS
@@ -314,7 +269,7 @@ fn stage_arrays(
             Elem::F64,
             &st.layout,
             &dims,
-            store::var_attrs(&udunits(f.unit), field_long_name(f.name)),
+            store::var_attrs(f.unit, f.long_name),
         )?);
     }
     out.push(store::build_array(
@@ -461,7 +416,7 @@ fn ensure_metadata(
             let bytes = group_meta_bytes(base_attrs(spec, ident, open.chunk, st.group == "rigid"));
             sfs::create_exclusive(&p, &bytes).map_err(io_at(&p))?;
         }
-        let dims: Vec<Dim> = st.grid.axes.iter().map(axis_dim).collect();
+        let dims: Vec<Dim> = crate::dataset::grid_dims(&st.grid);
         store::write_coords(&open.zs, dir, &st.node(), &dims)?;
         for (a, name) in stage_arrays(st, &open.zs, dir)?.iter().zip(array_names()) {
             let node = st.array_node(name);

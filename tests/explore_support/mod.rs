@@ -8,56 +8,24 @@ use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::time::Duration;
 
-use flapscape::dataset::{Coord, Dataset, Dim, Variable};
+use flapscape::dataset::{self, Dataset, Variable};
 use flapscape::explore::data::Group;
 use flapscape::explore::{server, Explorer, Running};
 use flapscape::reference::{run_batch, Precision};
-use flapscape::summary::{Status, Summary};
+use flapscape::summary::Status;
 use flapscape::sweep::grid::Grid;
-use flapscape::sweep::spec::{self, AxisValues};
+use flapscape::sweep::spec;
 use ndarray::{ArrayD, IxDyn};
 use serde_json::Value;
 
 /// The spec of the test sweep (as a user would write it).
 pub const SPEC: &str = r#"{"freq": {"linspace": [80, 200, 13]}, "k0": {"logspace": [0.5, 4, 10]}, "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "authority_ratio": true}"#;
 
-fn dims_of(grid: &Grid) -> Vec<Dim> {
-    grid.axes
-        .iter()
-        .map(|a| Dim {
-            name: a.key.clone(),
-            units: a.unit().to_string(),
-            long_name: format!("swept {}", a.key),
-            spacing: a.spacing,
-            coord: match &a.values {
-                AxisValues::Number(v) => Coord::Number(v.clone()),
-                AxisValues::Hinge(v) => Coord::Label(v.iter().map(|h| h.name().into()).collect()),
-            },
-        })
-        .collect()
-}
-
 /// Run `grid` on the CPU f64 reference into a Dataset.
 fn run_grid(grid: &Grid, num: &flapscape::params::Numerics, spec_json: &Value) -> Dataset {
     let params = grid.params_range(0, grid.len());
     let out = run_batch(&params, num, Precision::F64);
-    let mut ds = Dataset::new(dims_of(grid));
-    let shape = ds.shape();
-    for f in Summary::FIELDS {
-        let data: Vec<f64> = out.iter().map(|s| (f.get)(s)).collect();
-        ds.insert(
-            f.name,
-            Variable {
-                units: f.unit.into(),
-                long_name: f.name.into(),
-                data: ArrayD::from_shape_vec(IxDyn(&shape), data).unwrap(),
-            },
-        )
-        .unwrap();
-    }
-    let st: Vec<u8> = out.iter().map(|s| s.status as u8).collect();
-    ds.set_status(ArrayD::from_shape_vec(IxDyn(&shape), st).unwrap())
-        .unwrap();
+    let mut ds = dataset::from_summaries(grid, &out).unwrap();
     ds.attrs.insert("spec".into(), spec_json.clone());
     ds
 }
