@@ -38,6 +38,9 @@ fn sweep_describes_axes_fields_and_counts() {
     }
     assert_eq!(axes[1]["spacing"], json!("logspace"));
     assert_eq!(axes[0]["units"], json!("Hz"));
+    // UDUNITS in data, the readable spelling beside it for display.
+    assert_eq!(axes[1]["units"], json!("uN m rad-1"));
+    assert_eq!(axes[1]["unit_text"], json!("µN·m/rad"));
     let names: Vec<&str> = v["fields"]
         .as_array()
         .unwrap()
@@ -89,6 +92,7 @@ fn field_slices_are_the_dataset_values() {
         }
     }
     assert_eq!(v["units"], json!("uN m"));
+    assert_eq!(v["unit_text"], json!("µN·m"));
     assert_eq!(v["x"]["name"], json!("k0"));
     assert_eq!(v["zero_contour"], json!(true));
     // Defaults: the first two axes, the third at its middle value.

@@ -409,6 +409,8 @@ fn the_page_draws_hovers_and_simulates_in_chromium() {
         &sig4(freq),
         "k0",
         &sig4(k0),
+        // The API's readable unit (`unit_text`), not the UDUNITS "uN m rad-1".
+        "µN·m/rad",
         "authority",
         "status: ok",
     ] {
@@ -606,6 +608,7 @@ fn a_newcomer_explores_the_readme_demo() {
     for want in [
         sig4(freq),
         sig4(k0),
+        "µN·m/rad".to_string(),
         sig(lowest, 5),
         "status: ok".to_string(),
     ] {
