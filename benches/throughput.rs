@@ -44,7 +44,7 @@ fn throughput(c: &mut Criterion) {
     run(
         "cpu_f32x8",
         &mut CpuBackend {
-            precision: Precision::F32x8,
+            precision: Precision::F32Simd,
         },
     );
     run(

@@ -42,7 +42,7 @@ fn case_params(c: &Value) -> Result<Params> {
         p.stop = s.to_radians();
     }
     if let Some(h) = c.get("hinge").and_then(Value::as_str) {
-        p.hinge = HingeKind::parse(h).with_context(|| format!("unknown hinge {h}"))?;
+        p.hinge = h.parse::<HingeKind>()?;
     }
     p.validate()?;
     Ok(p)
@@ -71,7 +71,7 @@ fn check(path: &str) -> Result<()> {
     let mut out = json!({
         "cpu_f64": run(BackendChoice::Cpu, Precision::F64)?,
         "cpu_f32": run(BackendChoice::Cpu, Precision::F32)?,
-        "cpu_f32x8": run(BackendChoice::Cpu, Precision::F32x8)?,
+        "cpu_f32x8": run(BackendChoice::Cpu, Precision::F32Simd)?,
     });
     match run(BackendChoice::Gpu, Precision::F32) {
         Ok(v) => out["gpu"] = v,
@@ -109,7 +109,7 @@ fn bench(args: &[String]) -> Result<()> {
         Err(e) => eprintln!("peer_reference: no gpu rows ({e})"),
     }
     for (name, prec) in [
-        ("cpu_f32x8", Precision::F32x8),
+        ("cpu_f32x8", Precision::F32Simd),
         ("cpu_f32", Precision::F32),
         ("cpu_f64", Precision::F64),
     ] {

@@ -130,8 +130,8 @@ fn main() {
     eprintln!("reference: {} simulations in {t_ref:.1} s", sub.len());
     let mut runs = Vec::new();
     for (name, num, prec) in [
-        ("fixed 12+4, f32 SIMD", &fixed, Precision::F32x8),
-        ("auto, f32 SIMD", &auto, Precision::F32x8),
+        ("fixed 12+4, f32 SIMD", &fixed, Precision::F32Simd),
+        ("auto, f32 SIMD", &auto, Precision::F32Simd),
         ("fixed 12+4, f64", &fixed, Precision::F64),
         ("auto, f64", &auto, Precision::F64),
     ] {
@@ -149,7 +149,7 @@ fn main() {
     if speed {
         let mut rows = Vec::new();
         for (name, num) in [("fixed 12+4", &fixed), ("auto", &auto)] {
-            let (s, t) = timed(&all, num, Precision::F32x8);
+            let (s, t) = timed(&all, num, Precision::F32Simd);
             let steps = steps_taken(&s, num);
             eprintln!("{name}: {} simulations in {t:.1} s", all.len());
             rows.push(json!({

@@ -3,29 +3,29 @@
 //! ([`EngineError`], [`GpuError`]) with their sources.
 //!
 //! Layering: `gpu/` and `reference/` implement backends and depend on this
-//! module; `engine` chooses among them and depends on both; `gpu` and
-//! `engine` never import each other.
+//! module, never on `engine`; `engine` chooses among them and depends on
+//! both (`tests/layering.rs` checks it). The types this module shares with
+//! `reference` ([`Precision`], [`SimdError`]) live below both, in
+//! [`crate::arith`].
 
+pub use crate::arith::{Precision, SimdError};
 use crate::params::{Numerics, ParamError, Params};
-use crate::reference::simd::SimdError;
-use crate::reference::Precision;
 use crate::summary::Summary;
 
-/// The user's choice of backend (`--backend`).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum BackendChoice {
-    /// The fastest path here: a hardware GPU adapter when there is one, else
-    /// the CPU's SIMD lanes (a software Vulkan adapter such as llvmpipe is
-    /// slower than them and is not taken).
-    Auto,
-    /// The WGSL kernel through wgpu (any adapter, software ones included);
-    /// an error when no adapter is found.
-    Gpu,
-    /// The Rust kernel on all cores, in `--precision`.
-    Cpu,
+crate::named::named_enum! {
+    /// The user's choice of backend (`--backend`, the spec's `"backend"`).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum BackendChoice: "backend" {
+        /// The fastest path here: a hardware GPU adapter when there is one, else
+        /// the CPU's SIMD lanes (a software Vulkan adapter such as llvmpipe is
+        /// slower than them and is not taken).
+        Auto = "auto",
+        /// The WGSL kernel through wgpu (any adapter, software ones included);
+        /// an error when no adapter is found.
+        Gpu = "gpu",
+        /// The Rust kernel on all cores, in `--precision`.
+        Cpu = "cpu",
+    }
 }
 
 /// Which GPU adapter to take (`--adapter`, `FLAPSCAPE_ADAPTER`): an index
@@ -193,8 +193,10 @@ pub trait Backend {
     /// Human-readable description, e.g. "gpu: llvmpipe (LLVM 15.0.7, 256 bits) [Vulkan]".
     fn describe(&self) -> String;
     /// What decides the numbers a backend produces, without the machine:
-    /// `gpu_f32`, `cpu_f64`, `cpu_f32`, `cpu_f32x8` or `cpu_f32x8_fma`. A
-    /// resumed sweep must keep it, or its arrays would mix arithmetic.
+    /// `gpu_f32`, or the CPU's [`crate::arith::arithmetic`] (`cpu_f64`,
+    /// `cpu_f32`, `cpu_f32x8` or `cpu_f32x8_fma`, the SIMD lanes without and
+    /// with fused multiply-adds). A resumed sweep must keep it, or its
+    /// arrays would mix arithmetic.
     fn arithmetic(&self) -> &'static str;
     /// Integrate every parameter set (all validated, all sharing `num`) and
     /// return one summary each, in order. `progress` is called with the

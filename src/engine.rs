@@ -1,28 +1,29 @@
 //! Choosing where a batch of simulations runs. Everything above this
-//! (simulate, validate, sweeps, bench) talks to a [`Backend`] and never to
-//! wgpu or rayon directly. The trait and the errors live in
-//! [`crate::backend`]; this module depends on `gpu` and `reference`, and
-//! neither depends on it.
+//! (simulate, sweeps, reproduce) talks to a [`Backend`] and never to wgpu
+//! or rayon directly. The trait and the errors live in [`crate::backend`];
+//! this module depends on `gpu` and `reference`, and neither depends on it
+//! (`tests/layering.rs`).
 
+use crate::arith::{Precision, SimdLevel};
 pub use crate::backend::{
     AdapterSelector, Backend, BackendChoice, BackendOptions, EngineError, GpuError,
 };
 use crate::gpu::{self, GpuBackend, GpuContext, GpuOptions};
 use crate::params::{Numerics, Params};
-use crate::reference::{run_batch_at, Precision, SimdLevel};
+use crate::reference::run_batch_at;
 use crate::summary::Summary;
 
 /// Open the backend the options ask for.
 ///
 /// * `cpu`: the Rust kernel on all cores in `precision` (SIMD lanes at the
-///   run-time level for `f32x8`).
+///   run-time level for `f32-simd`).
 /// * `gpu`: the kernel on the chosen adapter (`--adapter`,
 ///   `FLAPSCAPE_ADAPTER`, else the best one; software adapters included).
 /// * `auto`: the fastest path. An adapter named by `--adapter` /
 ///   `FLAPSCAPE_ADAPTER` is taken as asked. Otherwise a hardware adapter
 ///   (discrete, integrated or virtual GPU) is taken; a software one
 ///   (device type Cpu, e.g. llvmpipe) is not — the CPU's SIMD lanes
-///   (`f32x8`) are several times faster than a software rasterizer running
+///   (`f32-simd`) are several times faster than a software rasterizer running
 ///   the same kernel on the same cores — and without a hardware adapter the
 ///   CPU's SIMD lanes run. Which one it took, and why, goes to `note` (the
 ///   command line prints it on stderr: a silent choice would hide a factor
@@ -83,7 +84,7 @@ pub fn open(
                     ),
                 };
                 note(&format!("using {simd} ({why})"));
-                return Ok(cpu(Precision::F32x8));
+                return Ok(cpu(Precision::F32Simd));
             };
             let sel = AdapterSelector::Index(index);
             match GpuContext::open(gpu_options(Some(sel))) {
@@ -100,7 +101,7 @@ pub fn open(
                         "using {simd} (the GPU did not open: {})",
                         chain(&e)
                     ));
-                    Ok(cpu(Precision::F32x8))
+                    Ok(cpu(Precision::F32Simd))
                 }
             }
         }
@@ -135,7 +136,7 @@ pub fn open_backend(
     open_backend_noting(choice, precision, &mut |_| {})
 }
 
-/// The CPU backend: the Rust kernel on all cores, SIMD lanes (`f32x8`) at
+/// The CPU backend: the Rust kernel on all cores, SIMD lanes (`f32-simd`) at
 /// [`SimdLevel::configured`] (the best this CPU has, or `FLAPSCAPE_SIMD`).
 pub struct CpuBackend {
     pub precision: Precision,
@@ -149,17 +150,12 @@ impl CpuBackend {
 
 impl Backend for CpuBackend {
     fn arithmetic(&self) -> &'static str {
-        match self.precision {
-            Precision::F64 => "cpu_f64",
-            Precision::F32 => "cpu_f32",
-            Precision::F32x8 if self.level().fused() => "cpu_f32x8_fma",
-            Precision::F32x8 => "cpu_f32x8",
-        }
+        crate::arith::arithmetic(self.precision, self.level())
     }
 
     fn describe(&self) -> String {
         let simd = match self.precision {
-            Precision::F32x8 => format!(
+            Precision::F32Simd => format!(
                 ", {} SIMD ({} lanes)",
                 self.level().name(),
                 self.level().lanes()
@@ -167,11 +163,11 @@ impl Backend for CpuBackend {
             _ => String::new(),
         };
         format!(
-            "cpu: {} threads, {:?}{simd}",
+            "cpu: {} threads, {}{}",
             rayon::current_num_threads(),
-            self.precision
+            self.precision,
+            simd.to_lowercase()
         )
-        .to_lowercase()
     }
 
     fn run(

@@ -4,6 +4,7 @@
 //! the CPU) or `gpu` (the same kernel in WGSL) → [`summary::Summary`] per
 //! simulation → sweeps, reductions and figures.
 
+pub mod arith;
 pub mod backend;
 pub mod cli;
 pub mod compare;
@@ -14,6 +15,7 @@ pub mod fsutil;
 pub mod gpu;
 pub mod lane;
 pub mod model;
+pub mod named;
 pub mod operating_point;
 pub mod params;
 pub mod plot;
@@ -22,6 +24,7 @@ pub mod reduce;
 pub mod reference;
 pub mod reproduce;
 pub mod slurm;
+pub mod status_counts;
 pub mod store;
 pub mod summary;
 pub mod sweep;

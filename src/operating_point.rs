@@ -29,11 +29,13 @@
 use std::fmt;
 use std::str::FromStr;
 
-use ndarray::{ArrayD, IxDyn};
+use ndarray::{ArrayD, ArrayView1, Axis, Zip};
 use serde_json::json;
 
 use crate::dataset::{Coord, Dataset, DatasetError, Dim, Variable};
-use crate::reduce::{kappa_rule, KappaRule, ReduceError};
+use crate::reduce::{
+    align, contract, contract_err, kappa_rule, ratio_err_of, worst, KappaRule, ReduceError,
+};
 use crate::summary::Status;
 
 /// Status of a design whose criterion peaks on the edge of the scanned
@@ -155,338 +157,354 @@ fn same_coord(a: &Coord, b: &Coord) -> bool {
     }
 }
 
-/// The flat-index strides of a row-major shape.
-fn strides(shape: &[usize]) -> Vec<usize> {
-    let mut s = vec![1; shape.len()];
-    for k in (0..shape.len().saturating_sub(1)).rev() {
-        s[k] = s[k + 1] * shape[k + 1];
-    }
-    s
+/// Where a sweep is scanned: its `freq` and `kappa` axes, checked, and the
+/// κ rule ([`kappa_rule`], as `reduce`).
+struct Scan<'a> {
+    /// The sweep's freq and kappa axes.
+    freq_axis: usize,
+    kappa_axis: usize,
+    freqs: &'a [f64],
+    rule: KappaRule,
+    /// κ = 0.5 on the kappa axis.
+    center: usize,
 }
+
+impl<'a> Scan<'a> {
+    fn of(sweep: &'a Dataset) -> Result<Scan<'a>, OperatingPointError> {
+        let freq_axis = find_axis(sweep, "freq")?;
+        let kappa_axis = find_axis(sweep, "kappa")?;
+        let freqs = numbers(sweep, freq_axis)?;
+        if freqs.len() < 3 {
+            return Err(OperatingPointError::TooFewFrequencies(freqs.len()));
+        }
+        if freqs
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+        {
+            return Err(OperatingPointError::FreqNotIncreasing(freqs.to_vec()));
+        }
+        let kappas = numbers(sweep, kappa_axis)?;
+        let rule = kappa_rule(kappas).map_err(OperatingPointError::Kappa)?;
+        let center = rule
+            .center
+            .ok_or_else(|| OperatingPointError::NoCenter(kappas.to_vec()))?;
+        Ok(Scan {
+            freq_axis,
+            kappa_axis,
+            freqs,
+            rule,
+            center,
+        })
+    }
+
+    /// The freq axis once the kappa axis is contracted away.
+    fn freq_axis_per_freq(&self) -> usize {
+        self.freq_axis - usize::from(self.freq_axis > self.kappa_axis)
+    }
+
+    /// κ positions with a non-zero weight.
+    fn used(&self) -> Vec<bool> {
+        self.rule.weights.iter().map(|&w| w != 0.0).collect()
+    }
+}
+
+/// The rigid twins' dimensions, each one of the sweep's (coordinates equal
+/// to [`COORD_TOL`]), `freq` and `kappa` among them.
+fn check_rigid(sweep: &Dataset, r: &Dataset) -> Result<(), OperatingPointError> {
+    for d in &r.dims {
+        if !sweep
+            .dims
+            .iter()
+            .any(|s| s.name == d.name && same_coord(&s.coord, &d.coord))
+        {
+            return Err(OperatingPointError::RigidAxes(d.name.clone()));
+        }
+    }
+    for need in ["freq", "kappa"] {
+        if !r.dims.iter().any(|d| d.name == need) {
+            return Err(OperatingPointError::RigidAxes(need.to_string()));
+        }
+    }
+    Ok(())
+}
+
+/// The sweep on its dimensions without `kappa` (every design at every
+/// frequency): the criterion and the variables at κ = 0.5, the authority
+/// through the κ rule and the variables derived from it, and the worst
+/// status of the simulations each value uses.
+struct PerFreq {
+    criterion: ArrayD<f64>,
+    /// Status at κ = 0.5 (where the criterion is read).
+    center_status: ArrayD<u8>,
+    /// Worst status over the κ samples with non-zero weight, rigid twins included.
+    status: ArrayD<u8>,
+    /// Output variables by name ([`COLUMNS`]), those the inputs allow.
+    vars: Vec<(&'static str, ArrayD<f64>)>,
+}
+
+/// Phase 2: contract the κ axis (`reduce`'s rule and error bars).
+fn contract_kappa(
+    sweep: &Dataset,
+    rigid: Option<&Dataset>,
+    criterion: Criterion,
+    scan: &Scan,
+) -> Result<PerFreq, OperatingPointError> {
+    let (k, c) = (scan.kappa_axis, scan.center);
+    let at_center = |name: &str| -> Result<ArrayD<f64>, OperatingPointError> {
+        Ok(sweep.var(name)?.data.index_axis(Axis(k), c).to_owned())
+    };
+    let criterion = at_center(criterion.variable())?;
+    let mut vars = vec![
+        ("lift_to_drag", at_center("lift_to_drag")?),
+        ("phi_pp", at_center("phi_pp")?),
+        ("psi_abs_mean", at_center("psi_abs_mean")?),
+    ];
+    let weights = &scan.rule.weights;
+    let authority = contract(&sweep.var("yaw")?.data, k, weights);
+    let authority_err = sweep
+        .vars
+        .get("yaw_err")
+        .map(|e| contract_err(&e.data, k, weights));
+    let mut status = worst(&sweep.status, k, &scan.used());
+    let center_status = sweep.status.index_axis(Axis(k), c).to_owned();
+    vars.push(("authority", authority.clone()));
+
+    let dims: Vec<Dim> = without(&sweep.dims, k);
+    let mut rigid_err = None;
+    if let Some(r) = rigid {
+        check_rigid(sweep, r)?;
+        let rk = r.dim_index("kappa")?;
+        let r_dims = without(&r.dims, rk);
+        let r_auth = on_sweep(&r_dims, &contract(&r.var("yaw")?.data, rk, weights), &dims)?;
+        let r_status = on_sweep(&r_dims, &worst(&r.status, rk, &scan.used()), &dims)?;
+        Zip::from(&mut status)
+            .and(&r_status)
+            .for_each(|s, &t| *s = (*s).max(t));
+        if let Some(e) = r.vars.get("yaw_err") {
+            rigid_err = Some(on_sweep(
+                &r_dims,
+                &contract_err(&e.data, rk, weights),
+                &dims,
+            )?);
+        }
+        vars.push(("authority_ratio", &authority / &r_auth));
+        vars.push(("rigid_authority", r_auth));
+    }
+    // Error bars only where every input has them.
+    if let (Some(a_err), true) = (&authority_err, rigid.is_none() || rigid_err.is_some()) {
+        vars.push(("authority_err", a_err.clone()));
+        if let Some(r_err) = &rigid_err {
+            let r_auth = &vars
+                .iter()
+                .find(|v| v.0 == "rigid_authority")
+                .expect("pushed")
+                .1;
+            let ratio_err = ratio_err_of(&authority, a_err, r_auth, r_err);
+            vars.push(("rigid_authority_err", r_err.clone()));
+            vars.push(("authority_ratio_err", ratio_err));
+        }
+    }
+    Ok(PerFreq {
+        criterion,
+        center_status,
+        status,
+        vars,
+    })
+}
+
+/// An array of the rigid twins over `r_dims` on the sweep's dimensions
+/// `dims` (each of `r_dims` one of them, coordinates equal to [`COORD_TOL`]).
+fn on_sweep<T: Clone>(
+    r_dims: &[Dim],
+    x: &ArrayD<T>,
+    dims: &[Dim],
+) -> Result<ArrayD<T>, OperatingPointError> {
+    align(r_dims, x, dims, |a, b| {
+        a.name == b.name && same_coord(&a.coord, &b.coord)
+    })
+    .map_err(OperatingPointError::RigidAxes)
+}
+
+/// `dims` without axis `k`.
+fn without(dims: &[Dim], k: usize) -> Vec<Dim> {
+    dims.iter()
+        .enumerate()
+        .filter(|(i, _)| *i != k)
+        .map(|(_, d)| d.clone())
+        .collect()
+}
+
+/// What one design's frequency scan gives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Choice {
+    /// No usable sample; the worst status at κ = 0.5 (at least not_periodic).
+    Unusable(u8),
+    /// The maximum on the lowest (`low`) or highest usable sample, or next
+    /// to a sample that is not usable.
+    Edge { f: usize, low: bool },
+    /// The operating point: frequency sample `f`.
+    Inside(usize),
+}
+
+/// Phase 1: the frequency sample of largest criterion among the usable
+/// ones (ok at κ = 0.5, finite criterion) of one design.
+fn pick(criterion: ArrayView1<f64>, status: ArrayView1<u8>) -> Choice {
+    let ok = Status::Ok as u8;
+    let n = criterion.len();
+    let usable = |f: usize| status[f] == ok && criterion[f].is_finite();
+    let best = (0..n)
+        .filter(|&f| usable(f))
+        .max_by(|&a, &b| criterion[a].total_cmp(&criterion[b]));
+    match best {
+        None => Choice::Unusable(
+            status
+                .iter()
+                .copied()
+                .max()
+                .unwrap_or(Status::Diverged as u8)
+                .max(Status::NotPeriodic as u8),
+        ),
+        Some(f) => {
+            let low = f == 0 || !usable(f - 1);
+            let high = f + 1 == n || !usable(f + 1);
+            if low || high {
+                Choice::Edge { f, low }
+            } else {
+                Choice::Inside(f)
+            }
+        }
+    }
+}
+
+/// How an output variable's unit is found.
+enum Unit {
+    Fixed(&'static str),
+    /// The unit of this sweep variable.
+    Of(&'static str),
+}
+
+/// The operating point's variables read at the chosen frequency, in output
+/// order (`freq` before them, `edge` after).
+const COLUMNS: &[(&str, Unit, &str)] = &[
+    ("lift_to_drag", Unit::Fixed("1"), "lift-to-drag ratio at kappa = 0.5 at the operating point"),
+    ("phi_pp", Unit::Of("phi_pp"), "stroke peak-to-peak at kappa = 0.5 at the operating point"),
+    ("psi_abs_mean", Unit::Of("psi_abs_mean"), "stroke-averaged |pitch| at kappa = 0.5 at the operating point"),
+    ("authority", Unit::Of("yaw"), "yaw authority d(yaw)/d(kappa) at kappa = 0.5 at the operating point"),
+    ("rigid_authority", Unit::Of("yaw"), "yaw authority of the rigid twin at the operating frequency"),
+    ("authority_ratio", Unit::Fixed("1"), "authority / rigid twin's authority at the operating point (1 = rigid-like, 0 = none, < 0 = reversed)"),
+    ("authority_err", Unit::Of("yaw"), "error bar of authority (the yaw error bars through the kappa rule)"),
+    ("rigid_authority_err", Unit::Of("yaw"), "error bar of rigid_authority"),
+    ("authority_ratio_err", Unit::Fixed("1"), "error bar of authority_ratio (first order, from both error bars)"),
+];
 
 /// The operating point of every design of `sweep` by `criterion`, with the
 /// authority ratio when `rigid` (the sweep's rigid twins: a subset of its
 /// dimensions with the same coordinates, including `freq` and `kappa`) is
 /// given. See the module documentation for the variables and statuses.
+///
+/// Three phases: check the scan and contract κ ([`contract_kappa`], on
+/// every design at every frequency), pick each design's frequency
+/// ([`pick`]), write the dataset ([`write`]).
 pub fn operating_point(
     sweep: &Dataset,
     rigid: Option<&Dataset>,
     criterion: Criterion,
 ) -> Result<Dataset, OperatingPointError> {
-    let fi = find_axis(sweep, "freq")?;
-    let ki = find_axis(sweep, "kappa")?;
-    let freqs = numbers(sweep, fi)?;
-    if freqs.len() < 3 {
-        return Err(OperatingPointError::TooFewFrequencies(freqs.len()));
-    }
-    if freqs
-        .windows(2)
-        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-    {
-        return Err(OperatingPointError::FreqNotIncreasing(freqs.to_vec()));
-    }
-    let kappas = numbers(sweep, ki)?;
-    let rule: KappaRule = kappa_rule(kappas).map_err(OperatingPointError::Kappa)?;
-    let kc = rule
-        .center
-        .ok_or_else(|| OperatingPointError::NoCenter(kappas.to_vec()))?;
-    let crit = sweep.var(criterion.variable())?;
-    let ld = sweep.var("lift_to_drag")?;
-    let pp = sweep.var("phi_pp")?;
-    let psi = sweep.var("psi_abs_mean")?;
-    let yaw = sweep.var("yaw")?;
+    let scan = Scan::of(sweep)?;
+    let per_freq = contract_kappa(sweep, rigid, criterion, &scan)?;
+    let fa = scan.freq_axis_per_freq();
+    let choices = Zip::from(per_freq.criterion.lanes(Axis(fa)))
+        .and(per_freq.center_status.lanes(Axis(fa)))
+        .map_collect(|c, s| pick(c, s));
+    write(sweep, criterion, &scan, &per_freq, &choices)
+}
 
-    // Rigid twins: where each of their axes sits in the sweep.
-    let rigid_map = match rigid {
-        None => None,
-        Some(r) => {
-            let pos: Vec<usize> = r
-                .dims
-                .iter()
-                .map(|d| {
-                    sweep
-                        .dims
-                        .iter()
-                        .position(|s| s.name == d.name && same_coord(&s.coord, &d.coord))
-                        .ok_or_else(|| OperatingPointError::RigidAxes(d.name.clone()))
-                })
-                .collect::<Result<_, _>>()?;
-            for need in ["freq", "kappa"] {
-                if !r.dims.iter().any(|d| d.name == need) {
-                    return Err(OperatingPointError::RigidAxes(need.to_string()));
-                }
-            }
-            Some((r, pos, r.var("yaw")?, r.vars.get("yaw_err")))
-        }
-    };
-
-    let shape = sweep.shape();
-    let st = strides(&shape);
-    let out_dims: Vec<Dim> = sweep
-        .dims
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| *k != fi && *k != ki)
-        .map(|(_, d)| d.clone())
-        .collect();
-    // Which sweep axis each output axis is.
-    let out_axes: Vec<usize> = (0..shape.len()).filter(|k| *k != fi && *k != ki).collect();
-    let mut out = Dataset::new(out_dims);
-    let oshape = out.shape();
-    let n_out = out.len();
-    let nan = || vec![f64::NAN; n_out];
-    let (mut v_freq, mut v_ld, mut v_pp, mut v_psi, mut v_auth) =
-        (nan(), nan(), nan(), nan(), nan());
-    let (mut v_rauth, mut v_ratio) = (nan(), nan());
-    // Error bars, where the sweep has them (absolute through the κ rule,
-    // first order for the ratio, as `reduce`).
-    let yaw_err = sweep
-        .vars
-        .get("yaw_err")
-        .map(|v| v.data.iter().copied().collect::<Vec<f64>>());
-    let has_err = yaw_err.is_some() && rigid_map.as_ref().is_none_or(|m| m.3.is_some());
-    let (mut v_auth_err, mut v_rauth_err, mut v_ratio_err) = (nan(), nan(), nan());
-    let mut v_edge = vec![0.0; n_out];
-    let mut status = vec![0u8; n_out];
+/// Phase 3: one cell per design, NaN but `freq` and `edge` on edge designs,
+/// NaN but `edge` on other non-ok ones; the counts and the rule in the
+/// attributes.
+fn write(
+    sweep: &Dataset,
+    criterion: Criterion,
+    scan: &Scan,
+    per_freq: &PerFreq,
+    choices: &ArrayD<Choice>,
+) -> Result<Dataset, OperatingPointError> {
+    let fa = scan.freq_axis_per_freq();
+    let ok = Status::Ok as u8;
+    let status: ArrayD<u8> = Zip::from(choices)
+        .and(per_freq.status.lanes(Axis(fa)))
+        .map_collect(|c, s| match *c {
+            Choice::Unusable(s) => s,
+            Choice::Edge { .. } => STATUS_EDGE,
+            Choice::Inside(f) => s[f],
+        });
     let mut counts = EdgeCounts {
-        designs: n_out as u64,
+        designs: choices.len() as u64,
         ..EdgeCounts::default()
     };
-    let ok = Status::Ok as u8;
-    let flat_of = |v: &ArrayD<f64>| -> Vec<f64> { v.iter().copied().collect() };
-    let (crit, ld, pp, psi, yaw) = (
-        flat_of(&crit.data),
-        flat_of(&ld.data),
-        flat_of(&pp.data),
-        flat_of(&psi.data),
-        flat_of(&yaw.data),
-    );
-    let sdata: Vec<u8> = sweep.status.iter().copied().collect();
-    let mut oidx = vec![0usize; oshape.len()];
-    let mut full = vec![0usize; shape.len()];
-    for cell in 0..n_out {
-        for (a, &k) in out_axes.iter().enumerate() {
-            full[k] = oidx[a];
-        }
-        full[fi] = 0;
-        full[ki] = 0;
-        let base: usize = full.iter().zip(&st).map(|(i, s)| i * s).sum();
-        let at = |f: usize, k: usize| base + f * st[fi] + k * st[ki];
-        // Usable samples: κ = 0.5 ok with a finite criterion.
-        let usable = |f: usize| sdata[at(f, kc)] == ok && crit[at(f, kc)].is_finite();
-        let best = (0..freqs.len())
-            .filter(|&f| usable(f))
-            .max_by(|&a, &b| crit[at(a, kc)].total_cmp(&crit[at(b, kc)]));
-        match best {
-            None => {
-                status[cell] = (0..freqs.len())
-                    .map(|f| sdata[at(f, kc)])
-                    .max()
-                    .unwrap_or(Status::Diverged as u8)
-                    .max(Status::NotPeriodic as u8);
-                counts.not_ok += 1;
-            }
-            Some(f) => {
-                v_freq[cell] = freqs[f];
-                let low = f == 0 || !usable(f - 1);
-                let high = f + 1 == freqs.len() || !usable(f + 1);
-                if low || high {
-                    v_edge[cell] = if low { -1.0 } else { 1.0 };
-                    status[cell] = STATUS_EDGE;
-                    if low {
-                        counts.edge_low += 1;
-                    } else {
-                        counts.edge_high += 1;
-                    }
-                } else {
-                    let mut s = 0u8;
-                    let mut a = 0.0;
-                    let mut a_err = 0.0;
-                    for (k, &w) in rule.weights.iter().enumerate() {
-                        if w != 0.0 {
-                            s = s.max(sdata[at(f, k)]);
-                            a += w * yaw[at(f, k)];
-                            if let Some(e) = &yaw_err {
-                                a_err += w.abs() * e[at(f, k)].abs();
-                            }
-                        }
-                    }
-                    v_auth_err[cell] = a_err;
-                    v_ld[cell] = ld[at(f, kc)];
-                    v_pp[cell] = pp[at(f, kc)];
-                    v_psi[cell] = psi[at(f, kc)];
-                    v_auth[cell] = a;
-                    if let Some((r, pos, ryaw, ryaw_err)) = &rigid_map {
-                        let mut ra = 0.0;
-                        let mut ra_err = 0.0;
-                        let rs_data = &r.status;
-                        for (k, &w) in rule.weights.iter().enumerate() {
-                            if w == 0.0 {
-                                continue;
-                            }
-                            let mut ridx = vec![0usize; pos.len()];
-                            for (j, &p) in pos.iter().enumerate() {
-                                ridx[j] = if p == fi {
-                                    f
-                                } else if p == ki {
-                                    k
-                                } else {
-                                    full[p]
-                                };
-                            }
-                            s = s.max(rs_data[IxDyn(&ridx)]);
-                            ra += w * ryaw.data[IxDyn(&ridx)];
-                            if let Some(e) = ryaw_err {
-                                ra_err += w.abs() * e.data[IxDyn(&ridx)].abs();
-                            }
-                        }
-                        v_rauth[cell] = ra;
-                        v_ratio[cell] = a / ra;
-                        v_rauth_err[cell] = ra_err;
-                        v_ratio_err[cell] = (a_err + (a / ra).abs() * ra_err) / ra.abs();
-                    }
-                    status[cell] = s;
-                    if s == ok {
-                        counts.ok += 1;
-                    } else {
-                        counts.not_ok += 1;
-                    }
-                }
-            }
-        }
-        if status[cell] != ok {
-            for v in [
-                &mut v_ld,
-                &mut v_pp,
-                &mut v_psi,
-                &mut v_auth,
-                &mut v_rauth,
-                &mut v_ratio,
-                &mut v_auth_err,
-                &mut v_rauth_err,
-                &mut v_ratio_err,
-            ] {
-                v[cell] = f64::NAN;
-            }
-            if status[cell] != STATUS_EDGE {
-                v_freq[cell] = f64::NAN;
-            }
-        }
-        for a in (0..oidx.len()).rev() {
-            oidx[a] += 1;
-            if oidx[a] < oshape[a] {
-                break;
-            }
-            oidx[a] = 0;
-        }
-    }
-    let arr =
-        |v: Vec<f64>| ArrayD::from_shape_vec(IxDyn(&oshape), v).expect("shape of the designs");
-    let var = |units: &str, long: String, v: Vec<f64>| Variable {
-        units: units.to_string(),
-        long_name: long,
-        data: arr(v),
-    };
+    Zip::from(choices).and(&status).for_each(|c, &s| match c {
+        Choice::Edge { low: true, .. } => counts.edge_low += 1,
+        Choice::Edge { low: false, .. } => counts.edge_high += 1,
+        Choice::Inside(_) if s == ok => counts.ok += 1,
+        _ => counts.not_ok += 1,
+    });
+    let freqs = scan.freqs;
+    let freq = Zip::from(choices)
+        .and(&status)
+        .map_collect(|c, &s| match *c {
+            Choice::Edge { f, .. } => freqs[f],
+            Choice::Inside(f) if s == ok => freqs[f],
+            _ => f64::NAN,
+        });
+    let edge = choices.mapv(|c| match c {
+        Choice::Edge { low: true, .. } => -1.0,
+        Choice::Edge { low: false, .. } => 1.0,
+        _ => 0.0,
+    });
     let by = match criterion {
         Criterion::MaxLiftToDrag => "largest L/D at kappa = 0.5",
         Criterion::MaxStroke => "largest stroke phi_pp at kappa = 0.5",
     };
-    let units_of = |name: &str| sweep.var(name).map(|v| v.units.clone());
+    let var = |units: &str, long_name: String, data: ArrayD<f64>| Variable {
+        units: units.to_string(),
+        long_name,
+        data,
+    };
+    let mut out = Dataset::new(without(&without(&sweep.dims, scan.kappa_axis), fa));
     out.insert(
         "freq",
         var(
             "Hz",
             format!("operating frequency: the frequency sample with the {by} (on edge designs: where the scanned maximum lies)"),
-            v_freq,
+            freq,
         ),
     )?;
-    out.insert(
-        "lift_to_drag",
-        var(
-            "1",
-            "lift-to-drag ratio at kappa = 0.5 at the operating point".into(),
-            v_ld,
-        ),
-    )?;
-    out.insert(
-        "phi_pp",
-        var(
-            &units_of("phi_pp")?,
-            "stroke peak-to-peak at kappa = 0.5 at the operating point".into(),
-            v_pp,
-        ),
-    )?;
-    out.insert(
-        "psi_abs_mean",
-        var(
-            &units_of("psi_abs_mean")?,
-            "stroke-averaged |pitch| at kappa = 0.5 at the operating point".into(),
-            v_psi,
-        ),
-    )?;
-    out.insert(
-        "authority",
-        var(
-            &units_of("yaw")?,
-            "yaw authority d(yaw)/d(kappa) at kappa = 0.5 at the operating point".into(),
-            v_auth,
-        ),
-    )?;
-    if rigid.is_some() {
-        out.insert(
-            "rigid_authority",
-            var(
-                &units_of("yaw")?,
-                "yaw authority of the rigid twin at the operating frequency".into(),
-                v_rauth,
-            ),
-        )?;
-        out.insert(
-            "authority_ratio",
-            var(
-                "1",
-                "authority / rigid twin's authority at the operating point (1 = rigid-like, 0 = none, < 0 = reversed)".into(),
-                v_ratio,
-            ),
-        )?;
-    }
-    if has_err {
-        out.insert(
-            "authority_err",
-            var(
-                &units_of("yaw")?,
-                "error bar of authority (the yaw error bars through the kappa rule)".into(),
-                v_auth_err,
-            ),
-        )?;
-        if rigid.is_some() {
-            out.insert(
-                "rigid_authority_err",
-                var(
-                    &units_of("yaw")?,
-                    "error bar of rigid_authority".into(),
-                    v_rauth_err,
-                ),
-            )?;
-            out.insert(
-                "authority_ratio_err",
-                var(
-                    "1",
-                    "error bar of authority_ratio (first order, from both error bars)".into(),
-                    v_ratio_err,
-                ),
-            )?;
-        }
+    for (name, unit, long_name) in COLUMNS {
+        let Some((_, per)) = per_freq.vars.iter().find(|v| v.0 == *name) else {
+            continue;
+        };
+        let data = Zip::from(choices)
+            .and(&status)
+            .and(per.lanes(Axis(fa)))
+            .map_collect(|c, &s, x| match *c {
+                Choice::Inside(f) if s == ok => x[f],
+                _ => f64::NAN,
+            });
+        let units = match unit {
+            Unit::Fixed(u) => u.to_string(),
+            Unit::Of(v) => sweep.var(v)?.units.clone(),
+        };
+        out.insert(name, var(&units, long_name.to_string(), data))?;
     }
     out.insert(
         "edge",
         var(
             "1",
             "-1 / +1: the criterion peaks on the lowest / highest usable frequency sample (no operating point inside the scan), 0: inside".into(),
-            v_edge,
+            edge,
         ),
     )?;
-    out.set_status(ArrayD::from_shape_vec(IxDyn(&oshape), status).expect("shape"))?;
+    out.set_status(status)?;
     out.attrs
         .insert("criterion".into(), json!(criterion.name()));
     out.attrs
@@ -497,7 +515,7 @@ pub fn operating_point(
     );
     out.attrs.insert(
         "kappa_rule".into(),
-        serde_json::to_value(&rule).expect("rule serialises"),
+        serde_json::to_value(&scan.rule).expect("rule serialises"),
     );
     out.attrs.insert(
         "counts".into(),
@@ -532,6 +550,7 @@ pub fn counts(ds: &Dataset) -> EdgeCounts {
 mod tests {
     use super::*;
     use crate::dataset::Spacing;
+    use ndarray::IxDyn;
 
     const FREQS: [f64; 11] = [
         100., 110., 120., 130., 140., 150., 160., 170., 180., 190., 200.,

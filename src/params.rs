@@ -23,43 +23,47 @@ use std::fmt;
 /// Air density ρ (mg/mm³): 1.2 kg/m³.
 pub const RHO: f64 = 1.2e-3;
 
-/// Which restoring torque the pitch hinge applies (MODEL.md §3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum HingeKind {
-    /// τ_h = k₀ ψ.
-    Linear,
-    /// Two-slope soft stop at ψ₀, stiffness k₂ = r_k·k₀ above it, smoothed over w.
-    Stop,
-    /// ψ ≡ 0: the one-degree-of-freedom model with C_D = 3.4 throughout.
-    Rigid,
+crate::named::named_enum! {
+    /// Which restoring torque the pitch hinge applies (MODEL.md §3).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum HingeKind: "hinge kind" {
+        /// τ_h = k₀ ψ.
+        Linear = "linear",
+        /// Two-slope soft stop at ψ₀, stiffness k₂ = r_k·k₀ above it, smoothed over w.
+        Stop = "stop",
+        /// ψ ≡ 0: the one-degree-of-freedom model with C_D = 3.4 throughout.
+        Rigid = "rigid",
+    }
 }
 
 impl HingeKind {
-    pub const ALL: [HingeKind; 3] = [HingeKind::Linear, HingeKind::Stop, HingeKind::Rigid];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            HingeKind::Linear => "linear",
-            HingeKind::Stop => "stop",
-            HingeKind::Rigid => "rigid",
+    /// The hinge of a wing whose hinge is not named (flags, specs, the
+    /// explorer): a stop angle given implies a stop hinge, else linear.
+    /// The one place of that rule.
+    pub fn unnamed(stop_given: bool) -> HingeKind {
+        if stop_given {
+            HingeKind::Stop
+        } else {
+            HingeKind::Linear
         }
-    }
-
-    pub fn parse(s: &str) -> Option<HingeKind> {
-        HingeKind::ALL.into_iter().find(|h| h.name() == s)
     }
 }
 
-/// Which quasi-steady coefficient fits to use (MODEL.md §2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum AeroModel {
-    /// C_L = 1.8 sin 2α, C_D = 1.9 − 1.5 cos 2α (the paper's; the default).
-    #[default]
-    Paper,
-    /// Dickinson et al. 1999 fits (α in degrees inside the sine). CPU backend only.
-    Dickinson1999,
+crate::named::named_enum! {
+    /// Which quasi-steady coefficient fits to use (MODEL.md §2).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum AeroModel: "coefficient fit" {
+        /// C_L = 1.8 sin 2α, C_D = 1.9 − 1.5 cos 2α (the paper's; the default).
+        Paper = "paper",
+        /// Dickinson et al. 1999 fits (α in degrees inside the sine). CPU backend only.
+        Dickinson1999 = "dickinson1999",
+    }
+}
+
+impl Default for AeroModel {
+    fn default() -> AeroModel {
+        AeroModel::Paper
+    }
 }
 
 /// How a value in the user's unit becomes the crate's internal unit.
@@ -637,12 +641,17 @@ impl NumericDef {
 
     /// The `--help` line.
     pub fn help(&self) -> String {
+        self.help_with(self.default)
+    }
+
+    /// The `--help` line of a command whose default is `default` (`None`: auto).
+    pub fn help_with(&self, default: Option<f64>) -> String {
         format!(
             "{} ({}): {} [default: {}]",
             self.doc,
             self.symbol,
             self.allowed(),
-            self.default_text()
+            default.map_or("auto".into(), fmt_number)
         )
     }
 }

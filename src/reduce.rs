@@ -28,8 +28,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use crate::dataset::{Dataset, DatasetError, Variable};
+use crate::status_counts::Counts;
 use crate::store::{self, StoreError};
-use crate::sweep::Counts;
 
 /// Symmetric about 0.5 to this tolerance.
 const TOL: f64 = 1e-9;
@@ -138,33 +138,76 @@ pub fn worst(status: &ArrayD<u8>, k: usize, used: &[bool]) -> ArrayD<u8> {
     out
 }
 
-/// Broadcast `x`, whose dimensions `src` are some of `dst` in the same
-/// order (with equal coordinates), to the dimensions `dst`.
+/// The error bar of Σ_j w_j x_j from the error bars e_j of the x_j along
+/// axis `k`: Σ_j |w_j|·|e_j| (worst case, as the κ rule is linear; zero
+/// weights skipped).
+pub(crate) fn contract_err(e: &ArrayD<f64>, k: usize, weights: &[f64]) -> ArrayD<f64> {
+    let abs_weights: Vec<f64> = weights.iter().map(|w| w.abs()).collect();
+    contract(&e.mapv(f64::abs), k, &abs_weights)
+}
+
+/// The error bar of a ratio a / r from the bars of a and r, to first
+/// order: δ(a/r) = (δa + |a/r|·δr)/|r|.
+pub(crate) fn ratio_err(a: f64, a_err: f64, r: f64, r_err: f64) -> f64 {
+    (a_err + (a / r).abs() * r_err) / r.abs()
+}
+
+/// [`ratio_err`] element-wise.
+pub(crate) fn ratio_err_of(
+    a: &ArrayD<f64>,
+    a_err: &ArrayD<f64>,
+    r: &ArrayD<f64>,
+    r_err: &ArrayD<f64>,
+) -> ArrayD<f64> {
+    let mut out = a_err.clone();
+    Zip::from(&mut out)
+        .and(a)
+        .and(r)
+        .and(r_err)
+        .for_each(|e, &a, &r, &er| *e = ratio_err(a, *e, r, er));
+    out
+}
+
+/// Broadcast `x`, whose dimensions `src` are some of `dst` (with equal
+/// coordinates), to the dimensions `dst`.
 pub fn broadcast<T: Clone>(
     src: &[crate::dataset::Dim],
     x: &ArrayD<T>,
     dst: &[crate::dataset::Dim],
 ) -> Result<ArrayD<T>, ReduceError> {
-    let mut pos = Vec::new();
+    align(src, x, dst, |a, b| a.name == b.name && a.coord == b.coord)
+        .map_err(ReduceError::RigidAxes)
+}
+
+/// Broadcast `x` over dimensions `src` to `dst`, each of `src` being the
+/// one of `dst` that `same` matches (in any order); the error names a
+/// dimension of `src` that matches none (or one already taken).
+pub(crate) fn align<T: Clone>(
+    src: &[crate::dataset::Dim],
+    x: &ArrayD<T>,
+    dst: &[crate::dataset::Dim],
+    same: impl Fn(&crate::dataset::Dim, &crate::dataset::Dim) -> bool,
+) -> Result<ArrayD<T>, String> {
+    let mut pos: Vec<usize> = Vec::with_capacity(src.len());
     for d in src {
-        let p = dst
-            .iter()
-            .position(|e| e.name == d.name && e.coord == d.coord)
-            .ok_or_else(|| ReduceError::RigidAxes(d.name.clone()))?;
-        if pos.last().is_some_and(|&q| q >= p) {
-            return Err(ReduceError::RigidAxes(d.name.clone()));
+        match dst.iter().position(|e| same(d, e)) {
+            Some(p) if !pos.contains(&p) => pos.push(p),
+            _ => return Err(d.name.clone()),
         }
-        pos.push(p);
     }
-    let mut v = x.view();
+    // Put x's axes in dst's order, then add the axes it lacks.
+    let mut order: Vec<usize> = (0..src.len()).collect();
+    order.sort_by_key(|&j| pos[j]);
+    let placed: Vec<usize> = order.iter().map(|&j| pos[j]).collect();
+    let mut v = x.view().permuted_axes(order.as_slice());
     for k in 0..dst.len() {
-        if !pos.contains(&k) {
+        if !placed.contains(&k) {
             v.insert_axis_inplace(Axis(k));
         }
     }
     let shape: Vec<usize> = dst.iter().map(|d| d.len()).collect();
     Ok(v.broadcast(shape.as_slice())
-        .ok_or_else(|| ReduceError::RigidAxes("(shapes)".into()))?
+        .ok_or_else(|| "(shapes)".to_string())?
         .to_owned())
 }
 
@@ -205,11 +248,10 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
     let authority = contract(yaw, k, &rule.weights);
     // Error bars add in absolute value through the linear κ rule (worst
     // case); a store written before error bars existed has none.
-    let abs_weights: Vec<f64> = rule.weights.iter().map(|w| w.abs()).collect();
     let err_of = |ds: &Dataset, kk: usize, name: &str| {
         ds.vars
             .get(name)
-            .map(|v| contract(&v.data.mapv(f64::abs), kk, &abs_weights))
+            .map(|v| contract_err(&v.data, kk, &rule.weights))
     };
     let authority_err = err_of(sweep, k, "yaw_err");
     let mut status = worst(&sweep.status, k, &used);
@@ -275,13 +317,7 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
             .map(|e| broadcast(&r_dims, &e, &dims))
             .transpose()?;
         if let (Some(a_err), Some(r_err)) = (&authority_err, &r_err) {
-            // First order: δ(A/A_r) = (δA + |A/A_r|·δA_r)/|A_r|.
-            let mut ratio_err = a_err.clone();
-            Zip::from(&mut ratio_err)
-                .and(&authority)
-                .and(&r_auth)
-                .and(r_err)
-                .for_each(|e, &a, &ar, &er| *e = (*e + (a / ar).abs() * er) / ar.abs());
+            let ratio_err = ratio_err_of(&authority, a_err, &r_auth, r_err);
             vars.push((
                 "authority_ratio_err",
                 var(

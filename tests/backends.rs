@@ -1,8 +1,10 @@
 //! One test body per property, instantiated for every backend by
 //! `backend_tests!`: the CPU f64 reference, the scalar f32 twin, the SIMD
 //! lanes at each forced level (scalar fallback, SSE, AVX2, AVX-512; a level
-//! this CPU lacks is skipped with a message) and the GPU (skipped without an
-//! adapter unless FLAPSCAPE_REQUIRE_GPU=1).
+//! this CPU lacks is skipped with a "SKIPPED SIMD LEVEL <name>" line, one
+//! it has always runs, checked against the CPU's own feature flags, and
+//! FLAPSCAPE_REQUIRE_SIMD=avx512,… makes a skip fail) and the GPU (skipped
+//! without an adapter unless FLAPSCAPE_REQUIRE_GPU=1).
 //!
 //! * agreement with the f64 reference and the f32 twin on 4096 random
 //!   simulations (`compare::Tolerances::default()`, as `flapscape validate`);
@@ -29,7 +31,7 @@ impl Backend for Simd {
         format!("cpu simd {}", self.0.name())
     }
     fn arithmetic(&self) -> &'static str {
-        "cpu_f32x8"
+        flapscape::arith::arithmetic(Precision::F32Simd, self.0)
     }
     fn run(
         &mut self,
@@ -37,15 +39,59 @@ impl Backend for Simd {
         num: &Numerics,
         _: &mut dyn FnMut(u64),
     ) -> Result<Vec<Summary>, EngineError> {
-        Ok(run_batch_at(params, num, Precision::F32x8, self.0))
+        Ok(run_batch_at(params, num, Precision::F32Simd, self.0))
     }
 }
 
+/// What this CPU reports for a level's features, read here and not through
+/// `SimdLevel::supported`, so that a detection bug there cannot turn a level
+/// the CPU has into a silent skip.
+fn cpu_has(level: SimdLevel) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        match level {
+            SimdLevel::Scalar => true,
+            SimdLevel::Sse => is_x86_feature_detected!("sse2"),
+            SimdLevel::Avx2 => avx2,
+            SimdLevel::Avx512 => {
+                avx2 && is_x86_feature_detected!("avx512f")
+                    && is_x86_feature_detected!("avx512vl")
+                    && is_x86_feature_detected!("avx512dq")
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        level == SimdLevel::Scalar
+    }
+}
+
+/// The SIMD lanes at `level`, or a visible skip naming the level when this
+/// CPU lacks it. Every level the CPU has must run: a level the CPU reports
+/// but the library calls unsupported fails, and so does a level named in
+/// `FLAPSCAPE_REQUIRE_SIMD` (comma-separated) that cannot run here.
 fn simd(level: SimdLevel) -> Option<Box<dyn Backend>> {
+    let required = std::env::var("FLAPSCAPE_REQUIRE_SIMD").unwrap_or_default();
+    let required = required.split(',').any(|l| l.trim() == level.name());
+    assert_eq!(
+        level.supported(),
+        cpu_has(level),
+        "SimdLevel::{level:?}.supported() disagrees with the CPU's feature flags"
+    );
     if level.supported() {
         Some(Box::new(Simd(level)))
     } else {
-        eprintln!("skipping: this CPU has no {}", level.name());
+        assert!(
+            !required,
+            "FLAPSCAPE_REQUIRE_SIMD names {} but this CPU lacks it",
+            level.name()
+        );
+        eprintln!(
+            "SKIPPED SIMD LEVEL {}: this CPU lacks it (its tests did not run here; FLAPSCAPE_REQUIRE_SIMD={} makes that a failure)",
+            level.name(),
+            level.name()
+        );
         None
     }
 }
@@ -412,7 +458,7 @@ fn simd_levels_of_one_family_agree_bit_for_bit() {
 
 fn simd_levels_agree(num: &Numerics) {
     let params = random_params(203, 5);
-    let at = |l: SimdLevel| run_batch_at(&params, num, Precision::F32x8, l);
+    let at = |l: SimdLevel| run_batch_at(&params, num, Precision::F32Simd, l);
     let same = |a: &[Summary], b: &[Summary], what: &str| {
         for (i, (x, y)) in a.iter().zip(b).enumerate() {
             assert_eq!(x.status, y.status, "{what}: status of {i}");
@@ -430,6 +476,7 @@ fn simd_levels_agree(num: &Numerics) {
             "avx2 vs avx512",
         );
     } else {
-        eprintln!("skipping avx2 vs avx512: this CPU has no avx512");
+        assert!(!cpu_has(SimdLevel::Avx512));
+        eprintln!("SKIPPED SIMD LEVEL avx512: avx2 vs avx512 not compared, this CPU lacks avx512");
     }
 }

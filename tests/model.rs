@@ -344,7 +344,7 @@ fn eight_lane_path_matches_scalar_twin() {
         ..Numerics::default()
     };
     let scalar = run_batch(&ps, &num, Precision::F32);
-    let lanes = run_batch(&ps, &num, Precision::F32x8);
+    let lanes = run_batch(&ps, &num, Precision::F32Simd);
     assert_eq!(lanes.len(), ps.len());
     for (i, (a, b)) in scalar.iter().zip(&lanes).enumerate() {
         assert_eq!(a.status, b.status, "sim {i}");

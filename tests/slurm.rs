@@ -399,10 +399,10 @@ fn dry_run_prints_both_scripts_and_writes_nothing() {
         "#SBATCH --output={d}.slurm/logs/sweep-%A_%a.log\n"
     )));
     assert!(s.contains(&format!(
-        "exec {BIN} sweep {d}.slurm/spec.json --out {d} --backend cpu --precision f32x8 --chunk 5 --shard \"$shard/4\"\n"
+        "exec {BIN} sweep {d}.slurm/spec.json --out {d} --backend cpu --precision f32-simd --chunk 5 --shard \"$shard/4\"\n"
     )), "{s}");
     assert!(s.contains(&format!(
-        "exec {BIN} sweep {d}.slurm/spec.json --out {d} --backend cpu --precision f32x8 --chunk 5 --resume\n"
+        "exec {BIN} sweep {d}.slurm/spec.json --out {d} --backend cpu --precision f32-simd --chunk 5 --resume\n"
     )), "{s}");
     assert!(
         s.contains(&format!(

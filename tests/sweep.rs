@@ -13,7 +13,7 @@ use flapscape::dataset::{Coord, Dataset, Dim, Spacing, Variable};
 use flapscape::engine::{Backend, CpuBackend, EngineError};
 use flapscape::params::{HingeKind, Numerics, Params, Transient};
 use flapscape::reduce::{reduce_dir, Method};
-use flapscape::reference::batch::run_one;
+use flapscape::reference::batch::run_scalar;
 use flapscape::reference::Precision;
 use flapscape::store;
 use flapscape::summary::{Status, Summary};
@@ -368,7 +368,7 @@ fn end_to_end_sweep_agrees_with_reference() {
                         k0,
                         ..Params::default()
                     };
-                    let s: Summary = run_one(&p, &num, Precision::F64);
+                    let s: Summary = run_scalar(&p, &num, Precision::F64);
                     assert!(
                         (yaw[flat] - s.yaw).abs() <= 1e-12 * s.yaw.abs().max(1e-3),
                         "cell {flat}"

@@ -18,14 +18,73 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use super::param_flags::{NumericDefaults, NumericFlags};
+use crate::arith::{Precision, SimdLevel};
 use crate::compare::{random_params, sweep_cases};
 use crate::engine::{Backend, EngineError};
 use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
-use crate::params::{HingeKind, Numerics, Params};
-use crate::reference::{run_batch_at, Precision, SimdLevel};
+use crate::params::{HingeKind, Numerics, Params, Transient};
+use crate::reference::run_batch_at;
 use crate::summary::Summary;
 
+/// `bench`'s numerics: fewer cycles than a real run (2 transient, 2
+/// averaged), since the rate per step is what is measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BenchDefaults;
+
+impl NumericDefaults for BenchDefaults {
+    fn numerics() -> Numerics {
+        Numerics {
+            transient: Transient::Fixed(2),
+            average: 2,
+            ..Numerics::default()
+        }
+    }
+}
+
+crate::named::named_enum! {
+    /// A backend `bench` times.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum BenchBackend: "backend" {
+        /// The WGSL kernel on the GPU adapter.
+        Gpu = "gpu",
+        /// The CPU's SIMD lanes at the run-time level (the old name cpu_f32x8 is accepted).
+        CpuSimd = "cpu_simd" | "cpu_f32x8",
+        /// The SIMD lanes forced to AVX-512 (16 lanes).
+        CpuSimdAvx512 = "cpu_simd_avx512",
+        /// The SIMD lanes forced to AVX2 (8 lanes).
+        CpuSimdAvx2 = "cpu_simd_avx2",
+        /// The SIMD lanes forced to SSE (4 lanes).
+        CpuSimdSse = "cpu_simd_sse",
+        /// The SIMD lanes forced to one lane.
+        CpuSimdScalar = "cpu_simd_scalar",
+        /// The scalar f32 twin, one simulation at a time.
+        CpuF32 = "cpu_f32",
+        /// The f64 reference.
+        CpuF64 = "cpu_f64",
+    }
+}
+
+impl BenchBackend {
+    /// The CPU precision and forced SIMD level (`None`: the run-time
+    /// level); `None` for the GPU.
+    fn cpu(self) -> Option<(Precision, Option<SimdLevel>)> {
+        use BenchBackend::*;
+        Some(match self {
+            Gpu => return None,
+            CpuSimd => (Precision::F32Simd, None),
+            CpuSimdAvx512 => (Precision::F32Simd, Some(SimdLevel::Avx512)),
+            CpuSimdAvx2 => (Precision::F32Simd, Some(SimdLevel::Avx2)),
+            CpuSimdSse => (Precision::F32Simd, Some(SimdLevel::Sse)),
+            CpuSimdScalar => (Precision::F32Simd, Some(SimdLevel::Scalar)),
+            CpuF32 => (Precision::F32, None),
+            CpuF64 => (Precision::F64, None),
+        })
+    }
+}
+
 #[derive(Debug, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Range of log2 N, e.g. 12..20 (inclusive).
     #[arg(long, default_value = "12..20")]
@@ -34,16 +93,8 @@ pub struct Args {
     /// the predicted time exceeds it.
     #[arg(long, default_value_t = 30.0)]
     pub max_seconds: f64,
-    /// RK4 steps per cycle.
-    #[arg(long, default_value_t = Numerics::default().steps)]
-    pub steps: u32,
-    /// Transient cycles: "auto" (settle per simulation) or a count (fewer
-    /// than a real run: the rate per step is what is measured).
-    #[arg(long, default_value_t = crate::params::Transient::Fixed(2))]
-    pub transient: crate::params::Transient,
-    /// Averaged cycles.
-    #[arg(long, default_value_t = 2)]
-    pub average: u32,
+    #[command(flatten)]
+    pub numerics: NumericFlags<BenchDefaults>,
     /// Kernel workgroup size (default: chosen for the adapter).
     #[arg(long)]
     pub workgroup_size: Option<u32>,
@@ -54,15 +105,20 @@ pub struct Args {
     /// RK4 steps per simulation per dispatch.
     #[arg(long)]
     pub steps_per_dispatch: Option<u32>,
-    /// Backends to run, comma-separated: gpu, cpu_f32x8 (SIMD lanes at the
+    /// Backends to run, comma-separated: gpu, cpu_simd (SIMD lanes at the
     /// run-time level), cpu_simd_avx512, cpu_simd_avx2, cpu_simd_sse,
     /// cpu_simd_scalar (forced levels), cpu_f32, cpu_f64.
-    #[arg(long, default_value = "gpu,cpu_f32x8,cpu_f32,cpu_f64")]
-    pub backends: String,
-    /// Hinge kinds of the sweep-like cases, comma-separated: linear, stop
-    /// (each a table of its own).
-    #[arg(long, default_value = "linear,stop")]
-    pub hinge: String,
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "gpu,cpu_simd,cpu_f32,cpu_f64"
+    )]
+    pub backends: Vec<BenchBackend>,
+    /// Hinge kinds of the sweep-like cases, comma-separated (each a table
+    /// of its own).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "linear,stop")]
+    pub hinge: Vec<HingeKind>,
     /// Wings from the validation domain (`compare::random_params`: all hinge
     /// kinds mixed) instead of the default sweep-like batches (κ 0.3–0.7 and
     /// f 80–240 Hz varied, as `benches/peers/peers.py` times; `--hinge`).
@@ -75,7 +131,8 @@ pub struct Args {
 
 #[derive(Clone, Debug, serde::Serialize)]
 struct Row {
-    /// "linear" or "stop" (sweep cases), "random" (`--random`).
+    /// The hinge kind of the sweep cases ("linear", "stop", "rigid"), or
+    /// "random" (`--random`).
     case: &'static str,
     n: u64,
     backend: &'static str,
@@ -94,7 +151,7 @@ struct Report {
     adapter: Option<String>,
     workgroup_size: Option<u32>,
     cpu_threads: usize,
-    /// The SIMD level `cpu_f32x8` ran at.
+    /// The SIMD level `cpu_simd` ran at.
     simd_level: &'static str,
     numerics: Numerics,
     max_seconds: f64,
@@ -118,17 +175,6 @@ fn parse_sizes(s: &str) -> anyhow::Result<Vec<u32>> {
     }
     Ok((a..=b).collect())
 }
-
-const NAMES: [&str; 8] = [
-    "gpu",
-    "cpu_f32x8",
-    "cpu_simd_avx512",
-    "cpu_simd_avx2",
-    "cpu_simd_sse",
-    "cpu_simd_scalar",
-    "cpu_f32",
-    "cpu_f64",
-];
 
 /// A CPU backend of `bench`: a precision, and for SIMD lanes the level.
 struct CpuLanes {
@@ -168,15 +214,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.max_seconds.is_nan() || args.max_seconds <= 0.0 {
         return Err(super::input_error("--max-seconds must be > 0"));
     }
-    let wanted: Vec<&str> = args.backends.split(',').map(str::trim).collect();
-    if let Some(b) = wanted.iter().find(|b| !NAMES.contains(b)) {
-        return Err(super::input_error(format!(
-            "--backends: unknown backend {b:?} ({})",
-            NAMES.join(", ")
-        )));
-    }
+    // Each backend once, in the table's order.
+    let wanted: Vec<BenchBackend> = BenchBackend::ALL
+        .into_iter()
+        .filter(|b| args.backends.contains(b))
+        .collect();
     for b in &wanted {
-        if let Some(l) = b.strip_prefix("cpu_simd_").and_then(SimdLevel::parse) {
+        if let Some((_, Some(l))) = b.cpu() {
             if !l.supported() {
                 return Err(super::input_error(format!(
                     "--backends {b}: this CPU does not support {} (best: {})",
@@ -186,46 +230,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         }
     }
-    let mut cases: Vec<&'static str> = Vec::new();
-    for h in args.hinge.split(',').map(str::trim) {
-        match h {
-            "linear" => cases.push("linear"),
-            "stop" => cases.push("stop"),
-            _ => {
-                return Err(super::input_error(format!(
-                    "--hinge: unknown hinge kind {h:?} (linear, stop)"
-                )))
-            }
-        }
-    }
-    if args.random {
-        cases = vec!["random"];
-    }
-    SimdLevel::from_env().map_err(|e| super::input_error(e.to_string()))?;
-    let num = Numerics {
-        steps: args.steps,
-        transient: args.transient,
-        average: args.average,
-        ..Numerics::default()
+    let cases: Vec<&'static str> = if args.random {
+        vec!["random"]
+    } else {
+        HingeKind::ALL
+            .into_iter()
+            .filter(|h| args.hinge.contains(h))
+            .map(HingeKind::name)
+            .collect()
     };
-    num.validate()?;
+    SimdLevel::from_env().map_err(|e| super::input_error(e.to_string()))?;
+    let num = args.numerics.to_numerics()?;
     let largest = 1usize << sizes.last().copied().unwrap_or(0);
     let case_params = |case: &str| -> Vec<Params> {
-        match case {
-            "random" => random_params(largest, 1),
-            "stop" => sweep_cases(largest)
+        match case.parse::<HingeKind>() {
+            Err(_) => random_params(largest, 1),
+            Ok(hinge) => sweep_cases(largest)
                 .into_iter()
-                .map(|p| Params {
-                    hinge: HingeKind::Stop,
-                    ..p
-                })
+                .map(|p| Params { hinge, ..p })
                 .collect(),
-            _ => sweep_cases(largest),
         }
     };
 
     let mut gpu = None;
-    if wanted.contains(&"gpu") {
+    if wanted.contains(&BenchBackend::Gpu) {
         let defaults = GpuOptions::default();
         let opts = GpuOptions {
             adapter: args
@@ -253,103 +281,98 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
     for &case in &cases {
         let params = case_params(case);
-        for name in NAMES.iter().copied().filter(|n| wanted.contains(n)) {
+        for &b in &wanted {
             let mut cpu;
-            let backend: &mut dyn Backend = match name {
-                "gpu" => gpu.as_mut().expect("opened above"),
-                cpu_name => {
-                    let (precision, level) = match cpu_name {
-                        "cpu_f32x8" => (Precision::F32x8, None),
-                        "cpu_f32" => (Precision::F32, None),
-                        "cpu_f64" => (Precision::F64, None),
-                        forced => (
-                            Precision::F32x8,
-                            forced.strip_prefix("cpu_simd_").and_then(SimdLevel::parse),
-                        ),
-                    };
+            let backend: &mut dyn Backend = match b.cpu() {
+                None => gpu.as_mut().expect("opened above"),
+                Some((precision, level)) => {
                     cpu = CpuLanes { precision, level };
                     &mut cpu
                 }
             };
-            // Warm-up (threads, pipeline caches, page faults) on the smallest size.
-            backend.run(&params[..1 << sizes[0]], &num, &mut |_| {})?;
-            let mut last: Option<(u64, f64)> = None;
-            for &k in &sizes {
-                let n = 1u64 << k;
-                if let Some((ln, lt)) = last {
-                    if lt * n as f64 / ln as f64 > args.max_seconds {
-                        skipped = true;
-                        break;
-                    }
-                }
-                let c0 = process_cpu_seconds();
-                let (seconds, work) = time(backend, &params[..n as usize], &num)?;
-                let cpu_seconds = process_cpu_seconds() - c0;
-                rows.push(Row {
-                    case,
-                    n,
-                    backend: name,
-                    seconds,
-                    sim_steps_per_s: work / seconds,
-                    cpu_seconds,
-                    cpu_rate: work / cpu_seconds.max(1e-9) * cores,
-                });
-                last = Some((n, seconds));
-            }
+            skipped |= measure(
+                backend,
+                &params,
+                &sizes,
+                &num,
+                args.max_seconds,
+                &mut |n, seconds, work, cpu_seconds| {
+                    rows.push(Row {
+                        case,
+                        n,
+                        backend: b.name(),
+                        seconds,
+                        sim_steps_per_s: work / seconds,
+                        cpu_seconds,
+                        cpu_rate: work / cpu_seconds.max(1e-9) * cores,
+                    })
+                },
+            )?;
         }
     }
 
+    let report = Report {
+        domain: if args.random { "random" } else { "sweep" },
+        adapter,
+        workgroup_size,
+        cpu_threads: rayon::current_num_threads(),
+        simd_level: SimdLevel::configured().name(),
+        numerics: num,
+        max_seconds: args.max_seconds,
+        rows,
+    };
     if args.json {
-        let r = Report {
-            domain: if args.random { "random" } else { "sweep" },
-            adapter,
-            workgroup_size,
-            cpu_threads: rayon::current_num_threads(),
-            simd_level: SimdLevel::configured().name(),
-            numerics: num,
-            max_seconds: args.max_seconds,
-            rows,
-        };
-        println!("{}", serde_json::to_string_pretty(&r)?);
-        return Ok(());
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        let shown: Vec<&str> = wanted.iter().map(|b| b.name()).collect();
+        print_tables(&report, &cases, &sizes, &shown, cores);
+        if skipped {
+            println!(
+                "-: not run, predicted to take more than --max-seconds {} (not extrapolated)",
+                args.max_seconds
+            );
+        }
     }
+    Ok(())
+}
+
+/// The text report: one table per case, a row per size, a column per backend.
+fn print_tables(r: &Report, cases: &[&str], sizes: &[u32], shown: &[&str], cores: f64) {
     println!(
         "gpu: {}{}; cpu: {} threads",
-        adapter.as_deref().unwrap_or("not run"),
-        workgroup_size.map_or(String::new(), |w| format!(", workgroup {w}")),
-        rayon::current_num_threads()
+        r.adapter.as_deref().unwrap_or("not run"),
+        r.workgroup_size
+            .map_or(String::new(), |w| format!(", workgroup {w}")),
+        r.cpu_threads
     );
+    let num = &r.numerics;
     println!(
         "{} wings; {} steps/cycle, transient {}, average {} (steps counted from each simulation's cycles); simulation-steps per second; SIMD level {}",
-        if args.random { "random-domain" } else { "sweep-like (kappa and f varied)" },
+        if r.domain == "random" { "random-domain" } else { "sweep-like (kappa and f varied)" },
         num.steps,
         num.transient,
         num.average,
-        SimdLevel::configured().name()
+        r.simd_level
     );
-    let shown: Vec<&str> = NAMES
-        .iter()
-        .copied()
-        .filter(|n| wanted.contains(n))
-        .collect();
-    for &case in &cases {
+    for &case in cases {
         println!("\n{case} cases: wall rate (wall s) [rate per CPU-second x {cores} cores]");
         print!("{:>9}", "n");
-        for b in &shown {
+        for b in shown {
             print!(" {:>36}", b);
         }
         println!();
-        for &k in &sizes {
+        for &k in sizes {
             let n = 1u64 << k;
             print!("{n:>9}");
-            for b in &shown {
-                let cell = rows
+            for b in shown {
+                let cell = r
+                    .rows
                     .iter()
-                    .find(|r| r.case == case && r.n == n && r.backend == *b)
-                    .map_or("-".to_string(), |r| {
+                    .find(|row| row.case == case && row.n == n && row.backend == *b)
+                    .map_or("-".to_string(), |row| {
                         format!(
                             "{:.3e} ({:.2} s) [{:.3e}]",
-                            r.sim_steps_per_s, r.seconds, r.cpu_rate
+                            row.sim_steps_per_s, row.seconds, row.cpu_rate
                         )
                     });
                 print!(" {cell:>36}");
@@ -357,13 +380,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!();
         }
     }
-    if skipped {
-        println!(
-            "-: not run, predicted to take more than --max-seconds {} (not extrapolated)",
-            args.max_seconds
-        );
+}
+
+/// Time `backend` at each size (after a warm-up on the smallest): `row(n,
+/// wall seconds, RK4 steps, CPU seconds)` per size run. True when a size was
+/// skipped, its predicted time (the last one's scaled by N) over `max_seconds`.
+fn measure(
+    backend: &mut dyn Backend,
+    params: &[Params],
+    sizes: &[u32],
+    num: &Numerics,
+    max_seconds: f64,
+    row: &mut dyn FnMut(u64, f64, f64, f64),
+) -> anyhow::Result<bool> {
+    // Warm-up (threads, pipeline caches, page faults) on the smallest size.
+    backend.run(&params[..1 << sizes[0]], num, &mut |_| {})?;
+    let mut last: Option<(u64, f64)> = None;
+    for &k in sizes {
+        let n = 1u64 << k;
+        if let Some((ln, lt)) = last {
+            if lt * n as f64 / ln as f64 > max_seconds {
+                return Ok(true);
+            }
+        }
+        let c0 = process_cpu_seconds();
+        let (seconds, work) = time(backend, &params[..n as usize], num)?;
+        row(n, seconds, work, process_cpu_seconds() - c0);
+        last = Some((n, seconds));
     }
-    Ok(())
+    Ok(false)
 }
 
 /// Seconds for one run, and the RK4 steps it took (each simulation's

@@ -98,17 +98,46 @@ impl clap::Args for ParamFlags {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NumericArg(pub Option<f64>);
 
-/// The numerical settings given on the command line; `None` where left out.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct NumericFlags {
-    pub values: Vec<Option<NumericArg>>,
+/// The numerical settings a command starts from before its flags: the
+/// table's defaults ([`TableDefaults`]) for every command that integrates
+/// a result, others where a command measures something else (`bench`).
+pub trait NumericDefaults {
+    fn numerics() -> Numerics;
 }
 
-impl NumericFlags {
-    /// Defaults overridden by the flags given, each range-checked, then the
-    /// whole checked (the step budget).
+/// The table's defaults, [`Numerics::default`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TableDefaults;
+
+impl NumericDefaults for TableDefaults {
+    fn numerics() -> Numerics {
+        Numerics::default()
+    }
+}
+
+/// The numerical settings given on the command line (one flag per row of
+/// [`NUMERICS`]); `None` where left out, which keeps `D`'s default (shown
+/// in each flag's help).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NumericFlags<D = TableDefaults> {
+    pub values: Vec<Option<NumericArg>>,
+    defaults: std::marker::PhantomData<D>,
+}
+
+impl<D> Default for NumericFlags<D> {
+    fn default() -> Self {
+        NumericFlags {
+            values: Vec::new(),
+            defaults: std::marker::PhantomData,
+        }
+    }
+}
+
+impl<D: NumericDefaults> NumericFlags<D> {
+    /// `D`'s defaults overridden by the flags given, each range-checked,
+    /// then the whole checked (the step budget).
     pub fn to_numerics(&self) -> Result<Numerics, ParamError> {
-        let mut n = Numerics::default();
+        let mut n = D::numerics();
         for (d, v) in NUMERICS.iter().zip(&self.values) {
             if let Some(NumericArg(v)) = *v {
                 d.check_value(v)?;
@@ -131,7 +160,7 @@ fn numeric_arg(s: &str) -> Result<NumericArg, String> {
         .map_err(|e| format!("{e} (a number, or auto where the flag takes it)"))
 }
 
-impl FromArgMatches for NumericFlags {
+impl<D: NumericDefaults> FromArgMatches for NumericFlags<D> {
     fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
         let mut s = NumericFlags::default();
         s.update_from_arg_matches(m)?;
@@ -149,11 +178,12 @@ impl FromArgMatches for NumericFlags {
     }
 }
 
-impl clap::Args for NumericFlags {
+impl<D: NumericDefaults> clap::Args for NumericFlags<D> {
     fn augment_args(cmd: Command) -> Command {
+        let defaults = D::numerics();
         NUMERICS.iter().fold(cmd, |cmd, d| {
             cmd.arg(
-                number_arg(d.name, d.value_name, d.help(), d.why)
+                number_arg(d.name, d.value_name, d.help_with((d.get)(&defaults)), d.why)
                     .value_parser(clap::builder::ValueParser::new(numeric_arg)),
             )
         })
@@ -212,6 +242,51 @@ mod tests {
                 "{help}"
             );
         }
+    }
+
+    #[derive(Debug)]
+    struct Fewer;
+    impl NumericDefaults for Fewer {
+        fn numerics() -> Numerics {
+            Numerics {
+                average: 2,
+                ..Numerics::default()
+            }
+        }
+    }
+
+    #[derive(Debug, Parser)]
+    struct WithOtherDefaults {
+        #[command(flatten)]
+        n: NumericFlags<Fewer>,
+    }
+
+    #[test]
+    fn a_command_s_own_defaults_are_used_and_shown() {
+        let t = WithOtherDefaults::try_parse_from(["t", "--steps", "64"]).unwrap();
+        let n = t.n.to_numerics().unwrap();
+        assert_eq!((n.steps, n.average), (64, 2));
+        let t = WithOtherDefaults::try_parse_from(["t", "--average", "6"]).unwrap();
+        assert_eq!(t.n.to_numerics().unwrap().average, 6);
+        let cmd = <WithOtherDefaults as clap::CommandFactory>::command();
+        let help = |long: &str| {
+            cmd.get_arguments()
+                .find(|a| a.get_long() == Some(long))
+                .unwrap()
+                .get_help()
+                .unwrap()
+                .to_string()
+        };
+        assert!(
+            help("average").ends_with("[default: 2]"),
+            "{}",
+            help("average")
+        );
+        assert!(
+            help("steps").ends_with("[default: 256]"),
+            "{}",
+            help("steps")
+        );
     }
 
     #[test]

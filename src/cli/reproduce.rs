@@ -21,7 +21,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
     /// Arithmetic of the CPU backend (the GPU is always f32): f64 is the
-    /// reference, f32x8 the fastest CPU path.
+    /// reference, f32-simd (the SIMD lanes; old name f32x8) the fastest CPU path.
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Small grids and 64 steps per cycle (seconds, for tests) instead of

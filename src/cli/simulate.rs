@@ -19,43 +19,24 @@ use crate::summary::Summary;
 pub struct WingArgs {
     /// Hinge law [default: linear, or stop when --stop is given].
     #[arg(long, value_enum)]
-    pub hinge: Option<HingeArg>,
+    pub hinge: Option<HingeKind>,
     /// Aerodynamic coefficient fits (dickinson1999: CPU backend only).
-    #[arg(long, value_enum, default_value_t = AeroArg::Paper)]
-    pub aero: AeroArg,
+    #[arg(long, value_enum, default_value_t = AeroModel::Paper)]
+    pub aero: AeroModel,
     #[command(flatten)]
     pub params: ParamFlags,
     #[command(flatten)]
     pub numerics: NumericFlags,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum HingeArg {
-    Linear,
-    Stop,
-    Rigid,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum AeroArg {
-    Paper,
-    Dickinson1999,
-}
-
 impl WingArgs {
     /// Convert to internal units and validate (errors name the flag's field).
     pub fn to_params(&self) -> Result<(Params, Numerics), crate::params::ParamError> {
         let mut p = self.params.to_params()?;
-        p.hinge = match (self.hinge, self.params.given("stop")) {
-            (Some(HingeArg::Linear), _) => HingeKind::Linear,
-            (Some(HingeArg::Stop), _) | (None, Some(_)) => HingeKind::Stop,
-            (Some(HingeArg::Rigid), _) => HingeKind::Rigid,
-            (None, None) => HingeKind::Linear,
-        };
-        p.aero = match self.aero {
-            AeroArg::Paper => AeroModel::Paper,
-            AeroArg::Dickinson1999 => AeroModel::Dickinson1999,
-        };
+        p.hinge = self
+            .hinge
+            .unwrap_or_else(|| HingeKind::unnamed(self.params.given("stop").is_some()));
+        p.aero = self.aero;
         let num = self.numerics.to_numerics()?;
         p.validate()?;
         Ok((p, num))

@@ -43,7 +43,7 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub backend: Option<BackendChoice>,
     /// Arithmetic of the CPU backend (the GPU is always f32): f64 is the
-    /// reference, f32x8 the fastest CPU path.
+    /// reference, f32-simd (the SIMD lanes; old name f32x8) the fastest CPU path.
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Continue an interrupted sweep in --out (or finish a sharded one):

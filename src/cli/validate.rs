@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use super::param_flags::NumericFlags;
 use crate::compare::{random_params, scale_label, Comparison, Tolerances, BORDERLINE_FACTOR};
 use crate::engine::{Backend, CpuBackend};
 use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
@@ -22,15 +23,8 @@ pub struct Args {
     /// Seed of the random parameter sets.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// RK4 steps per cycle.
-    #[arg(long, default_value_t = Numerics::default().steps)]
-    pub steps: u32,
-    /// Transient cycles: "auto" (settle per simulation) or a count.
-    #[arg(long, default_value_t = Numerics::default().transient)]
-    pub transient: crate::params::Transient,
-    /// Averaged cycles.
-    #[arg(long, default_value_t = Numerics::default().average)]
-    pub average: u32,
+    #[command(flatten)]
+    pub numerics: NumericFlags,
     /// GPU adapter: an index or part of a name or PCI bus id from
     /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default adapter].
     #[arg(long, value_name = "INDEX|NAME", value_parser = crate::backend::parse_adapter)]
@@ -71,13 +65,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.n
         )));
     }
-    let num = Numerics {
-        steps: args.steps,
-        transient: args.transient,
-        average: args.average,
-        ..Numerics::default()
-    };
-    num.validate()?;
+    let num = args.numerics.to_numerics()?;
     let params = random_params(args.n, args.seed);
     let opts = GpuOptions {
         adapter: args

@@ -157,11 +157,13 @@ pub fn parse_query(
             return Err(ApiError::bad(k, v, "given once"));
         }
         if k == "aero" {
-            aero = match v.as_str() {
-                "paper" => AeroModel::Paper,
-                "dickinson1999" => AeroModel::Dickinson1999,
-                _ => return Err(ApiError::bad("aero", v, "one of paper, dickinson1999")),
-            };
+            aero = v.parse().map_err(|_: crate::named::UnknownName| {
+                ApiError::bad(
+                    "aero",
+                    v,
+                    format!("one of {}", AeroModel::names().join(", ")),
+                )
+            })?;
             continue;
         }
         map.insert(k.clone(), spec_value(k, v)?);

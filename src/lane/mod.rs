@@ -4,11 +4,15 @@
 //!
 //! * `f64`: the reference (one simulation, libm's transcendentals);
 //! * `f32`: the scalar twin of the WGSL kernel (libm's transcendentals);
-//! * [`Pack<N>`]: N simulations per value in f32, every operation
+//! * [`Pack<N, F>`]: N simulations per value in f32, every operation
 //!   element-wise and branch-free, with polynomial sin/cos/exp and a cheap
 //!   softplus ([`math`]). Compiled inside `#[target_feature]` functions
-//!   (`reference::simd`) it becomes SSE, AVX2 or AVX-512 code; since it
-//!   never fuses a multiply and an add, every width gives the same bits.
+//!   (`reference::simd`) it becomes SSE, AVX2 or AVX-512 code. `F` says
+//!   whether [`Lane::mul_add`] fuses: `Pack<N, false>` never fuses a
+//!   multiply and an add (the scalar and SSE levels), `Pack<N, true>`
+//!   rounds once per multiply-add (the FMA levels, AVX2 and AVX-512). Packs
+//!   of one `F` give the same bits at every width; the two families differ
+//!   by f32 round-off.
 //!
 //! Per-simulation branches are [`Lane::select`]s on a [`Lane::Mask`]
 //! (`bool` for the scalars), as the WGSL writes them; a term that only some

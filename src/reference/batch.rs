@@ -1,28 +1,14 @@
 //! Many independent simulations on all cores (rayon): the CPU backend.
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::rk4::{simulate, vectorisable};
 use super::simd::{integrate_lanes, SimdLevel};
+pub use crate::arith::Precision;
 use crate::model::sim_params::SimParams;
 use crate::params::kernel_class_order;
 use crate::params::{Numerics, Params};
 use crate::summary::Summary;
-
-/// Floating-point precision of the CPU path.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum Precision {
-    /// The reference.
-    F64,
-    /// The twin of the WGSL kernel, one simulation at a time.
-    F32,
-    /// The same f32 kernel in SIMD lanes (16 per vector with AVX-512, 8 with
-    /// AVX2, 4 with SSE, chosen at run time; `FLAPSCAPE_SIMD` forces one):
-    /// the fast CPU path. Paper coefficients only (Dickinson falls back to `f32`).
-    F32x8,
-}
 
 /// Simulations per rayon task of the SIMD path: enough for lanes that
 /// finish early to be refilled (up to 64 vectors), few enough that every
@@ -32,11 +18,13 @@ pub fn lane_batch(n: usize, lanes: usize) -> usize {
     per_task.div_ceil(lanes).clamp(1, 64) * lanes
 }
 
-/// One simulation in the chosen precision.
-pub fn run_one(p: &Params, num: &Numerics, precision: Precision) -> Summary {
+/// One simulation, one at a time: the f64 reference for `F64`, the scalar
+/// f32 twin otherwise (`F32`, and `F32Simd` for what the lanes cannot run:
+/// Dickinson's fits).
+pub fn run_scalar(p: &Params, num: &Numerics, precision: Precision) -> Summary {
     match precision {
         Precision::F64 => simulate::<f64>(p, num).summary,
-        Precision::F32 | Precision::F32x8 => simulate::<f32>(p, num).summary,
+        Precision::F32 | Precision::F32Simd => simulate::<f32>(p, num).summary,
     }
 }
 
@@ -53,7 +41,7 @@ pub fn run_batch_at(
     precision: Precision,
     level: SimdLevel,
 ) -> Vec<Summary> {
-    if precision == Precision::F32x8 && params.iter().all(vectorisable) {
+    if precision == Precision::F32Simd && params.iter().all(vectorisable) {
         // Group by class so that few vectors evaluate terms most lanes skip,
         // then put the results back in the caller's order.
         let order = kernel_class_order(params);
@@ -75,6 +63,6 @@ pub fn run_batch_at(
     }
     params
         .par_iter()
-        .map(|p| run_one(p, num, precision))
+        .map(|p| run_scalar(p, num, precision))
         .collect()
 }

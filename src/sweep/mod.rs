@@ -39,7 +39,7 @@ use crate::dataset::{Coord, Dim, STATUS_NOT_RUN};
 use crate::engine::{Backend, BackendChoice, EngineError};
 use crate::reference::Precision;
 use crate::store::{self, fs as sfs, ChunkLayout, DirStore, Elem, StoreError};
-use crate::summary::{Status, Summary};
+use crate::summary::Summary;
 use grid::Grid;
 pub use identity::Identity;
 pub use shard::{Shard, ShardError};
@@ -113,30 +113,7 @@ fn io_at(path: &Path) -> impl FnOnce(io::Error) -> SweepError + '_ {
     }
 }
 
-/// How many cells ended in each status.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Counts {
-    pub total: u64,
-    pub ok: u64,
-    pub not_periodic: u64,
-    pub diverged: u64,
-    /// Cells no run has written (0 in a finished store).
-    pub not_run: u64,
-}
-
-impl Counts {
-    pub fn add(&mut self, status: &[u8]) {
-        for &s in status {
-            self.total += 1;
-            match Status::from_code(s as u32) {
-                Some(Status::Ok) => self.ok += 1,
-                Some(Status::NotPeriodic) => self.not_periodic += 1,
-                Some(Status::Diverged) => self.diverged += 1,
-                None => self.not_run += 1,
-            }
-        }
-    }
-}
+pub use crate::status_counts::Counts;
 
 /// One stage's shape and statuses.
 #[derive(Clone, Debug, PartialEq, Serialize)]

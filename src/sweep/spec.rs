@@ -492,10 +492,10 @@ fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
             "hinge" => {
                 hinge_given = true;
                 let parse_one = |v: &Value| -> Result<HingeKind, SpecError> {
-                    v.as_str().and_then(HingeKind::parse).ok_or_else(|| {
+                    v.as_str().and_then(|s| s.parse().ok()).ok_or_else(|| {
                         key_err(
                             key,
-                            format!("{} is not one of \"linear\", \"stop\", \"rigid\"", show(v)),
+                            format!("{} is not one of {}", show(v), HingeKind::quoted_names()),
                         )
                     })
                 };
@@ -515,17 +515,16 @@ fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
                 }
             }
             "backend" => {
-                backend = Some(match value.as_str() {
-                    Some("auto") => BackendChoice::Auto,
-                    Some("gpu") => BackendChoice::Gpu,
-                    Some("cpu") => BackendChoice::Cpu,
-                    _ => {
-                        return Err(key_err(
-                            key,
-                            format!("{} is not one of \"auto\", \"gpu\", \"cpu\"", show(value)),
-                        ))
-                    }
-                })
+                backend = Some(value.as_str().and_then(|s| s.parse().ok()).ok_or_else(|| {
+                    key_err(
+                        key,
+                        format!(
+                            "{} is not one of {}",
+                            show(value),
+                            BackendChoice::quoted_names()
+                        ),
+                    )
+                })?)
             }
             "authority_ratio" => {
                 authority_ratio = value
@@ -540,8 +539,8 @@ fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
             }
         }
     }
-    if !hinge_given && map.contains_key("stop") {
-        base.hinge = HingeKind::Stop;
+    if !hinge_given {
+        base.hinge = HingeKind::unnamed(map.contains_key("stop"));
     }
     numerics
         .validate()

@@ -1,0 +1,32 @@
+//! [`Counts`]: how many cells of a result have each status. Shared by the
+//! sweep (what it computed), `reduce` (what it reduced) and the command
+//! line, so it lives below them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::summary::Status;
+
+/// Cells by status (`status_counts` in a store's attributes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counts {
+    pub total: u64,
+    pub ok: u64,
+    pub not_periodic: u64,
+    pub diverged: u64,
+    /// Cells no run has written (0 in a finished store).
+    pub not_run: u64,
+}
+
+impl Counts {
+    pub fn add(&mut self, status: &[u8]) {
+        for &s in status {
+            self.total += 1;
+            match Status::from_code(s as u32) {
+                Some(Status::Ok) => self.ok += 1,
+                Some(Status::NotPeriodic) => self.not_periodic += 1,
+                Some(Status::Diverged) => self.diverged += 1,
+                None => self.not_run += 1,
+            }
+        }
+    }
+}
