@@ -251,7 +251,7 @@ pub fn grid_dims(g: &Grid) -> Vec<Dim> {
 /// Summaries gathered cell by cell (in a grid's flat order) into a
 /// dataset's variables — every field of the summary table, with its unit
 /// and long name — and its status.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct SummaryColumns {
     fields: Vec<Vec<f64>>,
     status: Vec<u8>,
@@ -261,16 +261,13 @@ impl SummaryColumns {
     /// Room for `n` cells.
     pub fn with_capacity(n: usize) -> SummaryColumns {
         SummaryColumns {
-            fields: vec![Vec::with_capacity(n); Summary::COUNT],
+            fields: (0..Summary::COUNT).map(|_| Vec::with_capacity(n)).collect(),
             status: Vec::with_capacity(n),
         }
     }
 
     /// The next cell's summary.
     pub fn push(&mut self, s: &Summary) {
-        if self.fields.is_empty() {
-            self.fields = vec![Vec::new(); Summary::COUNT];
-        }
         for (column, v) in self.fields.iter_mut().zip(s.record().values()) {
             column.push(v);
         }
@@ -289,9 +286,7 @@ impl SummaryColumns {
                 want: shape.clone(),
             })
         };
-        let mut fields = self.fields;
-        fields.resize(Summary::COUNT, Vec::new());
-        for (f, v) in Summary::FIELDS.iter().zip(fields) {
+        for (f, v) in Summary::FIELDS.iter().zip(self.fields) {
             let data = array(f.name, v)?;
             ds.insert(
                 f.name,

@@ -324,9 +324,8 @@ mod tests {
                 assert!((f.get)(&s).is_nan(), "{}", f.name);
             }
         }
-        let r = Record::<f64> { ..s.record() }.map(|_| 0.0);
         let mut k = 0.0;
-        let r = r.map(|_| {
+        let r = s.record().map(|_| {
             k += 1.0;
             k
         });
