@@ -251,13 +251,27 @@ mod tests {
         else {
             panic!("{name} is not a struct");
         };
-        assert_eq!(*span as usize, size, "size of {name}: WGSL vs Rust");
         let wgsl: Vec<(String, usize)> = wgsl
             .iter()
             .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
             .collect();
         let host: Vec<(String, usize)> = members.iter().map(|(n, o)| (n.to_string(), *o)).collect();
-        assert_eq!(wgsl, host, "members of {name} (name, offset): WGSL vs Rust");
+        // The first member that differs, named, with the line to write.
+        if let Some(k) = (0..wgsl.len().max(host.len())).find(|&k| wgsl.get(k) != host.get(k)) {
+            let after = k
+                .checked_sub(1)
+                .map_or("at the start".to_string(), |j| format!("after `{}`", host[j].0));
+            match (wgsl.get(k), host.get(k)) {
+                (_, Some((h, o))) if !wgsl.iter().any(|(w, _)| w == h) => panic!(
+                    "wing.wgsl struct {name} lacks member `{h}` (Rust offset {o}): add `{h}: …,` {after}"
+                ),
+                (Some((w, _)), _) if !host.iter().any(|(n, _)| n == w) => {
+                    panic!("wing.wgsl struct {name} has member `{w}` that the Rust record lacks")
+                }
+                (w, h) => panic!("struct {name}, member {k}: WGSL {w:?}, Rust {h:?} (name, offset)"),
+            }
+        }
+        assert_eq!(*span as usize, size, "size of {name}: WGSL vs Rust");
     }
 
     macro_rules! layout {
