@@ -60,6 +60,8 @@ crate::named::named_enum! {
     }
 }
 
+// `named_enum!` variants carry doc comments only, so no `#[default]` there.
+#[allow(clippy::derivable_impls)]
 impl Default for AeroModel {
     fn default() -> AeroModel {
         AeroModel::Paper

@@ -112,6 +112,74 @@ fn validate_with_a_huge_count() {
     refused(&o, &["invalid n = 0"]);
 }
 
+/// `validate` and `bench` take every numerical setting from the table, with
+/// the same messages as `simulate` (refused before any GPU is opened).
+#[test]
+fn validate_and_bench_check_the_numerics_table() {
+    let commands: [&[&str]; 2] = [&["validate"], &["bench", "--backends", "cpu_f64"]];
+    for cmd in commands {
+        for (flag, value, needles) in [
+            (
+                "--steps",
+                "4",
+                ["invalid steps = 4", "an integer in [8, 1000000]"],
+            ),
+            (
+                "--average",
+                "auto",
+                ["invalid average = auto", "an integer in [2, 1000000]"],
+            ),
+            (
+                "--transient",
+                "-1",
+                ["invalid transient = -1", "\"auto\" or an integer"],
+            ),
+            ("--settle-tol", "nan", ["invalid settle_tol = NaN", "in "]),
+        ] {
+            let args: Vec<&str> = cmd.iter().copied().chain([flag, value]).collect();
+            let o = flapscape(&args);
+            refused(&o, &needles);
+        }
+    }
+}
+
+/// Each named choice has one spelling everywhere: a word that names none
+/// is refused with the list, on the command line and in a spec alike, and
+/// the SIMD precision's old name is still read.
+#[test]
+fn named_choices_are_refused_with_their_list() {
+    let o = simulate(&["--hinge", "soft"]);
+    refused(&o, &["soft", "linear", "stop", "rigid"]);
+    let o = simulate(&["--precision", "f32x4"]);
+    refused(&o, &["f32x4", "f64", "f32-simd"]);
+    let o = flapscape(&["bench", "--backends", "cpu_f16"]);
+    refused(&o, &["cpu_f16", "cpu_simd", "cpu_f64"]);
+    let o = flapscape(&["bench", "--hinge", "soft"]);
+    refused(&o, &["soft", "linear"]);
+    let (o, _d) = sweep_bytes(br#"{"backend": "tpu"}"#);
+    refused(
+        &o,
+        &["`backend`", r#""tpu" is not one of "auto", "gpu", "cpu""#],
+    );
+    let (o, _d) = sweep_bytes(br#"{"hinge": "soft"}"#);
+    refused(
+        &o,
+        &[
+            "`hinge`",
+            r#""soft" is not one of "linear", "stop", "rigid""#,
+        ],
+    );
+    for precision in ["f32-simd", "f32x8"] {
+        let o = simulate(&["--precision", precision]);
+        assert!(o.status.success(), "{precision}: {}", stderr(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("f32-simd"),
+            "{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
+}
+
 // --- Integer overflow -----------------------------------------------------
 
 #[test]
