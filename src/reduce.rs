@@ -227,7 +227,31 @@ fn var(units: &str, long_name: &str, data: ArrayD<f64>) -> Variable {
     }
 }
 
-/// Reduce a sweep (and its rigid twins) over κ.
+/// Reduced variables in output order, and the worst status each cell uses.
+struct Parts {
+    vars: Vec<(&'static str, Variable)>,
+    status: ArrayD<u8>,
+}
+
+impl Parts {
+    /// A cell also uses the simulations behind `status`.
+    fn uses(&mut self, status: &ArrayD<u8>) {
+        Zip::from(&mut self.status)
+            .and(status)
+            .for_each(|s, &t| *s = (*s).max(t));
+    }
+}
+
+/// The error bar of a variable through the κ rule along axis `k`, where the
+/// dataset has it (a store written before error bars existed has none).
+fn err_through(ds: &Dataset, k: usize, name: &str, rule: &KappaRule) -> Option<ArrayD<f64>> {
+    ds.vars
+        .get(name)
+        .map(|v| contract_err(&v.data, k, &rule.weights))
+}
+
+/// Reduce a sweep (and its rigid twins) over κ: the authority, L/D at
+/// κ = 0.5 when the axis has it, the ratio to the rigid twins when given.
 pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, ReduceError> {
     let k = sweep.dim_index("kappa").map_err(|_| ReduceError::NoKappa)?;
     let kvals = sweep.dims[k]
@@ -244,28 +268,21 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
         .map(|(_, d)| d.clone())
         .collect();
     let used: Vec<bool> = rule.weights.iter().map(|&w| w != 0.0).collect();
-    let yaw = &sweep.var("yaw")?.data;
-    let authority = contract(yaw, k, &rule.weights);
-    // Error bars add in absolute value through the linear κ rule (worst
-    // case); a store written before error bars existed has none.
-    let err_of = |ds: &Dataset, kk: usize, name: &str| {
-        ds.vars
-            .get(name)
-            .map(|v| contract_err(&v.data, kk, &rule.weights))
+    let authority = contract(&sweep.var("yaw")?.data, k, &rule.weights);
+    let authority_err = err_through(sweep, k, "yaw_err", &rule);
+    let mut parts = Parts {
+        vars: vec![(
+            "authority",
+            var(
+                "uN m",
+                "yaw authority d(yaw)/d(kappa) at kappa = 0.5",
+                authority.clone(),
+            ),
+        )],
+        status: worst(&sweep.status, k, &used),
     };
-    let authority_err = err_of(sweep, k, "yaw_err");
-    let mut status = worst(&sweep.status, k, &used);
-    let mut out = Dataset::new(dims.clone());
-    let mut vars = vec![(
-        "authority",
-        var(
-            "uN m",
-            "yaw authority d(yaw)/d(kappa) at kappa = 0.5",
-            authority.clone(),
-        ),
-    )];
     if let Some(e) = &authority_err {
-        vars.push((
+        parts.vars.push((
             "authority_err",
             var(
                 "uN m",
@@ -275,82 +292,118 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
         ));
     }
     if let Some(c) = rule.center {
-        let ld = sweep
-            .var("lift_to_drag")?
-            .data
-            .index_axis(Axis(k), c)
-            .to_owned();
-        let mut at_c = vec![false; kvals.len()];
-        at_c[c] = true;
-        let s_c = worst(&sweep.status, k, &at_c);
-        Zip::from(&mut status)
-            .and(&s_c)
-            .for_each(|s, &t| *s = (*s).max(t));
-        vars.push((
-            "lift_to_drag",
-            var("1", "lift / drag_abs at kappa = 0.5", ld),
-        ));
-        if let Some(v) = sweep.vars.get("lift_to_drag_err") {
-            vars.push((
-                "lift_to_drag_err",
-                var(
-                    "1",
-                    "error bar of lift / drag_abs at kappa = 0.5",
-                    v.data.index_axis(Axis(k), c).to_owned(),
-                ),
-            ));
-        }
+        lift_to_drag_at_center(sweep, k, c, &mut parts)?;
     }
     if let Some(r) = rigid {
-        let rk = r.dim_index("kappa").map_err(|_| ReduceError::NoKappa)?;
-        let r_auth = contract(&r.var("yaw")?.data, rk, &rule.weights);
-        let r_stat = worst(&r.status, rk, &used);
-        let r_dims: Vec<_> = r
-            .dims
-            .iter()
-            .filter(|d| d.name != "kappa")
-            .cloned()
-            .collect();
-        let r_auth = broadcast(&r_dims, &r_auth, &dims)?;
-        let r_stat = broadcast(&r_dims, &r_stat, &dims)?;
-        let r_err = err_of(r, rk, "yaw_err")
-            .map(|e| broadcast(&r_dims, &e, &dims))
-            .transpose()?;
-        if let (Some(a_err), Some(r_err)) = (&authority_err, &r_err) {
-            let ratio_err = ratio_err_of(&authority, a_err, &r_auth, r_err);
-            vars.push((
-                "authority_ratio_err",
-                var(
-                    "1",
-                    "error bar of authority_ratio (first order, from both error bars)",
-                    ratio_err,
-                ),
-            ));
-            vars.push((
-                "rigid_authority_err",
-                var("uN m", "error bar of rigid_authority", r_err.clone()),
-            ));
-        }
-        vars.push((
-            "authority_ratio",
+        let own = (&authority, authority_err.as_ref());
+        rigid_ratio(r, &rule, &used, &dims, own, &mut parts)?;
+    }
+    finish(sweep, dims, rule, parts)
+}
+
+/// L/D (and its error bar) at κ = 0.5, which the cell then uses.
+fn lift_to_drag_at_center(
+    sweep: &Dataset,
+    k: usize,
+    c: usize,
+    parts: &mut Parts,
+) -> Result<(), ReduceError> {
+    let ld = sweep
+        .var("lift_to_drag")?
+        .data
+        .index_axis(Axis(k), c)
+        .to_owned();
+    let mut at_c = vec![false; sweep.dims[k].len()];
+    at_c[c] = true;
+    parts.uses(&worst(&sweep.status, k, &at_c));
+    parts.vars.push((
+        "lift_to_drag",
+        var("1", "lift / drag_abs at kappa = 0.5", ld),
+    ));
+    if let Some(v) = sweep.vars.get("lift_to_drag_err") {
+        parts.vars.push((
+            "lift_to_drag_err",
             var(
                 "1",
-                "authority / authority of the rigid twin (1 = rigid-like, 0 = none, < 0 = reversed)",
-                &authority / &r_auth,
+                "error bar of lift / drag_abs at kappa = 0.5",
+                v.data.index_axis(Axis(k), c).to_owned(),
             ),
         ));
-        vars.push((
-            "rigid_authority",
-            var(
-                "uN m",
-                "yaw authority of the rigid twin at kappa = 0.5",
-                r_auth,
-            ),
-        ));
-        Zip::from(&mut status)
-            .and(&r_stat)
-            .for_each(|s, &t| *s = (*s).max(t));
     }
+    Ok(())
+}
+
+/// The rigid twins' authority through the same κ rule, broadcast to the
+/// sweep's dimensions, the ratio and their error bars; the cell then uses
+/// the twins. `own` is the sweep's authority and its error bar.
+fn rigid_ratio(
+    r: &Dataset,
+    rule: &KappaRule,
+    used: &[bool],
+    dims: &[crate::dataset::Dim],
+    own: (&ArrayD<f64>, Option<&ArrayD<f64>>),
+    parts: &mut Parts,
+) -> Result<(), ReduceError> {
+    let (authority, authority_err) = own;
+    let rk = r.dim_index("kappa").map_err(|_| ReduceError::NoKappa)?;
+    let r_dims: Vec<_> = r
+        .dims
+        .iter()
+        .filter(|d| d.name != "kappa")
+        .cloned()
+        .collect();
+    let r_auth = broadcast(
+        &r_dims,
+        &contract(&r.var("yaw")?.data, rk, &rule.weights),
+        dims,
+    )?;
+    let r_stat = broadcast(&r_dims, &worst(&r.status, rk, used), dims)?;
+    let r_err = err_through(r, rk, "yaw_err", rule)
+        .map(|e| broadcast(&r_dims, &e, dims))
+        .transpose()?;
+    if let (Some(a_err), Some(r_err)) = (authority_err, &r_err) {
+        parts.vars.push((
+            "authority_ratio_err",
+            var(
+                "1",
+                "error bar of authority_ratio (first order, from both error bars)",
+                ratio_err_of(authority, a_err, &r_auth, r_err),
+            ),
+        ));
+        parts.vars.push((
+            "rigid_authority_err",
+            var("uN m", "error bar of rigid_authority", r_err.clone()),
+        ));
+    }
+    parts.vars.push((
+        "authority_ratio",
+        var(
+            "1",
+            "authority / authority of the rigid twin (1 = rigid-like, 0 = none, < 0 = reversed)",
+            authority / &r_auth,
+        ),
+    ));
+    parts.vars.push((
+        "rigid_authority",
+        var(
+            "uN m",
+            "yaw authority of the rigid twin at kappa = 0.5",
+            r_auth,
+        ),
+    ));
+    parts.uses(&r_stat);
+    Ok(())
+}
+
+/// NaN where a cell is not ok, the status, the counts and the rule.
+fn finish(
+    sweep: &Dataset,
+    dims: Vec<crate::dataset::Dim>,
+    rule: KappaRule,
+    parts: Parts,
+) -> Result<Reduced, ReduceError> {
+    let Parts { vars, status } = parts;
+    let mut out = Dataset::new(dims);
     for (name, mut v) in vars {
         Zip::from(&mut v.data).and(&status).for_each(|x, &s| {
             if s != 0 {

@@ -24,8 +24,8 @@ cat "$out/devices.txt"
 "$fs" validate --n 65536 >"$out/validate.txt" 2>&1
 echo "validate exit $?" >>"$out/validate.txt"
 tail -20 "$out/validate.txt"
-# 2. Throughput, GPU against the CPU f32x8 path on this machine's cores.
-"$fs" bench --backends gpu,cpu_f32x8 --sizes 12..24 --max-seconds 20 --json >"$out/bench.json" 2>"$out/bench.err"
+# 2. Throughput, GPU against the CPU SIMD path (cpu_simd) on this machine's cores.
+"$fs" bench --backends gpu,cpu_simd --sizes 12..24 --max-seconds 20 --json >"$out/bench.json" 2>"$out/bench.err"
 "$fs" bench --backends gpu --sizes 16..24 --max-seconds 20 2>&1 | tee "$out/bench.txt"
 # 3. The sweep a user runs: the 10⁶-simulation design map on this card.
 "$fs" sweep results/paper/design_map_spec.json --out /tmp/design_map --backend gpu 2>&1 | tail -3 | tee "$out/sweep.txt"
