@@ -105,9 +105,7 @@ pub struct Args {
     /// RK4 steps per simulation per dispatch.
     #[arg(long)]
     pub steps_per_dispatch: Option<u32>,
-    /// Backends to run, comma-separated: gpu, cpu_simd (SIMD lanes at the
-    /// run-time level), cpu_simd_avx512, cpu_simd_avx2, cpu_simd_sse,
-    /// cpu_simd_scalar (forced levels), cpu_f32, cpu_f64.
+    /// Backends to run, comma-separated.
     #[arg(
         long,
         value_enum,
