@@ -32,6 +32,8 @@ pub enum SlurmError {
     Missing { program: String },
     #[error("--tasks must be between 1 and {max} (the cluster's MaxArraySize), got {value}")]
     Tasks { value: u64, max: u64 },
+    #[error("--tasks must be at least 1 (one array task per shard), got 0")]
+    NoTasks,
     #[error("{field}: {path} {reason}")]
     BadPath {
         field: &'static str,
@@ -172,12 +174,15 @@ impl Plan {
             }
         };
         if tasks == 0 {
-            return Err(SlurmError::Tasks {
-                value: 0,
-                max: u64::from(u32::MAX),
-            });
+            return Err(SlurmError::NoTasks);
         }
         for arg in &sbatch_args {
+            if arg.chars().any(char::is_control) {
+                return Err(SlurmError::BadSbatchArg {
+                    arg: arg.clone(),
+                    reason: "contains a control character (newline, tab, …), which has no place in an sbatch option",
+                });
+            }
             if arg.starts_with("--array") || arg.starts_with("-a") {
                 return Err(SlurmError::BadSbatchArg {
                     arg: arg.clone(),

@@ -234,3 +234,224 @@ fn readme_lists_the_parameter_table() {
         "README.md's parameter table is stale; replace it with:\n{table}"
     );
 }
+
+// ---- Outputs never clobber (issue 17) -------------------------------------
+
+/// A finished, reduced sweep of 2 × 3 cells in `dir/demo`.
+fn demo_store(dir: &std::path::Path) -> std::path::PathBuf {
+    let spec = dir.join("spec.json");
+    std::fs::write(
+        &spec,
+        r#"{"freq": [100, 160], "kappa": [0.45, 0.5, 0.55], "steps": 48, "transient": 4, "average": 2}"#,
+    )
+    .unwrap();
+    let demo = dir.join("demo");
+    let d = demo.to_str().unwrap();
+    let o = flapscape(&["sweep", spec.to_str().unwrap(), "--out", d, "--backend", "cpu"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = flapscape(&["reduce", d]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    demo
+}
+
+/// Every file under `dir` with its bytes.
+fn snapshot(dir: &std::path::Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(snapshot(&p));
+        } else {
+            out.push((p.clone(), std::fs::read(&p).unwrap()));
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn outputs_inside_the_store_or_onto_an_input_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = demo_store(dir.path());
+    let d = demo.to_str().unwrap();
+    let before = snapshot(&demo);
+    let inside = |rel: &str| demo.join(rel).to_str().unwrap().to_string();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["export".into(), d.into(), "--netcdf".into(), inside("zarr.json")], "--netcdf"),
+        (vec!["export".into(), d.into(), "--netcdf".into(), inside("yaw/new.nc")], "--netcdf"),
+        (vec!["export".into(), d.into(), "--npy".into(), inside("npy")], "--npy"),
+        (vec!["reduce".into(), d.into(), "--csv".into(), inside("yaw/zarr.json")], "--csv"),
+        (vec!["explore".into(), d.into(), "--html".into(), inside("status/zarr.json")], "--html"),
+        (vec!["explore".into(), d.into(), "--html".into(), d.into()], "--html"),
+        (vec!["plot".into(), d.into(), "--out".into(), inside("plots")], "--out"),
+    ];
+    for (args, flag) in &cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = flapscape(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag) && err.contains("inside the store") || err.contains("is a directory"), "{args:?}: {err}");
+    }
+    assert!(snapshot(&demo) == before, "a refused output changed the store");
+    // A path through a symbolic link into the store is inside it too.
+    let link = dir.path().join("link");
+    std::os::unix::fs::symlink(&demo, &link).unwrap();
+    let via = link.join("zarr.json");
+    let o = flapscape(&["export", d, "--netcdf", via.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(snapshot(&demo) == before);
+    // Beside the store is fine.
+    let nc = dir.path().join("demo.nc");
+    let o = flapscape(&["export", d, "--netcdf", nc.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&nc).unwrap()[..3], b"CDF");
+}
+
+#[test]
+fn special_files_are_written_through_and_never_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let demo = demo_store(dir.path());
+    let d = demo.to_str().unwrap();
+    // /dev/null stays a device for every writer.
+    for args in [
+        vec!["export", d, "--netcdf", "/dev/null"],
+        vec!["reduce", d, "--csv", "/dev/null"],
+        vec!["explore", d, "--html", "/dev/null"],
+        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "1", "--trace", "/dev/null"],
+    ] {
+        let o = flapscape(&args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let ft = std::fs::metadata("/dev/null").unwrap().file_type();
+        assert!(ft.is_char_device(), "{args:?} replaced /dev/null");
+    }
+    // A FIFO receives the file; it stays a FIFO.
+    let fifo = dir.path().join("pipe.nc");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read(fifo).unwrap())
+    };
+    let o = flapscape(&["export", d, "--netcdf", fifo.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got = reader.join().unwrap();
+    let file = dir.path().join("file.nc");
+    let o = flapscape(&["export", d, "--netcdf", file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(got, std::fs::read(&file).unwrap(), "the FIFO got the whole file");
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    // A link to /dev/stdout: the CSV goes to standard output, the link stays.
+    let link = dir.path().join("out.csv");
+    std::os::unix::fs::symlink("/dev/stdout", &link).unwrap();
+    let o = flapscape(&["reduce", d, "--csv", link.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("freq,"), "{}", stdout(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    // /dev/full: the error says the disk is full and names it, no temporary left.
+    for args in [
+        vec!["export", d, "--netcdf", "/dev/full"],
+        vec!["reduce", d, "--csv", "/dev/full"],
+        vec!["explore", d, "--html", "/dev/full"],
+        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "1", "--trace", "/dev/full"],
+    ] {
+        let o = flapscape(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("/dev/full") && err.contains("No space left on device"), "{args:?}: {err}");
+        assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+    }
+    let tmps: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(tmps.is_empty(), "{tmps:?}");
+}
+
+#[test]
+fn output_paths_that_name_no_file_are_refused_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    // `nonexist/..` has no file name (this panicked once).
+    let o = flapscape(&["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "1", "--trace", "nonexist/.."]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--trace nonexist/..: is a directory"), "{}", stderr(&o));
+    let demo = demo_store(dir.path());
+    let file = dir.path().join("spec.json");
+    // plot --out names a file: say so, not "File exists (os error 17)".
+    let o = flapscape(&["plot", demo.to_str().unwrap(), "--out", file.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--out") && err.contains("not a directory"), "{err}");
+    assert!(!err.contains("os error 17"), "{err}");
+}
+
+/// A message that lists nothing where it means to list something, or names
+/// an empty name: "one of " then nothing, "``", "()", "(groups: )".
+fn names_nothing(msg: &str) -> Option<&'static str> {
+    let msg = msg.replace("\"\" (the sweep)", "the sweep");
+    for bad in ["``", "()", "(groups: )", "''", "\"\""] {
+        if msg.contains(bad) {
+            return Some(bad);
+        }
+    }
+    for (i, _) in msg.match_indices("one of") {
+        let rest = msg[i + "one of".len()..].trim_start_matches(' ');
+        if rest.is_empty() || rest.starts_with([')', ';', ',', '.', '\n']) {
+            return Some("one of (nothing)");
+        }
+    }
+    None
+}
+
+#[test]
+fn no_message_names_an_empty_set_or_an_empty_name() {
+    assert_eq!(names_nothing("must be one of "), Some("one of (nothing)"));
+    assert_eq!(names_nothing("group `` is not finished"), Some("``"));
+    assert_eq!(names_nothing("one of a, b"), None);
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let e = empty.to_str().unwrap();
+    // An unfinished store: one shard of two.
+    let spec = dir.path().join("spec.json");
+    std::fs::write(
+        &spec,
+        r#"{"freq": [100, 160], "kappa": [0.45, 0.5, 0.55], "steps": 48, "transient": 4, "average": 2}"#,
+    )
+    .unwrap();
+    let half = dir.path().join("half");
+    let h = half.to_str().unwrap();
+    let s = spec.to_str().unwrap();
+    let o = flapscape(&["sweep", s, "--out", h, "--backend", "cpu", "--chunk", "3", "--shard", "0/2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let demo = demo_store(dir.path());
+    let d = demo.to_str().unwrap();
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["reduce", e],
+        vec!["plot", e],
+        vec!["export", e, "--netcdf", "/dev/null"],
+        vec!["explore", e],
+        vec!["reduce", h],
+        vec!["plot", h],
+        vec!["export", h, "--netcdf", "/dev/null"],
+        vec!["explore", h, "--html", "/dev/null"],
+        vec!["export", d, "--group", "nonsense", "--netcdf", "/dev/null"],
+        vec!["plot", d, "--field", "nonsense"],
+        vec!["plot", d, "--x", "nonsense"],
+        vec!["plot", d, "--at", "hinge=nonsense"],
+        vec!["sweep", s, "--out", s],
+        vec!["slurm", s, "--out", h, "--tasks", "0", "--dry-run"],
+        vec!["simulate", "--trace", ""],
+    ];
+    for args in &cases {
+        let o = flapscape(args);
+        assert_ne!(o.status.code(), Some(0), "{args:?} succeeded");
+        let err = stderr(&o);
+        assert!(!err.trim().is_empty(), "{args:?}: no message");
+        if let Some(bad) = names_nothing(&err) {
+            panic!("{args:?}: the message names nothing ({bad}): {err}");
+        }
+    }
+}

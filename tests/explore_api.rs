@@ -482,3 +482,153 @@ fn static_page_inlines_every_array() {
         130
     );
 }
+
+/// A server over the test sweep whose spec says `"transient": "auto"`.
+fn start_auto() -> flapscape::explore::Running {
+    let mut groups = explore_support::groups();
+    let mut spec: Value = serde_json::from_str(explore_support::SPEC).unwrap();
+    spec["transient"] = json!("auto");
+    spec["max_transient"] = json!(60);
+    spec["steps"] = json!(96);
+    for g in &mut groups {
+        g.data.attrs.insert("spec".into(), spec.clone());
+    }
+    let e = flapscape::explore::Explorer::new("auto sweep", groups).unwrap();
+    flapscape::explore::server::start(
+        e,
+        "127.0.0.1:0".parse().unwrap(),
+        flapscape::explore::server::Options::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn clicking_a_cell_of_an_auto_transient_sweep_simulates_it() {
+    let srv = start_auto();
+    let v = get(srv.addr(), "/api/cell?group=&index=4,6,0").json();
+    let q = v["simulate"].as_object().unwrap();
+    assert_eq!(q["transient"], json!("auto"), "{v}");
+    let r = get(srv.addr(), &format!("/api/simulate?{}", query_of(q)));
+    assert_eq!(r.status, 200, "{}", r.body);
+    let s = r.json();
+    // The CLI with the same flags gives the same summary.
+    let mut args = vec!["simulate".to_string(), "--backend".into(), "cpu".into(), "--json".into()];
+    for (k, x) in q {
+        args.push(format!("--{}", k.replace('_', "-")));
+        args.push(match x {
+            Value::String(t) => t.clone(),
+            other => other.to_string(),
+        });
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = cli(&args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let want: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["summary"], want);
+    // Every other word the spec format takes for transient, and a bad one.
+    assert_eq!(get(srv.addr(), "/api/simulate?transient=auto&max_transient=30&steps=64").status, 200);
+    assert_eq!(get(srv.addr(), "/api/simulate?transient=12&steps=64").status, 200);
+    let bad = get(srv.addr(), "/api/simulate?transient=soon").json();
+    assert_eq!(bad["field"], json!("transient"), "{bad}");
+    assert!(bad["allowed"].as_str().unwrap().contains("auto"), "{bad}");
+    let bad = get(srv.addr(), "/api/simulate?steps=auto").json();
+    assert_eq!(bad["field"], json!("steps"), "{bad}");
+    srv.stop();
+}
+
+/// Send `head` (request line and headers, without the final blank line)
+/// and return the response's status line.
+fn status_line(addr: std::net::SocketAddr, head: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(20))).unwrap();
+    write!(s, "{head}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut buf = Vec::new();
+    let _ = s.read_to_end(&mut buf);
+    String::from_utf8_lossy(&buf).lines().next().unwrap_or("").to_string()
+}
+
+#[test]
+fn requests_for_another_host_are_refused() {
+    let (_e, srv) = start();
+    let addr = srv.addr();
+    let port = addr.port();
+    for host in [
+        format!("evil.example:{port}"),
+        "evil.example".to_string(),
+        format!("127.0.0.1.evil.example:{port}"),
+        format!("10.1.2.3:{port}"),
+        String::new(),
+    ] {
+        let line = status_line(addr, &format!("GET /api/sweep HTTP/1.1\r\nHost: {host}"));
+        assert!(line.contains(" 403 "), "Host {host:?}: {line}");
+        let line = status_line(addr, &format!("GET /api/simulate?freq=100 HTTP/1.1\r\nHost: {host}"));
+        assert!(line.contains(" 403 "), "Host {host:?}: {line}");
+    }
+    let line = status_line(addr, "GET /api/sweep HTTP/1.0");
+    assert!(line.contains(" 403 "), "no Host: {line}");
+    for host in [format!("127.0.0.1:{port}"), format!("localhost:{port}"), "localhost".into()] {
+        let line = status_line(addr, &format!("GET /api/sweep HTTP/1.1\r\nHost: {host}"));
+        assert!(line.contains(" 200 "), "Host {host:?}: {line}");
+    }
+    let r = raw(addr, "GET /api/sweep?x=1 HTTP/1.1", "");
+    let v = r.json();
+    assert_eq!(v["field"], json!("x"));
+    let msg = v["error"].as_str().unwrap();
+    assert!(!msg.trim_end().ends_with("one of"), "{msg}");
+    assert!(msg.contains("takes no query"), "{msg}");
+    srv.stop();
+}
+
+#[test]
+fn slow_and_idle_connections_are_closed_and_bounded() {
+    use std::io::{Read, Write};
+    use std::time::{Duration, Instant};
+    let opts = flapscape::explore::server::Options {
+        header_timeout: Duration::from_secs(1),
+        max_connections: 3,
+        ..Default::default()
+    };
+    let srv = flapscape::explore::server::start(
+        explore_support::explorer(),
+        "127.0.0.1:0".parse().unwrap(),
+        opts,
+    )
+    .unwrap();
+    let addr = srv.addr();
+    // Half a header, then nothing: closed within the header timeout.
+    let closed_within = |head: &str| {
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(15))).unwrap();
+        s.write_all(head.as_bytes()).unwrap();
+        let t0 = Instant::now();
+        let mut buf = Vec::new();
+        let _ = s.read_to_end(&mut buf);
+        (t0.elapsed(), String::from_utf8_lossy(&buf).into_owned())
+    };
+    let (t, _) = closed_within("GET /api/sweep HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: a");
+    assert!(t < Duration::from_secs(5), "a slow header kept the connection {t:?}");
+    // A kept-alive connection that sends nothing more is closed too.
+    let (t, body) = closed_within(&format!("GET /api/sweep HTTP/1.1\r\nHost: {addr}\r\n\r\n"));
+    assert!(body.starts_with("HTTP/1.1 200"), "{body}");
+    assert!(t < Duration::from_secs(5), "an idle connection stayed {t:?}");
+    // Three silent connections fill the server; a fourth is told so.
+    let hold: Vec<_> = (0..3)
+        .map(|_| std::net::TcpStream::connect(addr).unwrap())
+        .collect();
+    std::thread::sleep(Duration::from_millis(200));
+    let line = status_line(addr, &format!("GET /api/sweep HTTP/1.1\r\nHost: {addr}"));
+    assert!(line.contains(" 503 "), "{line}");
+    drop(hold);
+    // Once they time out or close, the server answers again.
+    let t0 = Instant::now();
+    loop {
+        let line = status_line(addr, &format!("GET /api/sweep HTTP/1.1\r\nHost: {addr}"));
+        if line.contains(" 200 ") {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(5), "{line}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    srv.stop();
+}

@@ -429,6 +429,65 @@ fn dry_run_prints_both_scripts_and_writes_nothing() {
 }
 
 #[test]
+fn a_failed_finalise_job_prints_the_resume_command_that_finishes() {
+    if !slurm_up("a_failed_finalise_job_prints_the_resume_command_that_finishes") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_spec(dir.path());
+    // Every shard runs; the finalising `--resume` fails as on a broken node.
+    let wrapper = dir.path().join("flapscape-broken-finalise");
+    fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/sh
+for a in \"$@\"; do
+  if [ \"$a\" = --resume ]; then echo 'injected finalise failure' >&2; exit 4; fi
+done
+exec '{BIN}' \"$@\"
+"
+        ),
+    )
+    .unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        fs::set_permissions(&wrapper, fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    let sharded = dir.path().join("sharded");
+    let (out, _jobs) = slurm_wait(
+        &[
+            spec.to_str().unwrap(),
+            "--out",
+            sharded.to_str().unwrap(),
+            "--tasks",
+            "2",
+            "--backend",
+            "cpu",
+            "--chunk",
+            "2",
+            "--program",
+            wrapper.to_str().unwrap(),
+        ],
+        Duration::from_secs(180),
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("injected finalise failure"), "{}", text(&out));
+    // The printed command, run with the real binary, finishes the sweep.
+    let cmd = stderr
+        .split('`')
+        .find(|c| c.contains(" sweep ") && c.ends_with(" --resume"))
+        .unwrap_or_else(|| panic!("no `sweep … --resume` command: {}", text(&out)));
+    assert!(cmd.starts_with(wrapper.to_str().unwrap()), "{cmd}");
+    let real = cmd.replacen(wrapper.to_str().unwrap(), BIN, 1);
+    let o = Command::new("sh").args(["-c", &real]).output().unwrap();
+    assert!(o.status.success(), "{real}: {}", text(&o));
+    let single = single_process(dir.path(), &spec);
+    assert_same_arrays(&single, &sharded);
+}
+
+#[test]
 fn bad_flags_are_refused_with_status_2_naming_the_flag() {
     let dir = tempfile::tempdir().unwrap();
     let spec = write_spec(dir.path());
@@ -445,6 +504,11 @@ fn bad_flags_are_refused_with_status_2_naming_the_flag() {
             &["--tasks", "2", "--sbatch-arg=--dependency=after:1"],
             "dependency",
         ),
+        (
+            &["--tasks", "2", "--sbatch-arg=--comment=a\ntouch PWNED #"],
+            "control character",
+        ),
+        (&["--tasks", "2", "--sbatch-arg=--comment=a\rb"], "control character"),
     ];
     for (extra, word) in cases {
         let mut args = vec!["slurm", spec, "--out", out, "--dry-run"];
@@ -468,6 +532,17 @@ fn bad_flags_are_refused_with_status_2_naming_the_flag() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--out"));
+    // --tasks 0 is not blamed on the cluster's MaxArraySize.
+    let o = flapscape(&["slurm", spec, "--out", out, "--tasks", "0", "--dry-run"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("at least 1"), "{}", text(&o));
+    assert!(
+        !err.contains("MaxArraySize") && !err.contains("4294967295"),
+        "{}",
+        text(&o)
+    );
+    // An sbatch argument with a newline never reaches a script.
+    assert!(!dir.path().join("o.slurm").exists());
     // A bad spec is refused before anything is submitted.
     let bad = dir.path().join("bad.json");
     fs::write(&bad, r#"{"freq": [100, -5]}"#).unwrap();

@@ -31,6 +31,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(path) = &args.html {
+        crate::fsutil::check_output("--html", path, &[args.dir.as_path()])
+            .map_err(|e| input_error(e.to_string()))?;
+    }
     let groups = load_dir(&args.dir).map_err(|e| input_error(e.to_string()))?;
     let title = args.dir.file_name().map_or_else(
         || args.dir.display().to_string(),
@@ -52,7 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         let page = static_page(&explorer);
         crate::fsutil::write_atomic(path, page.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
+            .with_context(|| format!("cannot write {}", path.display()))?;
         println!(
             "flapscape explore: wrote {} ({} kB, static: no simulation)",
             path.display(),

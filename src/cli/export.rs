@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use super::input_error;
+use crate::fsutil;
 use crate::store::{self, export, StoreError};
 
 #[derive(Debug, clap::Args)]
@@ -30,6 +31,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(input_error(
             "export needs --netcdf FILE.nc and/or --npy OUTDIR".to_string(),
         ));
+    }
+    let inputs = [args.dir.as_path()];
+    if let Some(p) = &args.netcdf {
+        fsutil::check_output("--netcdf", p, &inputs).map_err(|e| input_error(e.to_string()))?;
+    }
+    if let Some(d) = &args.npy {
+        fsutil::check_output_dir("--npy", d, &inputs).map_err(|e| input_error(e.to_string()))?;
     }
     let ds = store::read(&args.dir, &args.group).map_err(|e| match e {
         StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {

@@ -56,6 +56,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "invalid hatch-error = {e}: must be a finite number ≥ 0 in the field's unit"
         )));
     }
+    if let Some(out) = &args.out {
+        crate::fsutil::check_output_dir("--out", out, &[args.dir.as_path()])
+            .map_err(|e| input_error(e.to_string()))?;
+    }
     let mut at = Vec::new();
     for a in &args.at {
         let (k, v) = a

@@ -51,6 +51,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ),
         None => None,
     };
+    if let Some(csv) = &args.csv {
+        crate::fsutil::check_output("--csv", csv, &[args.dir.as_path()])
+            .map_err(|e| input_error(e.to_string()))?;
+    }
     let r = reduce_dir(&args.dir, args.csv.as_deref()).map_err(reduce_error)?;
     eprintln!(
         "flapscape: reduced {} cells ({:?} over kappa {:?}) into group reduced/ of {}: {}{}; ok {}, not_periodic {}, diverged {}",

@@ -98,12 +98,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             num.steps, num.average
         )));
     }
-    if let Some(path) = args.trace.as_ref().filter(|p| p.is_dir()) {
-        return Err(crate::cli::input_error(format!(
-            "--trace {}: is a directory; give a file name such as {}",
-            path.display(),
-            path.join("trace.csv").display()
-        )));
+    if let Some(path) = &args.trace {
+        crate::fsutil::check_output("--trace", path, &[]).map_err(|e| {
+            crate::cli::input_error(format!(
+                "{e}; give a file name such as {}",
+                path.join("trace.csv").display()
+            ))
+        })?;
     }
     // The kernel has the paper's coefficients only: `auto` takes the CPU for
     // Dickinson's, and an explicit `gpu` is a flag combination to refuse.
@@ -119,8 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut backend = crate::engine::open_backend_noting(choice, args.precision, &mut super::note)?;
     let summary = backend.run(&[p], &num, &mut |_| {})?[0];
     if let Some(path) = &args.trace {
-        write_trace(path, &p, &num, args.precision)
-            .with_context(|| format!("writing trace {}", path.display()))?;
+        write_trace(path, &p, &num, args.precision).context("--trace")?;
     }
     let out = std::io::stdout();
     let mut out = out.lock();
@@ -270,6 +270,7 @@ fn write_trace(
     };
     let f32 = !matches!(precision, Precision::F64);
     trace(p, num, f32, |s| push(&mut rows, s));
-    crate::fsutil::write_atomic(path, rows.as_bytes())?;
+    crate::fsutil::write_atomic(path, rows.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }

@@ -78,7 +78,10 @@ fn value_name<T: ValueEnum>(v: &T) -> String {
 /// Map a Slurm failure to the CLI's error kinds (bad flags exit with 2).
 fn slurm_error(e: SlurmError) -> anyhow::Error {
     match e {
-        SlurmError::Tasks { .. } | SlurmError::BadPath { .. } | SlurmError::BadSbatchArg { .. } => {
+        SlurmError::Tasks { .. }
+        | SlurmError::NoTasks
+        | SlurmError::BadPath { .. }
+        | SlurmError::BadSbatchArg { .. } => {
             input_error(e.to_string())
         }
         other => anyhow::Error::new(other),
@@ -209,9 +212,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } => {
             eprint!("{}", log_tail(&log, 10));
             Err(anyhow::anyhow!(
-                "every task completed but finalise job {} ended {state} (exit code {exit_code}); its log: {}",
+                "every task completed but finalise job {} ended {state} (exit code {exit_code}); its log: {}. \
+                 Fix the cause, then `{}` finishes the sweep",
                 sub.finalise_job,
-                log.display()
+                log.display(),
+                plan.resume_command()
             ))
         }
         Outcome::TasksFailed(failed) => {

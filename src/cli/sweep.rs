@@ -91,6 +91,32 @@ pub fn sweep_error(e: SweepError) -> anyhow::Error {
     }
 }
 
+/// A sweep stopped by its machine (a full disk, a read-only file system,
+/// permissions): what `--resume` does once that is fixed.
+#[derive(Debug, thiserror::Error)]
+#[error("{source} ({cause}: the chunks written so far are kept; once that is fixed, `{resume}` continues where this run stopped)")]
+struct Stopped {
+    source: SweepError,
+    cause: &'static str,
+    resume: String,
+}
+
+fn with_resume_hint(e: SweepError, args: &Args) -> anyhow::Error {
+    let cause = crate::store::fs::storage_io(&e).and_then(crate::fsutil::cause);
+    match cause {
+        Some(cause) => anyhow::Error::new(Stopped {
+            source: e,
+            cause,
+            resume: format!(
+                "flapscape sweep {} --out {} --resume",
+                crate::slurm::shell_quote(&args.spec.to_string_lossy()),
+                crate::slurm::shell_quote(&args.out.to_string_lossy())
+            ),
+        }),
+        None => sweep_error(e),
+    }
+}
+
 /// A progress bar for `total` simulations on stderr (simulations/s, ETA).
 pub fn progress_bar(label: &str) -> ProgressBar {
     let bar = ProgressBar::new(0);
@@ -113,6 +139,8 @@ fn counts_text(c: &sweep::Counts) -> String {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let spec = load_spec(&args.spec)?;
+    crate::fsutil::check_output_dir("--out", &args.out, &[args.spec.as_path()])
+        .map_err(|e| input_error(e.to_string()))?;
     let env = |k: &str| std::env::var(k).ok();
     let shard =
         shard::select(args.shard, args.shards, &env).map_err(|e| input_error(e.to_string()))?;
@@ -138,7 +166,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bar.set_position(done);
         },
     )
-    .map_err(sweep_error)?;
+    .map_err(|e| {
+        bar.finish_and_clear();
+        with_resume_hint(e, &args)
+    })?;
     bar.finish_and_clear();
     let shape = r
         .sweep

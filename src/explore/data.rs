@@ -10,7 +10,7 @@
 use indexmap::IndexMap;
 use serde_json::{json, Map, Value};
 
-use super::error::{ApiError, ExploreError};
+use super::error::{one_of, ApiError, ExploreError};
 use crate::dataset::{Coord, Dataset, Dim, Spacing, STATUS_NOT_RUN};
 use crate::summary::Status;
 
@@ -170,7 +170,7 @@ impl Explorer {
             None => Err(ApiError::bad(
                 "name",
                 name,
-                format!("one of {}", self.field_names().join(", ")),
+                one_of(self.field_names()),
             )),
         }
     }
@@ -181,14 +181,10 @@ impl Explorer {
             ApiError::bad(
                 "group",
                 name,
-                format!(
-                    "one of {}",
-                    self.groups
-                        .iter()
-                        .map(|g| format!("\"{}\"", g.name))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                one_of(self.groups.iter().map(|g| match g.name.as_str() {
+                    "" => "\"\" (the sweep)".to_string(),
+                    n => format!("\"{n}\""),
+                })),
             )
         })
     }
@@ -289,11 +285,10 @@ impl Explorer {
     ) -> Result<Value, ApiError> {
         let (g, var) = self.field(name)?;
         let ds = &g.data;
-        let names = ds.dim_names().join(", ");
+        let names = one_of(ds.dim_names());
         let find = |key: &str, n: &str| {
-            ds.dim_index(n).map_err(|_| {
-                ApiError::bad(key, n, format!("a dimension of {name}: one of {names}"))
-            })
+            ds.dim_index(n)
+                .map_err(|_| ApiError::bad(key, n, format!("a dimension of {name}: {names}")))
         };
         let free: Vec<usize> = (0..ds.dims.len())
             .filter(|&k| ds.dims[k].len() > 1)
@@ -418,11 +413,15 @@ impl Explorer {
             return Err(ApiError::bad(
                 "index",
                 format!("{index:?}"),
-                format!(
-                    "{} comma-separated indices, one per dimension ({})",
-                    shape.len(),
-                    ds.dim_names().join(", ")
-                ),
+                if shape.is_empty() {
+                    "empty: this group is a single cell, with no dimension".to_string()
+                } else {
+                    format!(
+                        "{} comma-separated indices, one per dimension ({})",
+                        shape.len(),
+                        ds.dim_names().join(", ")
+                    )
+                },
             ));
         }
         for (k, (&i, &n)) in index.iter().zip(&shape).enumerate() {
@@ -576,7 +575,7 @@ pub fn coord_index(d: &Dim, text: &str) -> Result<usize, String> {
         Coord::Label(v) => v
             .iter()
             .position(|s| s == text)
-            .ok_or_else(|| format!("one of {}", v.join(", "))),
+            .ok_or_else(|| one_of(v)),
     }
 }
 

@@ -5,6 +5,21 @@ use std::path::PathBuf;
 
 use serde_json::{json, Value};
 
+/// "one of a, b, c" for an error's allowed values; an empty list says
+/// there is nothing to choose rather than ending in "one of ".
+pub fn one_of<I, T>(names: I) -> String
+where
+    I: IntoIterator<Item = T>,
+    T: std::fmt::Display,
+{
+    let names: Vec<String> = names.into_iter().map(|n| n.to_string()).collect();
+    if names.is_empty() {
+        "one of an empty list: there is nothing to choose here".into()
+    } else {
+        format!("one of {}", names.join(", "))
+    }
+}
+
 /// A request the API refuses. Serialised as
 /// `{"error": message, "field": …, "value": …, "allowed": …}`.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -6,21 +6,32 @@
 //! refused; simulations run on blocking threads, at most
 //! [`Options::max_simulations`] at once, each bounded by
 //! [`Limits`](super::simulate::Limits).
+//!
+//! Connections: at most [`Options::max_connections`] at once (one more is
+//! answered 503 and closed); a request's headers must arrive within
+//! [`Options::header_timeout`], which is also how long a kept-alive
+//! connection may sit idle; a connection is closed gracefully after
+//! [`Options::connection_lifetime`]. A request whose `Host` is neither
+//! `localhost` nor the address the server is bound to is refused with 403,
+//! so a page of another site that a DNS-rebinding trick points at this
+//! port cannot drive it.
 
-use std::net::SocketAddr;
+use std::net::{IpAddr, SocketAddr};
 use std::sync::Arc;
 use std::time::Duration;
 
-use axum::extract::{RawQuery, State};
+use axum::extract::{RawQuery, Request, State};
 use axum::http::{header, HeaderValue, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
 use serde_json::Value;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::service::TowerToHyperService;
 use tokio::sync::{watch, Semaphore};
 
 use super::data::Explorer;
-use super::error::{ApiError, ExploreError};
+use super::error::{one_of, ApiError, ExploreError};
 use super::simulate::{parse_query, simulate_json, Limits};
 
 /// Longest query string accepted (bytes).
@@ -34,6 +45,13 @@ pub struct Options {
     pub max_simulations: usize,
     /// How long a simulation request waits for a free slot before a 503.
     pub queue_timeout: Duration,
+    /// Open connections served at once; more are answered 503 and closed.
+    pub max_connections: usize,
+    /// Time a client has to send a request's headers, and that a kept-alive
+    /// connection may wait for its next request.
+    pub header_timeout: Duration,
+    /// After this long a connection is closed once its request is answered.
+    pub connection_lifetime: Duration,
 }
 
 impl Default for Options {
@@ -42,6 +60,9 @@ impl Default for Options {
             limits: Limits::default(),
             max_simulations: std::thread::available_parallelism().map_or(2, |n| n.get()),
             queue_timeout: Duration::from_secs(20),
+            max_connections: 64,
+            header_timeout: Duration::from_secs(10),
+            connection_lifetime: Duration::from_secs(120),
         }
     }
 }
@@ -51,6 +72,8 @@ struct App {
     page: String,
     opts: Options,
     slots: Semaphore,
+    /// The address the server is bound to (what `Host` may name).
+    bind: IpAddr,
 }
 
 /// A server running in the background; stopped when dropped.
@@ -124,6 +147,7 @@ pub fn start(explorer: Explorer, addr: SocketAddr, opts: Options) -> Result<Runn
         explorer,
         slots: Semaphore::new(opts.max_simulations.max(1)),
         opts,
+        bind: local.ip(),
     });
     let router = router(app);
     let (tx, rx) = watch::channel(false);
@@ -132,13 +156,9 @@ pub fn start(explorer: Explorer, addr: SocketAddr, opts: Options) -> Result<Runn
         .spawn(move || {
             let r = runtime.block_on(async move {
                 let listener = tokio::net::TcpListener::from_std(listener)?;
-                let mut graceful = rx.clone();
-                let mut hard = rx;
-                let server = axum::serve(listener, router).with_graceful_shutdown(async move {
-                    let _ = graceful.wait_for(|s| *s).await;
-                });
+                let mut hard = rx.clone();
                 tokio::select! {
-                    r = server => r,
+                    r = serve(listener, router, opts, rx) => r,
                     _ = async move {
                         let _ = hard.wait_for(|s| *s).await;
                         tokio::time::sleep(Duration::from_secs(3)).await;
@@ -156,6 +176,129 @@ pub fn start(explorer: Explorer, addr: SocketAddr, opts: Options) -> Result<Runn
     })
 }
 
+/// Accept connections until `stop` turns true, each served on its own task
+/// under the connection bounds of `opts`.
+async fn serve(
+    listener: tokio::net::TcpListener,
+    router: Router,
+    opts: Options,
+    mut stop: watch::Receiver<bool>,
+) -> std::io::Result<()> {
+    let max = opts.max_connections.clamp(1, Semaphore::MAX_PERMITS) as u32;
+    let conns = Arc::new(Semaphore::new(max as usize));
+    loop {
+        let (stream, _) = tokio::select! {
+            a = listener.accept() => match a {
+                Ok(c) => c,
+                // Out of descriptors and the like: wait, then go on.
+                Err(_) => {
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            _ = stop.wait_for(|s| *s) => {
+                // Let the connections finish what they were answering.
+                let _ = conns.acquire_many(max).await;
+                return Ok(());
+            }
+        };
+        let Ok(permit) = conns.clone().try_acquire_owned() else {
+            tokio::spawn(async move {
+                // A few hundred bytes: one write into an empty socket buffer.
+                if let Ok(Ok(())) =
+                    tokio::time::timeout(Duration::from_secs(1), stream.writable()).await
+                {
+                    let _ = stream.try_write(busy_response().as_bytes());
+                }
+            });
+            continue;
+        };
+        let service = TowerToHyperService::new(router.clone());
+        let mut stop = stop.clone();
+        tokio::spawn(async move {
+            let mut builder = hyper::server::conn::http1::Builder::new();
+            builder
+                .timer(TokioTimer::new())
+                .header_read_timeout(opts.header_timeout);
+            let conn = builder.serve_connection(TokioIo::new(stream), service);
+            tokio::pin!(conn);
+            let lifetime = tokio::time::sleep(opts.connection_lifetime);
+            tokio::pin!(lifetime);
+            let mut closing = false;
+            loop {
+                tokio::select! {
+                    _ = conn.as_mut() => break,
+                    _ = &mut lifetime, if !closing => {
+                        closing = true;
+                        conn.as_mut().graceful_shutdown();
+                    }
+                    _ = stop.wait_for(|s| *s), if !closing => {
+                        closing = true;
+                        conn.as_mut().graceful_shutdown();
+                    }
+                }
+            }
+            drop(permit);
+        });
+    }
+}
+
+/// What a connection beyond [`Options::max_connections`] receives.
+fn busy_response() -> String {
+    let body = ApiError::busy("too many open connections to this server; try again in a moment")
+        .to_json()
+        .to_string();
+    format!(
+        "HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}",
+        body.len()
+    )
+}
+
+/// Whether `host` (a `Host` header: name or address, optional port) names
+/// this server: `localhost`, the bound address, or, when bound to every
+/// address, any address literal (never a DNS name, which a rebinding page
+/// controls).
+pub fn host_allowed(host: &str, bind: IpAddr) -> bool {
+    let name = match host.strip_prefix('[') {
+        Some(rest) => match rest.split_once(']') {
+            Some((ip, tail)) if tail.is_empty() || tail.starts_with(':') => ip,
+            _ => return false,
+        },
+        None => host.rsplit_once(':').map_or(host, |(h, _)| h),
+    };
+    if name.eq_ignore_ascii_case("localhost") {
+        return true;
+    }
+    match name.parse::<IpAddr>() {
+        Ok(ip) => ip == bind || bind.is_unspecified() || (ip.is_loopback() && bind.is_loopback()),
+        Err(_) => false,
+    }
+}
+
+/// Refuse (403) a request whose `Host` does not name this server.
+async fn check_host(
+    State(app): State<Arc<App>>,
+    req: Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let host = req
+        .headers()
+        .get(header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .unwrap_or("");
+    if host_allowed(host, app.bind) {
+        return next.run(req).await;
+    }
+    let shown: String = host.chars().take(100).collect();
+    error(ApiError {
+        status: 403,
+        field: Some("Host".into()),
+        value: Some(shown),
+        allowed: Some(format!("localhost or {}", app.bind)),
+        message: "this server answers requests for its own address only".into(),
+    })
+}
+
 fn router(app: Arc<App>) -> Router {
     Router::new()
         .route("/", get(page))
@@ -165,6 +308,7 @@ fn router(app: Arc<App>) -> Router {
         .route("/api/cell", get(cell))
         .route("/api/simulate", get(simulate))
         .fallback(not_found)
+        .layer(axum::middleware::from_fn_with_state(app.clone(), check_host))
         .with_state(app)
 }
 
@@ -202,11 +346,12 @@ fn pairs(q: &Option<String>, known: Option<&[&str]>) -> Result<Vec<(String, Stri
     if let Some(known) = known {
         for (k, x) in &v {
             if !known.contains(&k.as_str()) {
-                return Err(ApiError::bad(
-                    k,
-                    x,
-                    format!("a known key: one of {}", known.join(", ")),
-                ));
+                let allowed = if known.is_empty() {
+                    "left out (this endpoint takes no query)".to_string()
+                } else {
+                    format!("a known key: {}", one_of(known))
+                };
+                return Err(ApiError::bad(k, x, allowed));
             }
             if v.iter().filter(|(q, _)| q == k).count() > 1 {
                 return Err(ApiError::bad(k, x, "given once"));

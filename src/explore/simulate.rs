@@ -131,7 +131,11 @@ fn spec_value(key: &str, text: &str) -> Result<Value, ApiError> {
         return Err(ApiError::bad(key, text, d.range.describe(d.unit_text)));
     }
     if let Some(d) = crate::params::numeric_def(key) {
-        return Err(ApiError::bad(key, text, d.allowed()));
+        // "auto" where the row takes it (what a spec, and so /api/cell, says).
+        return match d.parse(t)? {
+            None => Ok(Value::from("auto")),
+            Some(_) => Err(ApiError::bad(key, text, d.allowed())),
+        };
     }
     Ok(Value::from(t))
 }

@@ -693,13 +693,13 @@ pub fn render(h: &Heatmap, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
     ensure_fonts();
     assert!(h.x.values.len() >= 2 && h.y.values.len() >= 2);
     assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
-    let png = super::with_suffix(base, "png");
-    let svg = super::with_suffix(base, "svg");
     let size = (900, 700 + if h.strip.is_some() { 100 } else { 0 });
-    draw_all(BitMapBackend::new(&png, size).into_drawing_area(), h)?;
+    let mut rgb = super::rgb_buffer(size);
+    draw_all(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), h)?;
     let small = h.decimated(SVG_MAX_CELLS_PER_AXIS);
-    draw_all(SVGBackend::new(&svg, size).into_drawing_area(), &small)?;
-    Ok(vec![png, svg])
+    let mut svg = String::new();
+    draw_all(SVGBackend::with_string(&mut svg, size).into_drawing_area(), &small)?;
+    super::save_figure(base, size, &rgb, &svg)
 }
 
 #[cfg(test)]

@@ -436,19 +436,19 @@ pub fn render_sized(
         CAPTION_LINE * caption.len() as u32 + 14
     };
     let size = (panel.0 * cols as u32, panel.1 * rows + cap_h);
-    let png = super::with_suffix(base, "png");
-    let svg = super::with_suffix(base, "svg");
+    let mut rgb = super::rgb_buffer(size);
     draw_all(
-        BitMapBackend::new(&png, size).into_drawing_area(),
+        BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(),
         panels,
         cols,
         caption,
     )?;
+    let mut svg = String::new();
     draw_all(
-        SVGBackend::new(&svg, size).into_drawing_area(),
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
         panels,
         cols,
         caption,
     )?;
-    Ok(vec![png, svg])
+    super::save_figure(base, size, &rgb, &svg)
 }

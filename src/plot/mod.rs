@@ -54,7 +54,7 @@ pub enum PlotError {
     Store(#[from] StoreError),
     #[error(transparent)]
     Dataset(#[from] crate::dataset::DatasetError),
-    #[error("{path}: {source}")]
+    #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
         source: std::io::Error,
@@ -67,6 +67,32 @@ pub fn with_suffix(base: &Path, ext: &str) -> PathBuf {
     s.push(".");
     s.push(ext);
     PathBuf::from(s)
+}
+
+/// A white RGB canvas of `size` pixels for [`BitMapBackend::with_buffer`](plotters::prelude::BitMapBackend::with_buffer).
+pub fn rgb_buffer(size: (u32, u32)) -> Vec<u8> {
+    vec![255; size.0 as usize * size.1 as usize * 3]
+}
+
+/// Encode the drawn canvas `rgb` and write `base.png` and `base.svg` as
+/// outputs ([`crate::fsutil::write_atomic`]: whole files, nothing half
+/// written on a full disk); returns both paths.
+pub fn save_figure(
+    base: &Path,
+    size: (u32, u32),
+    rgb: &[u8],
+    svg: &str,
+) -> Result<Vec<PathBuf>, PlotError> {
+    use image::ImageEncoder;
+    let png = with_suffix(base, "png");
+    let svg_path = with_suffix(base, "svg");
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(rgb, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| PlotError::Draw(e.to_string()))?;
+    crate::fsutil::write_atomic(&png, &bytes).map_err(io_at(&png))?;
+    crate::fsutil::write_atomic(&svg_path, svg.as_bytes()).map_err(io_at(&svg_path))?;
+    Ok(vec![png, svg_path])
 }
 
 /// Units as people write them: the parameter table's UDUNITS spellings

@@ -12,7 +12,8 @@
 //!   dimensions as `|u1` codes), and `metadata.json` with names, units,
 //!   labels and attributes.
 //!
-//! Every file is written whole (temp, fsync, rename).
+//! Every file is written as [`crate::fsutil`] writes outputs: whole
+//! (temp, fsync, rename) for regular files, in place for devices and FIFOs.
 
 use std::path::{Path, PathBuf};
 
@@ -20,12 +21,12 @@ use npyz::WriterBuilder;
 use serde_json::{json, Value};
 
 use crate::dataset::{Coord, Dataset};
-use crate::fsutil::write_atomic;
+use crate::fsutil::{error_from_kind, write_atomic, write_with};
 
 /// Failures of an export.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    #[error("{path}: {source}")]
+    #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
         source: std::io::Error,
@@ -34,7 +35,7 @@ pub enum ExportError {
     NetCdf(String),
 }
 
-fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> ExportError + '_ {
+fn io_at(path: &Path) -> impl Fn(std::io::Error) -> ExportError + '_ {
     move |source| ExportError::Io {
         path: path.to_path_buf(),
         source,
@@ -43,6 +44,18 @@ fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> ExportError + '_ {
 
 fn nc<E: std::fmt::Debug>(e: E) -> ExportError {
     ExportError::NetCdf(format!("{e:?}"))
+}
+
+/// A NetCDF writer's failure at `path`: its I/O errors (which keep only
+/// their kind) as the operating system names them.
+fn nc_at(path: &Path) -> impl Fn(netcdf3::error::WriteError) -> ExportError + '_ {
+    move |e| match e {
+        netcdf3::error::WriteError::IOErrorKind(kind) => ExportError::Io {
+            path: path.to_path_buf(),
+            source: error_from_kind(kind),
+        },
+        other => nc(other),
+    }
 }
 
 fn attr_text(v: &Value) -> String {
@@ -120,33 +133,28 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
     } else {
         Version::Offset64Bit
     };
-    let tmp = crate::store::fs::unique_tmp(path);
-    {
-        let mut w = FileWriter::open(&tmp).map_err(nc)?;
-        w.set_def(&d, version, 0).map_err(nc)?;
+    let write = |tmp: &Path| -> Result<(), ExportError> {
+        let mut w = FileWriter::open(tmp).map_err(nc_at(path))?;
+        w.set_def(&d, version, 0).map_err(nc_at(path))?;
         for dim in &ds.dims {
             match &dim.coord {
-                Coord::Number(v) => w.write_var_f64(&dim.name, v).map_err(nc)?,
+                Coord::Number(v) => w.write_var_f64(&dim.name, v).map_err(nc_at(path))?,
                 Coord::Label(names) => {
                     let codes: Vec<i32> = (0..names.len() as i32).collect();
-                    w.write_var_i32(&dim.name, &codes).map_err(nc)?
+                    w.write_var_i32(&dim.name, &codes).map_err(nc_at(path))?
                 }
             }
         }
         for (name, v) in &ds.vars {
             let data = v.data.as_standard_layout();
             w.write_var_f64(name, data.as_slice().expect("standard layout"))
-                .map_err(nc)?;
+                .map_err(nc_at(path))?;
         }
         let st: Vec<i16> = ds.status.iter().map(|&s| s as i16).collect();
-        w.write_var_i16("status", &st).map_err(nc)?;
-        w.close().map_err(nc)?;
-    }
-    std::fs::File::open(&tmp)
-        .and_then(|f| f.sync_all())
-        .map_err(io_at(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io_at(path))?;
-    Ok(())
+        w.write_var_i16("status", &st).map_err(nc_at(path))?;
+        w.close().map_err(nc_at(path))
+    };
+    write_with(path, write, io_at(path))
 }
 
 fn npy_bytes<T: npyz::AutoSerialize + Clone>(

@@ -9,9 +9,8 @@
 //! another process is seen at once.
 
 use std::fs::{self, File};
-use std::io::{self, Write};
+use std::io;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use zarrs::storage::byte_range::{ByteRange, ByteRangeIterator};
@@ -20,47 +19,44 @@ use zarrs::storage::{
     StorageError, StoreKey, StorePrefix, WritableStorageTraits,
 };
 
-pub use crate::fsutil::sync_dir;
-
-static SEQ: AtomicU64 = AtomicU64::new(0);
+use crate::fsutil::{fill_tmp, parent_dir as parent, write_counted};
+pub use crate::fsutil::{is_tmp, sync_dir};
 
 /// A temporary name beside `path`, unique to this process and call
 /// (`NAME.PID.SEQ.tmp`).
-pub fn unique_tmp(path: &Path) -> PathBuf {
-    let mut name = path.file_name().expect("a file name").to_os_string();
-    name.push(format!(
-        ".{}.{}.tmp",
-        std::process::id(),
-        SEQ.fetch_add(1, Ordering::Relaxed)
-    ));
-    path.with_file_name(name)
+fn tmp_for(path: &Path) -> io::Result<PathBuf> {
+    crate::fsutil::unique_tmp(path).ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{} has no file name", path.display()),
+        )
+    })
 }
 
-fn parent(path: &Path) -> &Path {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    }
-}
-
-fn write_tmp(path: &Path, bytes: &[u8]) -> io::Result<PathBuf> {
+/// A whole temporary file beside `path` holding `bytes` (fsynced when
+/// `sync`); nothing is left when it fails.
+fn write_tmp(path: &Path, bytes: &[u8], sync: bool) -> io::Result<PathBuf> {
     fs::create_dir_all(parent(path))?;
-    let tmp = unique_tmp(path);
-    let mut f = File::create(&tmp)?;
-    f.write_all(bytes)?;
-    f.sync_all()?;
+    let tmp = tmp_for(path)?;
+    fill_tmp(&tmp, sync, |f| write_counted(f, bytes))?;
     Ok(tmp)
+}
+
+/// Rename `tmp` to `path`, removing `tmp` if that fails.
+fn rename_or_remove(tmp: &Path, path: &Path) -> io::Result<()> {
+    if let Err(e) = fs::rename(tmp, path) {
+        let _ = fs::remove_file(tmp);
+        return Err(e);
+    }
+    Ok(())
 }
 
 /// Write `bytes` to `path` whole (temp, fsync, rename, fsync dir). Safe
 /// when several processes write the same path at once: the last rename
 /// wins and every version is whole.
 pub fn write_whole(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let tmp = write_tmp(path, bytes)?;
-    if let Err(e) = fs::rename(&tmp, path) {
-        let _ = fs::remove_file(&tmp);
-        return Err(e);
-    }
+    let tmp = write_tmp(path, bytes, true)?;
+    rename_or_remove(&tmp, path)?;
     sync_dir(parent(path))
 }
 
@@ -70,14 +66,46 @@ pub fn write_whole(path: &Path, bytes: &[u8]) -> io::Result<()> {
 /// catch (every chunk is checked before a store is finished, and
 /// [`sync_tree`] makes it durable first).
 pub fn write_whole_unsynced(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    fs::create_dir_all(parent(path))?;
-    let tmp = unique_tmp(path);
-    fs::write(&tmp, bytes)?;
-    if let Err(e) = fs::rename(&tmp, path) {
-        let _ = fs::remove_file(&tmp);
-        return Err(e);
+    let tmp = write_tmp(path, bytes, false)?;
+    rename_or_remove(&tmp, path)
+}
+
+/// The I/O error inside a zarrs error, if any. zarrs wraps them
+/// transparently (`source()` skips them), so each wrapper is opened here.
+pub fn storage_io<'a>(e: &'a (dyn std::error::Error + 'static)) -> Option<&'a io::Error> {
+    use zarrs::array::{ArrayCreateError, ArrayError, CodecError};
+    use zarrs::group::GroupCreateError;
+    fn of(s: &StorageError) -> Option<&io::Error> {
+        match s {
+            StorageError::IOError(io) => Some(io),
+            _ => None,
+        }
     }
-    Ok(())
+    let mut cur = Some(e);
+    while let Some(x) = cur {
+        let found = if let Some(s) = x.downcast_ref::<StorageError>() {
+            of(s)
+        } else if let Some(ArrayError::StorageError(s)) = x.downcast_ref::<ArrayError>() {
+            of(s)
+        } else if let Some(ArrayError::CodecError(CodecError::StorageError(s))) =
+            x.downcast_ref::<ArrayError>()
+        {
+            of(s)
+        } else if let Some(ArrayCreateError::StorageError(s)) = x.downcast_ref::<ArrayCreateError>()
+        {
+            of(s)
+        } else if let Some(GroupCreateError::StorageError(s)) = x.downcast_ref::<GroupCreateError>()
+        {
+            of(s)
+        } else {
+            crate::fsutil::io_source(x)
+        };
+        if found.is_some() {
+            return found;
+        }
+        cur = x.source();
+    }
+    None
 }
 
 /// Make every file under `dir` durable: `syncfs` on Linux (one call for the
@@ -110,7 +138,7 @@ pub fn sync_tree(dir: &Path) -> io::Result<()> {
 /// across processes (a whole temporary file hard-linked to the name).
 /// Returns false, writing nothing, when `path` already exists.
 pub fn create_exclusive(path: &Path, bytes: &[u8]) -> io::Result<bool> {
-    let tmp = write_tmp(path, bytes)?;
+    let tmp = write_tmp(path, bytes, true)?;
     let linked = fs::hard_link(&tmp, path);
     let _ = fs::remove_file(&tmp);
     match linked {
@@ -121,11 +149,6 @@ pub fn create_exclusive(path: &Path, bytes: &[u8]) -> io::Result<bool> {
         Err(e) if e.kind() == io::ErrorKind::AlreadyExists => Ok(false),
         Err(e) => Err(e),
     }
-}
-
-/// True for the temporary files [`write_whole`] leaves when killed.
-pub fn is_tmp(path: &Path) -> bool {
-    path.extension().is_some_and(|e| e == "tmp")
 }
 
 /// A directory as a zarrs store: keys are relative paths, values files.
@@ -268,6 +291,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn io_errors_are_found_inside_zarrs_errors() {
+        let full = io::Error::from_raw_os_error(libc::ENOSPC);
+        let e = zarrs::array::ArrayError::StorageError(storage_err(full));
+        let io = storage_io(&e).expect("the io error");
+        assert_eq!(io.kind(), io::ErrorKind::StorageFull);
+        let e = zarrs::array::ArrayError::CodecError(zarrs::array::CodecError::InvalidChecksum);
+        assert!(storage_io(&e).is_none());
+    }
+
+    #[test]
     fn exclusive_create_lets_one_writer_win() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("id.json");
@@ -286,5 +319,21 @@ mod tests {
         write_whole(&p, b"two").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two");
         assert_eq!(fs::read_dir(p.parent().unwrap()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_failed_rename_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        // A non-empty directory where the file should go: the rename fails
+        // after the temporary file was written whole.
+        let p = dir.path().join("c");
+        fs::create_dir_all(p.join("inside")).unwrap();
+        assert!(write_whole(&p, b"x").is_err());
+        assert!(write_whole_unsynced(&p, b"x").is_err());
+        let names: Vec<_> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("c")]);
     }
 }

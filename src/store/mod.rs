@@ -65,17 +65,17 @@ pub enum StoreError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{dir}: no group `{group}` in this store (groups: {known}); a sweep directory is made by `flapscape sweep`")]
+    #[error("{dir}: no {} in this store (groups: {known}); a sweep directory is made by `flapscape sweep`", group_words(group))]
     NoGroup {
         dir: PathBuf,
         group: String,
         known: String,
     },
-    #[error("{dir}: group `{group}` is not finished (a run was interrupted or is still writing); finish it (sweep --resume, or rerun reduce) first")]
+    #[error("{dir}: {} is not finished (a run was interrupted or is still writing); finish it (sweep --resume, or rerun reduce) first", group_words(group))]
     Unfinished { dir: PathBuf, group: String },
     #[error("{path}: {msg}")]
     Corrupt { path: PathBuf, msg: String },
-    #[error("{path}: {source} (the file is damaged or truncated; rerun the sweep or the reduction that wrote it)")]
+    #[error("{path}: {source}{}", zarr_hint(&**source))]
     Zarr {
         path: PathBuf,
         #[source]
@@ -83,6 +83,25 @@ pub enum StoreError {
     },
     #[error("`{0}` is not a group name (letters, digits, `_`, `-`, separated by `/`)")]
     BadGroup(String),
+}
+
+/// What a Zarr error means for the user: an I/O error (a full disk, a
+/// read-only file system, permissions) speaks for itself; anything else
+/// came from the file's bytes, which are then damaged or truncated.
+fn zarr_hint(source: &(dyn std::error::Error + Send + Sync + 'static)) -> &'static str {
+    match fs::storage_io(source) {
+        Some(_) => "",
+        None => " (the file is damaged or truncated; rerun the sweep or the reduction that wrote it)",
+    }
+}
+
+/// A group as messages name it: "the sweep" for `""`, else "group `NAME`".
+pub fn group_words(group: &str) -> String {
+    if group.is_empty() {
+        "the sweep (group \"\")".into()
+    } else {
+        format!("group `{group}`")
+    }
 }
 
 fn zerr(path: &Path) -> impl FnOnce(Box<dyn std::error::Error + Send + Sync>) -> StoreError + '_ {
@@ -419,7 +438,7 @@ fn read_coord(
 }
 
 fn known_groups(dir: &Path) -> String {
-    groups(dir)
+    let known: Vec<String> = groups(dir)
         .unwrap_or_default()
         .into_iter()
         .map(|g| {
@@ -429,8 +448,12 @@ fn known_groups(dir: &Path) -> String {
                 g
             }
         })
-        .collect::<Vec<_>>()
-        .join(", ")
+        .collect();
+    if known.is_empty() {
+        "none: it holds no flapscape group".into()
+    } else {
+        known.join(", ")
+    }
 }
 
 /// Read group `group` of the store in `dir` (`""` the sweep, `"rigid"`,
