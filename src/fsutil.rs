@@ -605,7 +605,9 @@ mod tests {
         write_atomic(&p, b"whole").unwrap();
         let mut left = tmps(dir.path());
         left.sort();
-        assert_eq!(left, vec![live, "other.99999999.1.tmp".to_string()]);
+        let mut want = vec![live, "other.99999999.1.tmp".to_string()];
+        want.sort();
+        assert_eq!(left, want);
     }
 
     #[test]

@@ -5,6 +5,9 @@
 //! must say what happened (the OS error, a path), never panic, and leave no
 //! temporary file; once the fault is gone, `sweep --resume` and a rerun of
 //! reduce / export / plot reach the bytes of an undisturbed run.
+//! (The runs go to `/dev/shm` where there is one: the hook, not the disk,
+//! makes the writes fail, and a few hundred syncs of a shared disk would
+//! take minutes.)
 
 use std::collections::BTreeMap;
 use std::fs;
@@ -13,9 +16,9 @@ use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_flapscape");
 
-/// 2 × 3 cells (two chunks of 3) and their rigid twins; milliseconds each.
+/// 3 × 3 cells (three chunks of 3) and their rigid twins; milliseconds each.
 const SPEC: &str = r#"{
-  "freq": [100, 160],
+  "freq": [100, 130, 160],
   "kappa": [0.45, 0.5, 0.55],
   "hinge": "stop",
   "steps": 48, "transient": 4, "average": 2,
@@ -81,10 +84,11 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 
 fn assert_same(want: &Path, got: &Path, what: &str) {
     let (a, b) = (files(want), files(got));
-    assert_eq!(
-        a.keys().collect::<Vec<_>>(),
-        b.keys().collect::<Vec<_>>(),
-        "{what}: different files"
+    let missing: Vec<_> = a.keys().filter(|k| !b.contains_key(*k)).collect();
+    let extra: Vec<_> = b.keys().filter(|k| !a.contains_key(*k)).collect();
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "{what}: missing {missing:?}, extra {extra:?}"
     );
     for (k, v) in &a {
         assert!(&b[k] == v, "{what}: {} differs", k.display());
@@ -156,6 +160,7 @@ fn reference(work: &Path, p: &Paths) -> PathBuf {
     let ds = d.to_str().unwrap();
     let o = run(&sweep_args(p, ds, false), None);
     assert!(o.status.success(), "{}", text(&o));
+    copy_dir(&d, &work.join("ref-unreduced"));
     reduce(&d, &work.join("ref-out"), None);
     export(&d, &work.join("ref-out"), None);
     plot(&d, &work.join("ref-out"), None);
@@ -231,12 +236,20 @@ fn each_write(kind: &str, mut step: impl FnMut(u64, &str) -> bool) -> u64 {
 }
 
 fn every_write_fails_in_turn(kind: &str) {
-    let work = tempfile::tempdir().unwrap();
+    // In memory where the machine has it: the suite runs a few hundred
+    // sweeps, each of which fsyncs its files and syncs its file system.
+    let shm = Path::new("/dev/shm");
+    let work = if shm.is_dir() {
+        tempfile::tempdir_in(shm).unwrap()
+    } else {
+        tempfile::tempdir().unwrap()
+    };
     let spec = work.path().join("spec.json");
     fs::write(&spec, SPEC).unwrap();
     let p = Paths { spec };
     let refdir = reference(work.path(), &p);
     let ref_out = work.path().join("ref-out");
+    let unreduced = work.path().join("ref-unreduced");
 
     // The sweep: fail, then --resume without the fault.
     let sweeps = each_write(kind, |n, fault| {
@@ -250,12 +263,13 @@ fn every_write_fails_in_turn(kind: &str) {
             let r = run(&sweep_args(&p, ds, true), None);
             assert!(r.status.success(), "{fault}, then --resume: {}", text(&r));
         }
-        assert_same(&refdir, &d, &format!("sweep with {fault}"));
+        assert_same(&unreduced, &d, &format!("sweep with {fault}"));
         assert!(leftovers(&d).is_empty(), "{fault}: {:?}", leftovers(&d));
         fs::remove_dir_all(&d).unwrap();
         !failed
     });
     assert!(sweeps > 50, "the sweep writes every chunk file: {sweeps} writes");
+    eprintln!("{kind}: the sweep's {sweeps} writes each failed in turn and recovered");
 
     // reduce, export, plot of a copy of the finished store: fail, rerun.
     type Stage = fn(&Path, &Path, Option<&str>) -> Output;
@@ -266,7 +280,7 @@ fn every_write_fails_in_turn(kind: &str) {
     ] {
         let writes = each_write(kind, |n, fault| {
             let d = work.path().join(format!("{name}{n}"));
-            copy_dir(&ref_with_reduction(&refdir, name), &d);
+            copy_dir(if name == "reduce" { &unreduced } else { &refdir }, &d);
             let out = work.path().join(format!("{name}{n}-out"));
             let o = stage(&d, &out, Some(fault));
             let failed = !o.status.success();
@@ -300,21 +314,7 @@ fn every_write_fails_in_turn(kind: &str) {
             !failed
         });
         assert!(writes >= 2, "{name} writes its files: {writes}");
-    }
-}
-
-/// The store a stage starts from: reduce from the sweep alone (so it
-/// writes its group), export and plot from the reduced reference.
-fn ref_with_reduction(refdir: &Path, stage: &str) -> PathBuf {
-    if stage == "reduce" {
-        let bare = refdir.with_file_name("ref-unreduced");
-        if !bare.exists() {
-            copy_dir(refdir, &bare);
-            fs::remove_dir_all(bare.join("reduced")).unwrap();
-        }
-        bare
-    } else {
-        refdir.to_path_buf()
+        eprintln!("{kind}: {name}'s {writes} writes each failed in turn and recovered");
     }
 }
 

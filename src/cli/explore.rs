@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::input_error;
-use crate::explore::{load::load_dir, page::static_page, server, Explorer};
+use crate::explore::{load::load_dir, page::static_page, server, ExploreError, Explorer};
 
 /// Values (cells × fields, all groups) a static page may inline: ≈ 160 MB.
 const MAX_STATIC_VALUES: usize = 16_000_000;
@@ -35,7 +35,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         crate::fsutil::check_output("--html", path, &[args.dir.as_path()])
             .map_err(|e| input_error(e.to_string()))?;
     }
-    let groups = load_dir(&args.dir).map_err(|e| input_error(e.to_string()))?;
+    let groups = load_dir(&args.dir).map_err(|e| match e {
+        ExploreError::Store(s) => super::export::store_error(s),
+        other => input_error(other.to_string()),
+    })?;
     let title = args.dir.file_name().map_or_else(
         || args.dir.display().to_string(),
         |n| n.to_string_lossy().into_owned(),

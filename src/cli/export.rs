@@ -26,6 +26,17 @@ pub struct Args {
     pub npy: Option<PathBuf>,
 }
 
+/// Map a store failure to the CLI's error kinds: the machine's or the
+/// file's (I/O, damaged bytes) exit 1, a wrong directory or group 2.
+pub fn store_error(e: StoreError) -> anyhow::Error {
+    match e {
+        StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {
+            anyhow::Error::new(e)
+        }
+        other => input_error(other.to_string()),
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.netcdf.is_none() && args.npy.is_none() {
         return Err(input_error(
@@ -39,12 +50,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(d) = &args.npy {
         fsutil::check_output_dir("--npy", d, &inputs).map_err(|e| input_error(e.to_string()))?;
     }
-    let ds = store::read(&args.dir, &args.group).map_err(|e| match e {
-        StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {
-            anyhow::Error::new(e)
-        }
-        other => input_error(other.to_string()),
-    })?;
+    let ds = store::read(&args.dir, &args.group).map_err(store_error)?;
     if let Some(p) = &args.netcdf {
         export::to_netcdf(&ds, p)?;
         println!("{}", p.display());

@@ -78,6 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let out = plot_dir(&args.dir, &req).map_err(|e| match e {
         PlotError::Draw(_) | PlotError::Io { .. } => anyhow::Error::new(e),
+        PlotError::Store(s) => super::export::store_error(s),
         other => input_error(other.to_string()),
     })?;
     for s in &out.slice {

@@ -38,6 +38,7 @@ pub struct Args {
 pub fn reduce_error(e: ReduceError) -> anyhow::Error {
     match e {
         ReduceError::Io { .. } => anyhow::Error::new(e),
+        ReduceError::Store(s) => super::export::store_error(s),
         other => input_error(other.to_string()),
     }
 }
