@@ -318,7 +318,7 @@ fn special_files_are_written_through_and_never_replaced() {
         vec!["export", d, "--netcdf", "/dev/null"],
         vec!["reduce", d, "--csv", "/dev/null"],
         vec!["explore", d, "--html", "/dev/null"],
-        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "1", "--trace", "/dev/null"],
+        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "2", "--trace", "/dev/null"],
     ] {
         let o = flapscape(&args);
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));
@@ -354,7 +354,7 @@ fn special_files_are_written_through_and_never_replaced() {
         vec!["export", d, "--netcdf", "/dev/full"],
         vec!["reduce", d, "--csv", "/dev/full"],
         vec!["explore", d, "--html", "/dev/full"],
-        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "1", "--trace", "/dev/full"],
+        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "2", "--trace", "/dev/full"],
     ] {
         let o = flapscape(&args);
         let err = stderr(&o);
@@ -374,7 +374,7 @@ fn special_files_are_written_through_and_never_replaced() {
 fn output_paths_that_name_no_file_are_refused_clearly() {
     let dir = tempfile::tempdir().unwrap();
     // `nonexist/..` has no file name (this panicked once).
-    let o = flapscape(&["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "1", "--trace", "nonexist/.."]);
+    let o = flapscape(&["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "2", "--trace", "nonexist/.."]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--trace nonexist/..: is a directory"), "{}", stderr(&o));
     let demo = demo_store(dir.path());

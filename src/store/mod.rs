@@ -65,7 +65,7 @@ pub enum StoreError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{dir}: no {} in this store (groups: {known}); a sweep directory is made by `flapscape sweep`", group_words(group))]
+    #[error("{dir}: {} is not in this store (groups: {known}); a sweep directory is made by `flapscape sweep`", group_words(group))]
     NoGroup {
         dir: PathBuf,
         group: String,
@@ -95,10 +95,11 @@ fn zarr_hint(source: &(dyn std::error::Error + Send + Sync + 'static)) -> &'stat
     }
 }
 
-/// A group as messages name it: "the sweep" for `""`, else "group `NAME`".
+/// A group as messages name it: "the sweep group" for `""`, else
+/// "group `NAME`".
 pub fn group_words(group: &str) -> String {
     if group.is_empty() {
-        "the sweep (group \"\")".into()
+        "the sweep group".into()
     } else {
         format!("group `{group}`")
     }
