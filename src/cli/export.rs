@@ -27,9 +27,13 @@ pub struct Args {
 }
 
 /// Map a store failure to the CLI's error kinds: the machine's or the
-/// file's (I/O, damaged bytes) exit 1, a wrong directory or group 2.
+/// file's (I/O, damaged bytes) exit 1; a directory that does not exist, a
+/// wrong group or an unfinished store 2.
 pub fn store_error(e: StoreError) -> anyhow::Error {
     match e {
+        StoreError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            input_error(e.to_string())
+        }
         StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {
             anyhow::Error::new(e)
         }
