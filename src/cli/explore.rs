@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::input_error;
-use crate::explore::{load::load_dir, page::static_page, server, Explorer};
+use crate::explore::{load::load_dir, page::static_page, server, ExploreError, Explorer};
 
 /// Values (cells × fields, all groups) a static page may inline: ≈ 160 MB.
 const MAX_STATIC_VALUES: usize = 16_000_000;
@@ -31,7 +31,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let groups = load_dir(&args.dir).map_err(|e| input_error(e.to_string()))?;
+    if let Some(path) = &args.html {
+        crate::fsutil::check_output("--html", path, &[args.dir.as_path()])
+            .map_err(|e| input_error(e.to_string()))?;
+    }
+    let groups = load_dir(&args.dir).map_err(|e| match e {
+        ExploreError::Store(s) => super::export::store_error(s),
+        other => input_error(other.to_string()),
+    })?;
     let title = args.dir.file_name().map_or_else(
         || args.dir.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
@@ -52,7 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         let page = static_page(&explorer);
         crate::fsutil::write_atomic(path, page.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
+            .with_context(|| format!("cannot write {}", path.display()))?;
         println!(
             "flapscape explore: wrote {} ({} kB, static: no simulation)",
             path.display(),

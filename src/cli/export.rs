@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use super::input_error;
+use crate::fsutil;
 use crate::store::{self, export, StoreError};
 
 #[derive(Debug, clap::Args)]
@@ -25,18 +26,35 @@ pub struct Args {
     pub npy: Option<PathBuf>,
 }
 
+/// Map a store failure to the CLI's error kinds: the machine's or the
+/// file's (I/O, damaged bytes) exit 1; a directory that does not exist, a
+/// wrong group or an unfinished store 2.
+pub fn store_error(e: StoreError) -> anyhow::Error {
+    match e {
+        StoreError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            input_error(e.to_string())
+        }
+        StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {
+            anyhow::Error::new(e)
+        }
+        other => input_error(other.to_string()),
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.netcdf.is_none() && args.npy.is_none() {
         return Err(input_error(
             "export needs --netcdf FILE.nc and/or --npy OUTDIR".to_string(),
         ));
     }
-    let ds = store::read(&args.dir, &args.group).map_err(|e| match e {
-        StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {
-            anyhow::Error::new(e)
-        }
-        other => input_error(other.to_string()),
-    })?;
+    let inputs = [args.dir.as_path()];
+    if let Some(p) = &args.netcdf {
+        fsutil::check_output("--netcdf", p, &inputs).map_err(|e| input_error(e.to_string()))?;
+    }
+    if let Some(d) = &args.npy {
+        fsutil::check_output_dir("--npy", d, &inputs).map_err(|e| input_error(e.to_string()))?;
+    }
+    let ds = store::read(&args.dir, &args.group).map_err(store_error)?;
     if let Some(p) = &args.netcdf {
         export::to_netcdf(&ds, p)?;
         println!("{}", p.display());

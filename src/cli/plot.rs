@@ -56,6 +56,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "invalid hatch-error = {e}: must be a finite number ≥ 0 in the field's unit"
         )));
     }
+    if let Some(out) = &args.out {
+        crate::fsutil::check_output_dir("--out", out, &[args.dir.as_path()])
+            .map_err(|e| input_error(e.to_string()))?;
+    }
     let mut at = Vec::new();
     for a in &args.at {
         let (k, v) = a
@@ -74,6 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let out = plot_dir(&args.dir, &req).map_err(|e| match e {
         PlotError::Draw(_) | PlotError::Io { .. } => anyhow::Error::new(e),
+        PlotError::Store(s) => super::export::store_error(s),
         other => input_error(other.to_string()),
     })?;
     for s in &out.slice {
