@@ -171,6 +171,8 @@ const STATUS_DIVERGED: u32 = 2u;
 const STARTED: u32 = 1u;
 const FINISHED: u32 = 2u;
 const NO_HISTORY: f32 = 1e30;
+const TINY: f32 = 1e-30;
+const UNSET: f32 = 1e30;
 const FLOOR: f32 = 7.62939453125e-6;
 const ERR_FLOOR: f32 = 3.0517578125e-5;
 const Q_MAX: f32 = 0.9;
@@ -254,7 +256,7 @@ fn finite(x: f32) -> bool {
 
 // Twin: rk4::periodicity.
 fn periodicity(prev: vec4<f32>, last: vec4<f32>, span: f32) -> f32 {
-    let tiny = 1e-30;
+    let tiny = TINY;
     let d = max(abs(last.y), tiny);
     let r_lift = abs(last.x - prev.x) / max(abs(last.x), d);
     let r_drag = abs(last.y - prev.y) / d;
@@ -293,7 +295,7 @@ fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
     for (var kk = 0; kk < 4; kk++) {
         let k = 3 - kk;
         let dk = d[k];
-        let q = dk / max(back[k], 1e-30);
+        let q = dk / max(back[k], TINY);
         let contracting = back[k] < NO_HISTORY && q < 1.0;
         let g = select(0.0, q / (1.0 - q), contracting);
         let tail = select(NO_HISTORY, dk * g, contracting);
@@ -310,7 +312,7 @@ fn settle_check(d: vec4<f32>, back: vec4<f32>, tol: f32) -> Check {
 
 // Twin: settle::hopeless.
 fn hopeless(d: f32, d_mark: f32, age: f32, cap: f32, tol: f32) -> bool {
-    let r = d / max(d_mark, 1e-30);
+    let r = d / max(d_mark, TINY);
     let marks_left = (cap - age) / MARK;
     var reach = d;
     let marks = u32(ceil(cap / MARK));
@@ -322,7 +324,7 @@ fn hopeless(d: f32, d_mark: f32, age: f32, cap: f32, tol: f32) -> bool {
 
 // Twin: settle::error_gain: (window gain, round-off gain).
 fn error_gain(late: f32, early: f32) -> vec2<f32> {
-    let q = min(late / max(early, 1e-30), Q_MAX);
+    let q = min(late / max(early, TINY), Q_MAX);
     let inv = 1.0 / (1.0 - q);
     return vec2<f32>((1.0 + q) * inv, inv);
 }
@@ -341,8 +343,8 @@ fn acc_new() -> Acc {
     a.power_aero = 0.0;
     a.phi = 0.0;
     a.psi_abs = 0.0;
-    a.phi_max = -1e30;
-    a.phi_min = 1e30;
+    a.phi_max = -UNSET;
+    a.phi_min = UNSET;
     a.psi_max = 0.0;
     return a;
 }
@@ -393,8 +395,8 @@ fn fresh_state() -> SimState {
     s.mark_d = NO_HISTORY;
     s.since_mark = 0.0;
     for (var k = 0; k < 5; k++) {
-        s.hi[k] = -1e30;
-        s.lo[k] = 1e30;
+        s.hi[k] = -UNSET;
+        s.lo[k] = UNSET;
     }
     return s;
 }

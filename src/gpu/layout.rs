@@ -173,7 +173,7 @@ pub const BYTES_PER_SIM: u64 =
 /// to f32, or the u32 code): the model's and settling's constants are
 /// defined in Rust once and the naga test `wgsl_constants_are_the_rust_ones`
 /// holds the shader to them, name by name. A new WGSL constant needs a row.
-pub const KERNEL_CONSTANTS: [(&str, f64); 16] = {
+pub const KERNEL_CONSTANTS: [(&str, f64); 18] = {
     use crate::model::aero;
     use crate::reference::settle;
     const EPS: f64 = f32::EPSILON as f64;
@@ -184,6 +184,8 @@ pub const KERNEL_CONSTANTS: [(&str, f64); 16] = {
         ("STARTED", 1.0),
         ("FINISHED", 2.0),
         ("NO_HISTORY", settle::NO_HISTORY),
+        ("TINY", settle::TINY),
+        ("UNSET", settle::UNSET),
         ("FLOOR", settle::FLOOR_ULPS * EPS),
         ("ERR_FLOOR", settle::ERR_ULPS * EPS),
         ("Q_MAX", settle::Q_MAX),
@@ -258,9 +260,9 @@ mod tests {
         let host: Vec<(String, usize)> = members.iter().map(|(n, o)| (n.to_string(), *o)).collect();
         // The first member that differs, named, with the line to write.
         if let Some(k) = (0..wgsl.len().max(host.len())).find(|&k| wgsl.get(k) != host.get(k)) {
-            let after = k
-                .checked_sub(1)
-                .map_or("at the start".to_string(), |j| format!("after `{}`", host[j].0));
+            let after = k.checked_sub(1).map_or("at the start".to_string(), |j| {
+                format!("after `{}`", host[j].0)
+            });
             match (wgsl.get(k), host.get(k)) {
                 (_, Some((h, o))) if !wgsl.iter().any(|(w, _)| w == h) => panic!(
                     "wing.wgsl struct {name} lacks member `{h}` (Rust offset {o}): add `{h}: …,` {after}"

@@ -73,7 +73,7 @@ impl<L: Lane, T: Select<L>, const N: usize> Select<L> for [T; N] {
 }
 
 macro_rules! cycle_acc {
-    ($( $(#[doc = $doc:literal])* $f:ident: $kind:ident from $init:literal ),* $(,)?) => {
+    ($( $(#[doc = $doc:literal])* $f:ident: $kind:ident from $init:expr ),* $(,)?) => {
         /// Sums over one cycle's samples (weights × values) or over cycles
         /// of their means (`sum`), and extrema (`max`, `min`). One record
         /// for the Rust kernel and the GPU: `CycleAcc<f32>` is WGSL `Acc`
@@ -138,8 +138,8 @@ cycle_acc! {
     power_aero: sum from 0.0,
     phi: sum from 0.0,
     psi_abs: sum from 0.0,
-    phi_max: max from -1e30,
-    phi_min: min from 1e30,
+    phi_max: max from -settle::UNSET,
+    phi_min: min from settle::UNSET,
     /// |ψ| ≥ 0: starts at 0.
     psi_max: max from 0.0,
 }
@@ -220,7 +220,7 @@ fn select4<L: Lane>(m: L::Mask, a: [L; 4], b: [L; 4]) -> [L; 4] {
 /// lift ≈ 0; yaw, a torque, by drag_abs·R.
 #[inline(always)]
 pub fn periodicity<T: Lane>(prev: [T; 4], last: [T; 4], span: T) -> T {
-    let tiny = T::c(1e-30);
+    let tiny = T::c(settle::TINY);
     let d = last[1].abs().max(tiny);
     let r_lift = (last[0] - prev[0]).abs() / last[0].abs().max(d);
     let r_drag = (last[1] - prev[1]).abs() / d;
@@ -339,8 +339,8 @@ impl<L: Lane> Track<L> {
             settle_distance: zero,
             mark_d: big,
             since_mark: zero,
-            hi: [L::c(-1e30); 5],
-            lo: [L::c(1e30); 5],
+            hi: [L::c(-settle::UNSET); 5],
+            lo: [L::c(settle::UNSET); 5],
         }
     }
 

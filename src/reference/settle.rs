@@ -52,6 +52,13 @@ pub const MAX_PERIOD: usize = 4;
 /// A distance no comparison reaches: marks "no history yet".
 pub const NO_HISTORY: f64 = 1e30;
 
+/// The floor of every denominator that may be 0 (a distance, a drag): far
+/// below any value that matters, far above f32's smallest normal.
+pub const TINY: f64 = 1e-30;
+
+/// Where a running maximum (−UNSET) or minimum (+UNSET) starts.
+pub const UNSET: f64 = 1e30;
+
 /// Distances at or below this many ulp of the lane's type are round-off.
 pub const FLOOR_ULPS: f64 = 64.0;
 
@@ -110,7 +117,7 @@ pub fn check<L: Lane>(d: [L; MAX_PERIOD], back: [L; MAX_PERIOD], tol: L) -> Chec
     let zero = L::c(0.0);
     let one = L::c(1.0);
     let big = L::c(NO_HISTORY);
-    let tiny = L::c(1e-30);
+    let tiny = L::c(TINY);
     let floor = L::c(FLOOR_ULPS * L::EPS);
     let split = L::c(PERIOD_SPLIT);
     // Which k may be a period: 1 always; 2 and 3 if D₁ is large; 4 if D₁ and D₂ are.
@@ -150,7 +157,7 @@ pub fn check<L: Lane>(d: [L; MAX_PERIOD], back: [L; MAX_PERIOD], tol: L) -> Chec
 /// above `tol`.
 #[inline(always)]
 pub fn hopeless<L: Lane>(d: L, d_mark: L, age: L, cap: f64, tol: L) -> L::Mask {
-    let r = d / d_mark.max(L::c(1e-30));
+    let r = d / d_mark.max(L::c(TINY));
     let marks_left = (L::c(cap) - age) / L::c(MARK);
     let mut reach = d;
     for j in 0..(cap / MARK).ceil() as u32 {
@@ -166,7 +173,7 @@ pub fn hopeless<L: Lane>(d: L, d_mark: L, age: L, cap: f64, tol: L) -> L::Mask {
 #[inline(always)]
 pub fn error_gain<L: Lane>(late: L, early: L) -> (L, L) {
     let one = L::c(1.0);
-    let q = (late / early.max(L::c(1e-30))).min(L::c(Q_MAX));
+    let q = (late / early.max(L::c(TINY))).min(L::c(Q_MAX));
     let inv = one / (one - q);
     ((one + q) * inv, inv)
 }
