@@ -26,18 +26,20 @@ pub struct Args {
     pub npy: Option<PathBuf>,
 }
 
-/// Map a store failure to the CLI's error kinds: the machine's or the
-/// file's (I/O, damaged bytes) exit 1; a directory that does not exist, a
-/// wrong group or an unfinished store 2.
+/// Map a store failure to the CLI's error kinds: an I/O failure of the
+/// machine (permissions, a full or read-only disk, EIO) exits 1; a store
+/// that is missing, unfinished or damaged, or a wrong group, is bad input
+/// (2).
 pub fn store_error(e: StoreError) -> anyhow::Error {
-    match e {
-        StoreError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-            input_error(e.to_string())
-        }
-        StoreError::Io { .. } | StoreError::Zarr { .. } | StoreError::Corrupt { .. } => {
-            anyhow::Error::new(e)
-        }
-        other => input_error(other.to_string()),
+    let machine = match &e {
+        StoreError::Io { source, .. } => source.kind() != std::io::ErrorKind::NotFound,
+        StoreError::Zarr { source, .. } => store::fs::storage_io(&**source).is_some(),
+        _ => false,
+    };
+    if machine {
+        anyhow::Error::new(e)
+    } else {
+        input_error(e.to_string())
     }
 }
 
