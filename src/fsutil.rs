@@ -472,7 +472,10 @@ pub fn write_with<E>(
         Target::InPlace(p) => {
             let name = p.file_name().expect("a file name").to_string_lossy();
             let scratch = std::env::temp_dir().join(format!("flapscape-{name}"));
-            (unique_tmp(&scratch).expect("a file name"), Target::InPlace(p))
+            (
+                unique_tmp(&scratch).expect("a file name"),
+                Target::InPlace(p),
+            )
         }
     };
     if let Err(e) = make(&tmp) {
@@ -541,7 +544,10 @@ mod tests {
         let link = dir.path().join("link.csv");
         std::os::unix::fs::symlink(&real, &link).unwrap();
         write_atomic(&link, b"new").unwrap();
-        assert!(fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
         assert_eq!(fs::read(&real).unwrap(), b"new");
         let dangling = dir.path().join("dangling");
         std::os::unix::fs::symlink(dir.path().join("nowhere"), &dangling).unwrap();
@@ -561,12 +567,7 @@ mod tests {
             let fifo = fifo.clone();
             std::thread::spawn(move || fs::read(&fifo).unwrap())
         };
-        write_with(
-            &fifo,
-            |tmp| fs::write(tmp, b"through the pipe"),
-            |e| e,
-        )
-        .unwrap();
+        write_with(&fifo, |tmp| fs::write(tmp, b"through the pipe"), |e| e).unwrap();
         assert_eq!(reader.join().unwrap(), b"through the pipe");
         let ft = fs::symlink_metadata(&fifo).unwrap().file_type();
         use std::os::unix::fs::FileTypeExt;
@@ -578,7 +579,10 @@ mod tests {
     fn dev_null_stays_a_device() {
         write_atomic(Path::new("/dev/null"), b"gone").unwrap();
         use std::os::unix::fs::FileTypeExt;
-        assert!(fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+        assert!(fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device());
     }
 
     #[test]

@@ -247,7 +247,14 @@ fn demo_store(dir: &std::path::Path) -> std::path::PathBuf {
     .unwrap();
     let demo = dir.join("demo");
     let d = demo.to_str().unwrap();
-    let o = flapscape(&["sweep", spec.to_str().unwrap(), "--out", d, "--backend", "cpu"]);
+    let o = flapscape(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        d,
+        "--backend",
+        "cpu",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = flapscape(&["reduce", d]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -277,22 +284,70 @@ fn outputs_inside_the_store_or_onto_an_input_are_refused() {
     let before = snapshot(&demo);
     let inside = |rel: &str| demo.join(rel).to_str().unwrap().to_string();
     let cases: Vec<(Vec<String>, &str)> = vec![
-        (vec!["export".into(), d.into(), "--netcdf".into(), inside("zarr.json")], "--netcdf"),
-        (vec!["export".into(), d.into(), "--netcdf".into(), inside("yaw/new.nc")], "--netcdf"),
-        (vec!["export".into(), d.into(), "--npy".into(), inside("npy")], "--npy"),
-        (vec!["reduce".into(), d.into(), "--csv".into(), inside("yaw/zarr.json")], "--csv"),
-        (vec!["explore".into(), d.into(), "--html".into(), inside("status/zarr.json")], "--html"),
-        (vec!["explore".into(), d.into(), "--html".into(), d.into()], "--html"),
-        (vec!["plot".into(), d.into(), "--out".into(), inside("plots")], "--out"),
+        (
+            vec![
+                "export".into(),
+                d.into(),
+                "--netcdf".into(),
+                inside("zarr.json"),
+            ],
+            "--netcdf",
+        ),
+        (
+            vec![
+                "export".into(),
+                d.into(),
+                "--netcdf".into(),
+                inside("yaw/new.nc"),
+            ],
+            "--netcdf",
+        ),
+        (
+            vec!["export".into(), d.into(), "--npy".into(), inside("npy")],
+            "--npy",
+        ),
+        (
+            vec![
+                "reduce".into(),
+                d.into(),
+                "--csv".into(),
+                inside("yaw/zarr.json"),
+            ],
+            "--csv",
+        ),
+        (
+            vec![
+                "explore".into(),
+                d.into(),
+                "--html".into(),
+                inside("status/zarr.json"),
+            ],
+            "--html",
+        ),
+        (
+            vec!["explore".into(), d.into(), "--html".into(), d.into()],
+            "--html",
+        ),
+        (
+            vec!["plot".into(), d.into(), "--out".into(), inside("plots")],
+            "--out",
+        ),
     ];
     for (args, flag) in &cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let o = flapscape(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(flag) && err.contains("inside the store") || err.contains("is a directory"), "{args:?}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("inside the store")
+                || err.contains("is a directory"),
+            "{args:?}: {err}"
+        );
     }
-    assert!(snapshot(&demo) == before, "a refused output changed the store");
+    assert!(
+        snapshot(&demo) == before,
+        "a refused output changed the store"
+    );
     // A path through a symbolic link into the store is inside it too.
     let link = dir.path().join("link");
     std::os::unix::fs::symlink(&demo, &link).unwrap();
@@ -318,7 +373,19 @@ fn special_files_are_written_through_and_never_replaced() {
         vec!["export", d, "--netcdf", "/dev/null"],
         vec!["reduce", d, "--csv", "/dev/null"],
         vec!["explore", d, "--html", "/dev/null"],
-        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "2", "--trace", "/dev/null"],
+        vec![
+            "simulate",
+            "--backend",
+            "cpu",
+            "--steps",
+            "32",
+            "--transient",
+            "2",
+            "--average",
+            "2",
+            "--trace",
+            "/dev/null",
+        ],
     ] {
         let o = flapscape(&args);
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));
@@ -340,27 +407,55 @@ fn special_files_are_written_through_and_never_replaced() {
     let file = dir.path().join("file.nc");
     let o = flapscape(&["export", d, "--netcdf", file.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(got, std::fs::read(&file).unwrap(), "the FIFO got the whole file");
-    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    assert_eq!(
+        got,
+        std::fs::read(&file).unwrap(),
+        "the FIFO got the whole file"
+    );
+    assert!(std::fs::symlink_metadata(&fifo)
+        .unwrap()
+        .file_type()
+        .is_fifo());
     // A link to /dev/stdout: the CSV goes to standard output, the link stays.
     let link = dir.path().join("out.csv");
     std::os::unix::fs::symlink("/dev/stdout", &link).unwrap();
     let o = flapscape(&["reduce", d, "--csv", link.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).starts_with("freq,"), "{}", stdout(&o));
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
     // /dev/full: the error says the disk is full and names it, no temporary left.
     for args in [
         vec!["export", d, "--netcdf", "/dev/full"],
         vec!["reduce", d, "--csv", "/dev/full"],
         vec!["explore", d, "--html", "/dev/full"],
-        vec!["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "2", "--trace", "/dev/full"],
+        vec![
+            "simulate",
+            "--backend",
+            "cpu",
+            "--steps",
+            "32",
+            "--transient",
+            "2",
+            "--average",
+            "2",
+            "--trace",
+            "/dev/full",
+        ],
     ] {
         let o = flapscape(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
-        assert!(err.contains("/dev/full") && err.contains("No space left on device"), "{args:?}: {err}");
-        assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+        assert!(
+            err.contains("/dev/full") && err.contains("No space left on device"),
+            "{args:?}: {err}"
+        );
+        assert!(std::fs::metadata("/dev/full")
+            .unwrap()
+            .file_type()
+            .is_char_device());
     }
     let tmps: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
@@ -374,16 +469,40 @@ fn special_files_are_written_through_and_never_replaced() {
 fn output_paths_that_name_no_file_are_refused_clearly() {
     let dir = tempfile::tempdir().unwrap();
     // `nonexist/..` has no file name (this panicked once).
-    let o = flapscape(&["simulate", "--backend", "cpu", "--steps", "32", "--transient", "2", "--average", "2", "--trace", "nonexist/.."]);
+    let o = flapscape(&[
+        "simulate",
+        "--backend",
+        "cpu",
+        "--steps",
+        "32",
+        "--transient",
+        "2",
+        "--average",
+        "2",
+        "--trace",
+        "nonexist/..",
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--trace nonexist/..: is a directory"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--trace nonexist/..: is a directory"),
+        "{}",
+        stderr(&o)
+    );
     let demo = demo_store(dir.path());
     let file = dir.path().join("spec.json");
     // plot --out names a file: say so, not "File exists (os error 17)".
-    let o = flapscape(&["plot", demo.to_str().unwrap(), "--out", file.to_str().unwrap()]);
+    let o = flapscape(&[
+        "plot",
+        demo.to_str().unwrap(),
+        "--out",
+        file.to_str().unwrap(),
+    ]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--out") && err.contains("not a directory"), "{err}");
+    assert!(
+        err.contains("--out") && err.contains("not a directory"),
+        "{err}"
+    );
     assert!(!err.contains("os error 17"), "{err}");
 }
 
@@ -424,7 +543,18 @@ fn no_message_names_an_empty_set_or_an_empty_name() {
     let half = dir.path().join("half");
     let h = half.to_str().unwrap();
     let s = spec.to_str().unwrap();
-    let o = flapscape(&["sweep", s, "--out", h, "--backend", "cpu", "--chunk", "3", "--shard", "0/2"]);
+    let o = flapscape(&[
+        "sweep",
+        s,
+        "--out",
+        h,
+        "--backend",
+        "cpu",
+        "--chunk",
+        "3",
+        "--shard",
+        "0/2",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let demo = demo_store(dir.path());
     let d = demo.to_str().unwrap();

@@ -512,7 +512,12 @@ fn clicking_a_cell_of_an_auto_transient_sweep_simulates_it() {
     assert_eq!(r.status, 200, "{}", r.body);
     let s = r.json();
     // The CLI with the same flags gives the same summary.
-    let mut args = vec!["simulate".to_string(), "--backend".into(), "cpu".into(), "--json".into()];
+    let mut args = vec![
+        "simulate".to_string(),
+        "--backend".into(),
+        "cpu".into(),
+        "--json".into(),
+    ];
     for (k, x) in q {
         args.push(format!("--{}", k.replace('_', "-")));
         args.push(match x {
@@ -522,12 +527,26 @@ fn clicking_a_cell_of_an_auto_transient_sweep_simulates_it() {
     }
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let out = cli(&args);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let want: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(s["summary"], want);
     // Every other word the spec format takes for transient, and a bad one.
-    assert_eq!(get(srv.addr(), "/api/simulate?transient=auto&max_transient=30&steps=64").status, 200);
-    assert_eq!(get(srv.addr(), "/api/simulate?transient=12&steps=64").status, 200);
+    assert_eq!(
+        get(
+            srv.addr(),
+            "/api/simulate?transient=auto&max_transient=30&steps=64"
+        )
+        .status,
+        200
+    );
+    assert_eq!(
+        get(srv.addr(), "/api/simulate?transient=12&steps=64").status,
+        200
+    );
     let bad = get(srv.addr(), "/api/simulate?transient=soon").json();
     assert_eq!(bad["field"], json!("transient"), "{bad}");
     assert!(bad["allowed"].as_str().unwrap().contains("auto"), "{bad}");
@@ -541,11 +560,16 @@ fn clicking_a_cell_of_an_auto_transient_sweep_simulates_it() {
 fn status_line(addr: std::net::SocketAddr, head: &str) -> String {
     use std::io::{Read, Write};
     let mut s = std::net::TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(std::time::Duration::from_secs(20))).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(20)))
+        .unwrap();
     write!(s, "{head}\r\nConnection: close\r\n\r\n").unwrap();
     let mut buf = Vec::new();
     let _ = s.read_to_end(&mut buf);
-    String::from_utf8_lossy(&buf).lines().next().unwrap_or("").to_string()
+    String::from_utf8_lossy(&buf)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string()
 }
 
 #[test]
@@ -562,12 +586,19 @@ fn requests_for_another_host_are_refused() {
     ] {
         let line = status_line(addr, &format!("GET /api/sweep HTTP/1.1\r\nHost: {host}"));
         assert!(line.contains(" 403 "), "Host {host:?}: {line}");
-        let line = status_line(addr, &format!("GET /api/simulate?freq=100 HTTP/1.1\r\nHost: {host}"));
+        let line = status_line(
+            addr,
+            &format!("GET /api/simulate?freq=100 HTTP/1.1\r\nHost: {host}"),
+        );
         assert!(line.contains(" 403 "), "Host {host:?}: {line}");
     }
     let line = status_line(addr, "GET /api/sweep HTTP/1.0");
     assert!(line.contains(" 403 "), "no Host: {line}");
-    for host in [format!("127.0.0.1:{port}"), format!("localhost:{port}"), "localhost".into()] {
+    for host in [
+        format!("127.0.0.1:{port}"),
+        format!("localhost:{port}"),
+        "localhost".into(),
+    ] {
         let line = status_line(addr, &format!("GET /api/sweep HTTP/1.1\r\nHost: {host}"));
         assert!(line.contains(" 200 "), "Host {host:?}: {line}");
     }
@@ -607,11 +638,17 @@ fn slow_and_idle_connections_are_closed_and_bounded() {
         (t0.elapsed(), String::from_utf8_lossy(&buf).into_owned())
     };
     let (t, _) = closed_within("GET /api/sweep HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: a");
-    assert!(t < Duration::from_secs(5), "a slow header kept the connection {t:?}");
+    assert!(
+        t < Duration::from_secs(5),
+        "a slow header kept the connection {t:?}"
+    );
     // A kept-alive connection that sends nothing more is closed too.
     let (t, body) = closed_within(&format!("GET /api/sweep HTTP/1.1\r\nHost: {addr}\r\n\r\n"));
     assert!(body.starts_with("HTTP/1.1 200"), "{body}");
-    assert!(t < Duration::from_secs(5), "an idle connection stayed {t:?}");
+    assert!(
+        t < Duration::from_secs(5),
+        "an idle connection stayed {t:?}"
+    );
     // Three silent connections fill the server; a fourth is told so.
     let hold: Vec<_> = (0..3)
         .map(|_| std::net::TcpStream::connect(addr).unwrap())

@@ -268,7 +268,10 @@ fn every_write_fails_in_turn(kind: &str) {
         fs::remove_dir_all(&d).unwrap();
         !failed
     });
-    assert!(sweeps > 50, "the sweep writes every chunk file: {sweeps} writes");
+    assert!(
+        sweeps > 50,
+        "the sweep writes every chunk file: {sweeps} writes"
+    );
     eprintln!("{kind}: the sweep's {sweeps} writes each failed in turn and recovered");
 
     // reduce, export, plot of a copy of the finished store: fail, rerun.
@@ -280,7 +283,14 @@ fn every_write_fails_in_turn(kind: &str) {
     ] {
         let writes = each_write(kind, |n, fault| {
             let d = work.path().join(format!("{name}{n}"));
-            copy_dir(if name == "reduce" { &unreduced } else { &refdir }, &d);
+            copy_dir(
+                if name == "reduce" {
+                    &unreduced
+                } else {
+                    &refdir
+                },
+                &d,
+            );
             let out = work.path().join(format!("{name}{n}-out"));
             let o = stage(&d, &out, Some(fault));
             let failed = !o.status.success();
@@ -288,7 +298,11 @@ fn every_write_fails_in_turn(kind: &str) {
                 assert_eq!(o.status.code(), Some(1), "{name} {fault}: {}", text(&o));
                 says_what_happened(&o, kind);
                 for dir in [&d, &out] {
-                    assert!(leftovers(dir).is_empty(), "{name} {fault}: {:?}", leftovers(dir));
+                    assert!(
+                        leftovers(dir).is_empty(),
+                        "{name} {fault}: {:?}",
+                        leftovers(dir)
+                    );
                 }
                 stage(&d, &out, None);
             }
@@ -302,13 +316,25 @@ fn every_write_fails_in_turn(kind: &str) {
             if want.is_dir() {
                 assert_same(&want, &got, &format!("{name} with {fault}"));
             } else {
-                assert_eq!(fs::read(&want).unwrap(), fs::read(&got).unwrap(), "{name} {fault}");
+                assert_eq!(
+                    fs::read(&want).unwrap(),
+                    fs::read(&got).unwrap(),
+                    "{name} {fault}"
+                );
             }
             if name == "export" {
                 let (a, b) = (ref_out.join("sweep.nc"), out.join("sweep.nc"));
-                assert_eq!(fs::read(a).unwrap(), fs::read(b).unwrap(), "{fault}: NetCDF");
+                assert_eq!(
+                    fs::read(a).unwrap(),
+                    fs::read(b).unwrap(),
+                    "{fault}: NetCDF"
+                );
             }
-            assert!(leftovers(&out).is_empty(), "{name} {fault}: {:?}", leftovers(&out));
+            assert!(
+                leftovers(&out).is_empty(),
+                "{name} {fault}: {:?}",
+                leftovers(&out)
+            );
             fs::remove_dir_all(&d).unwrap();
             let _ = fs::remove_dir_all(&out);
             !failed

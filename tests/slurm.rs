@@ -473,7 +473,11 @@ exec '{BIN}' \"$@\"
     );
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("injected finalise failure"), "{}", text(&out));
+    assert!(
+        stderr.contains("injected finalise failure"),
+        "{}",
+        text(&out)
+    );
     // The printed command, run with the real binary, finishes the sweep.
     let cmd = stderr
         .split('`')
@@ -508,7 +512,10 @@ fn bad_flags_are_refused_with_status_2_naming_the_flag() {
             &["--tasks", "2", "--sbatch-arg=--comment=a\ntouch PWNED #"],
             "control character",
         ),
-        (&["--tasks", "2", "--sbatch-arg=--comment=a\rb"], "control character"),
+        (
+            &["--tasks", "2", "--sbatch-arg=--comment=a\rb"],
+            "control character",
+        ),
     ];
     for (extra, word) in cases {
         let mut args = vec!["slurm", spec, "--out", out, "--dry-run"];

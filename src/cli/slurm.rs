@@ -81,9 +81,7 @@ fn slurm_error(e: SlurmError) -> anyhow::Error {
         SlurmError::Tasks { .. }
         | SlurmError::NoTasks
         | SlurmError::BadPath { .. }
-        | SlurmError::BadSbatchArg { .. } => {
-            input_error(e.to_string())
-        }
+        | SlurmError::BadSbatchArg { .. } => input_error(e.to_string()),
         other => anyhow::Error::new(other),
     }
 }

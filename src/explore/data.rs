@@ -167,11 +167,7 @@ impl Explorer {
         match best {
             Some((g, v)) if v == STATUS_FIELD => Ok((g, None)),
             Some((g, v)) => Ok((g, Some(v))),
-            None => Err(ApiError::bad(
-                "name",
-                name,
-                one_of(self.field_names()),
-            )),
+            None => Err(ApiError::bad("name", name, one_of(self.field_names()))),
         }
     }
 
@@ -572,10 +568,7 @@ pub fn coord_index(d: &Dim, text: &str) -> Result<usize, String> {
                 .map(|(j, _)| j)
                 .unwrap_or(0))
         }
-        Coord::Label(v) => v
-            .iter()
-            .position(|s| s == text)
-            .ok_or_else(|| one_of(v)),
+        Coord::Label(v) => v.iter().position(|s| s == text).ok_or_else(|| one_of(v)),
     }
 }
 

@@ -25,9 +25,9 @@ use axum::http::{header, HeaderValue, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
-use serde_json::Value;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::service::TowerToHyperService;
+use serde_json::Value;
 use tokio::sync::{watch, Semaphore};
 
 use super::data::Explorer;
@@ -308,7 +308,10 @@ fn router(app: Arc<App>) -> Router {
         .route("/api/cell", get(cell))
         .route("/api/simulate", get(simulate))
         .fallback(not_found)
-        .layer(axum::middleware::from_fn_with_state(app.clone(), check_host))
+        .layer(axum::middleware::from_fn_with_state(
+            app.clone(),
+            check_host,
+        ))
         .with_state(app)
 }
 

@@ -695,10 +695,16 @@ pub fn render(h: &Heatmap, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
     assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
     let size = (900, 700 + if h.strip.is_some() { 100 } else { 0 });
     let mut rgb = super::rgb_buffer(size);
-    draw_all(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), h)?;
+    draw_all(
+        BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(),
+        h,
+    )?;
     let small = h.decimated(SVG_MAX_CELLS_PER_AXIS);
     let mut svg = String::new();
-    draw_all(SVGBackend::with_string(&mut svg, size).into_drawing_area(), &small)?;
+    draw_all(
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        &small,
+    )?;
     super::save_figure(base, size, &rgb, &svg)
 }
 

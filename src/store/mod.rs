@@ -91,7 +91,9 @@ pub enum StoreError {
 fn zarr_hint(source: &(dyn std::error::Error + Send + Sync + 'static)) -> &'static str {
     match fs::storage_io(source) {
         Some(_) => "",
-        None => " (the file is damaged or truncated; rerun the sweep or the reduction that wrote it)",
+        None => {
+            " (the file is damaged or truncated; rerun the sweep or the reduction that wrote it)"
+        }
     }
 }
 
