@@ -397,19 +397,19 @@ fn damaged_truncated_and_foreign_chunks_are_recomputed_never_assembled() {
     }
     assert_same_arrays(&full, &out);
 
-    // In a finished store a damaged chunk fails its crc32c when read: it is
-    // named, never used.
+    // In a finished store a damaged chunk fails its checksum when read: it
+    // is named, never used.
     flip_bit(&out.join("yaw/c/1/1/0/0"));
     let o = bin().arg("reduce").arg(&out).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("yaw/c/1/1/0/0: the checksum is invalid"),
+        stderr(&o).contains("yaw/c/1/1/0/0 differs from its SHA-256 checksum"),
         "{}",
         stderr(&o)
     );
     assert!(matches!(
         store::read(&out, ""),
-        Err(StoreError::Zarr { .. })
+        Err(StoreError::Tampered { .. })
     ));
     let nc = d.path().join("x.nc");
     let o = bin()
@@ -475,4 +475,189 @@ fn a_kill_at_any_moment_leaves_a_store_resume_completes() {
         assert_ok(&o);
         assert_same_arrays(&full, &out);
     }
+}
+
+/// Copy a directory tree.
+fn copy_tree(from: &Path, to: &Path) {
+    fs::create_dir_all(to).unwrap();
+    for e in fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let q = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_tree(&p, &q);
+        } else {
+            fs::copy(&p, &q).unwrap();
+        }
+    }
+}
+
+/// Issue 17: a finished store whose chunk file was deleted, replaced by
+/// another chunk of the same array (its crc32c passes) or truncated is
+/// refused by every reader, naming the file and the repair command, and
+/// `sweep --resume` repairs it to the bytes of an untouched run: a data
+/// chunk, a rigid twin's, a status chunk and a coordinate.
+#[test]
+fn a_tampered_finished_store_is_refused_by_readers_and_repaired_by_resume() {
+    let d = tempfile::tempdir().unwrap();
+    let full = reference(d.path(), SPEC);
+    let spec = spec_file(d.path(), "spec.json", SPEC);
+    // (the file, another file of the same array with other bytes, its group)
+    let cases = [
+        ("yaw/c/1/1/0/0", "yaw/c/0/1/0/0", ""),
+        ("rigid/drag_abs/c/1/0", "rigid/drag_abs/c/0/0", "rigid"),
+        // The rigid hinge block is one row and padding: other bytes.
+        ("status/c/0/2/0/0", "status/c/0/2/1/0", ""),
+        ("k0/c/0", "freq/c/0", ""),
+    ];
+    let mut n = 0;
+    for (file, other, group) in cases {
+        assert_ne!(
+            fs::read(full.join(file)).unwrap(),
+            fs::read(full.join(other)).unwrap(),
+            "{other} must differ from {file}"
+        );
+        for how in ["delete", "swap", "truncate"] {
+            n += 1;
+            let out = d.path().join(format!("t{n}"));
+            copy_tree(&full, &out);
+            let target = out.join(file);
+            match how {
+                "delete" => fs::remove_file(&target).unwrap(),
+                "swap" => {
+                    fs::copy(out.join(other), &target).unwrap();
+                }
+                _ => {
+                    let len = fs::metadata(&target).unwrap().len();
+                    fs::OpenOptions::new()
+                        .write(true)
+                        .open(&target)
+                        .unwrap()
+                        .set_len(len - 3)
+                        .unwrap();
+                }
+            }
+            let case = format!("{how} {file}");
+            match store::read(&out, group) {
+                Err(StoreError::Tampered { path, repair, .. }) => {
+                    assert_eq!(path, target, "{case}");
+                    assert!(repair.contains("--resume"), "{case}: {repair}");
+                }
+                other => panic!("{case}: read gave {other:?}"),
+            }
+            let o = bin().arg("reduce").arg(&out).output().unwrap();
+            assert_eq!(o.status.code(), Some(2), "{case}: {}", stderr(&o));
+            let e = stderr(&o);
+            assert!(
+                e.contains(&format!("{} ", target.display()))
+                    && e.contains(&format!(
+                        "flapscape sweep SPEC --out {} --resume",
+                        out.display()
+                    )),
+                "{case}: {e}"
+            );
+            let o = run(&spec, &out, &["--resume"]);
+            assert_ok(&o);
+            assert!(
+                stderr(&o).contains(file),
+                "{case}: the repair names it: {}",
+                stderr(&o)
+            );
+            assert_same_arrays(&full, &out);
+            assert!(store::read(&out, "rigid").is_ok(), "{case}");
+        }
+    }
+    // The export and the plot of a tampered store write nothing.
+    let out = d.path().join("t1");
+    fs::remove_file(out.join("rigid/yaw/c/0/0")).unwrap();
+    let nc = d.path().join("t.nc");
+    let o = bin()
+        .args(["export", "--group", "rigid", "--netcdf"])
+        .arg(&nc)
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && !nc.exists(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("rigid/yaw/c/0/0 is missing"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// 10¹⁰ cells in 2.5·10⁹ chunks of 4.
+const HUGE: &str = r#"{
+  "freq": {"linspace": [100, 200, 4000]},
+  "k0": {"logspace": [1, 4, 2500]},
+  "kappa": {"linspace": [0.45, 0.55, 1000]},
+  "steps": 48, "transient": 4, "average": 2
+}"#;
+
+/// Resident memory of process `pid` in bytes (Linux).
+fn rss_bytes(pid: u32) -> u64 {
+    let status = fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let line = status.lines().find(|l| l.starts_with("VmRSS:")).unwrap();
+    let kb: u64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+    kb * 1024
+}
+
+/// Issue 17: a 10¹⁰-cell sweep. `--dry-run` prints the plan (simulations,
+/// chunks, an estimated time) and writes nothing; a real run starts
+/// computing at once (no probe per chunk, no list of 2.5·10⁹ work units)
+/// in bounded memory; a dry run of the started store counts its chunks.
+#[test]
+fn a_huge_grid_prints_its_plan_and_starts_at_once_in_bounded_memory() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = spec_file(d.path(), "huge.json", HUGE);
+    let out = d.path().join("huge");
+    let dry = || {
+        bin()
+            .args(["sweep", "--backend", "cpu", "--chunk", "4", "--dry-run"])
+            .arg(&spec)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = dry();
+    assert_ok(&o);
+    assert!(!out.exists(), "--dry-run writes nothing");
+    let e = stderr(&o);
+    assert!(
+        e.contains("plan: 10000000000 simulations (4000×2500×1000) in 2500000000 chunks of at most 4 cells; 0 chunks done before, 2500000000 to compute (10000000000 simulations); estimated ")
+            && e.contains("calibrated: 64 simulations spread over the grid"),
+        "{e}"
+    );
+    let mut child = bin()
+        .args(["sweep", "--backend", "cpu", "--chunk", "4"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let first = out.join(".flapscape/done/sweep-0000000000.json");
+    while !first.exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no chunk finished within a minute"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let rss = rss_bytes(child.id());
+    let _ = child.kill();
+    child.wait().unwrap();
+    assert!(rss < 200 << 20, "resident memory {} MiB", rss >> 20);
+    let o = dry();
+    assert_ok(&o);
+    let e = stderr(&o);
+    let done: u64 = e
+        .split(" chunks done before")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{e}"));
+    assert!(done >= 1, "{e}");
 }

@@ -800,3 +800,101 @@ fn reproduce_quick_writes_figures_and_known_numbers() {
         "{csv}"
     );
 }
+
+/// Issue 17: a chunk whose every cell diverges (0.5 Hz drives the wing
+/// far past any stop) is data like any other, on every backend, through a
+/// plain run, shards and resumes. zarrs skips a chunk equal to the fill
+/// value (NaN) unless told not to; the store then had no file for it.
+#[test]
+fn a_chunk_of_only_diverged_cells_is_written_read_back_and_resumed() {
+    let spec = parse(r#"{"freq": [0.5, 120], "k0": [1, 2]}"#).unwrap();
+    let mut backends: Vec<(&str, Box<dyn Backend>)> = vec![
+        (
+            "f64",
+            Box::new(CpuBackend {
+                precision: Precision::F64,
+            }),
+        ),
+        (
+            "f32x8",
+            Box::new(CpuBackend {
+                precision: Precision::F32x8,
+            }),
+        ),
+    ];
+    match sweep::backend_for(
+        flapscape::engine::BackendChoice::Gpu,
+        Precision::F64,
+        &mut |_| {},
+    ) {
+        Ok(b) => backends.push(("gpu", b)),
+        Err(e) if std::env::var("FLAPSCAPE_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("FLAPSCAPE_REQUIRE_GPU=1 but no GPU backend: {e}")
+        }
+        Err(e) => eprintln!("skipping the GPU backend: {e}"),
+    }
+    let d = tempfile::tempdir().unwrap();
+    for (name, mut b) in backends {
+        let opts = |resume, shard| Options {
+            chunk: 2,
+            resume,
+            shard,
+        };
+        let whole = d.path().join(name);
+        let r = sweep::run(
+            &spec,
+            &whole,
+            b.as_mut(),
+            &opts(false, None),
+            &mut |_, _| {},
+        )
+        .unwrap();
+        assert_eq!(r.sweep.counts.diverged, 2, "{name}: {:?}", r.sweep.counts);
+        assert_eq!(r.sweep.counts.ok + r.sweep.counts.not_periodic, 2, "{name}");
+        // Chunk 0 (freq 0.5 Hz, both k0) has a file per array, all NaN.
+        for f in Summary::FIELDS.iter().map(|f| f.name).chain(["status"]) {
+            assert!(whole.join(f).join("c/0/0").is_file(), "{name}: {f}/c/0/0");
+        }
+        let ds = store::read(&whole, "").unwrap();
+        let status: Vec<u8> = ds.status.iter().copied().collect();
+        assert_eq!(&status[..2], &[Status::Diverged as u8; 2], "{name}");
+        let lift = values(&ds, "lift");
+        assert!(lift[..2].iter().all(|v| v.is_nan()), "{name}: {lift:?}");
+        assert!(lift[2..].iter().all(|v| v.is_finite()), "{name}: {lift:?}");
+        // Shard 0 of 2 computes only the diverged chunk; the resume adds the
+        // other and finishes to the same bytes; a second resume verifies.
+        let sharded = d.path().join(format!("{name}-sharded"));
+        let shard = sweep::Shard { index: 0, count: 2 };
+        sweep::run(
+            &spec,
+            &sharded,
+            b.as_mut(),
+            &opts(false, Some(shard)),
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let r = sweep::run(
+            &spec,
+            &sharded,
+            b.as_mut(),
+            &opts(true, None),
+            &mut |_, _| {},
+        )
+        .unwrap();
+        assert_eq!((r.chunks_before, r.chunks_computed), (1, 1), "{name}");
+        assert_same_arrays(&whole, &sharded);
+        let r = sweep::run(
+            &spec,
+            &sharded,
+            b.as_mut(),
+            &opts(true, None),
+            &mut |_, _| {},
+        )
+        .unwrap();
+        assert!(
+            r.recomputed.is_empty() && r.chunks_computed == 0,
+            "{name}: {r:?}"
+        );
+        assert_same_arrays(&whole, &sharded);
+    }
+}

@@ -47,7 +47,9 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Continue an interrupted sweep in --out (or finish a sharded one):
-    /// compute the chunks no earlier run or shard finished, verify all.
+    /// compute the chunks no earlier run or shard finished, verify all. On
+    /// a finished store: verify every chunk file against its receipt,
+    /// recompute (and name) any missing or damaged one, finish it again.
     #[arg(long)]
     pub resume: bool,
     /// Compute only shard I of N (0-based; chunks I, I+N, I+2N, …) and leave
@@ -63,6 +65,11 @@ pub struct Args {
     /// A store keeps the size it was created with.
     #[arg(long, default_value_t = sweep::DEFAULT_CHUNK)]
     pub chunk: u64,
+    /// Print the plan (simulations, chunks, chunks already done, the
+    /// estimated time from a short calibration on the chosen backend) and
+    /// stop: nothing is written.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 fn parse_shard(s: &str) -> Result<shard::Shard, String> {
@@ -104,6 +111,49 @@ pub fn progress_bar(label: &str) -> ProgressBar {
     bar
 }
 
+fn shape_text(shape: &[usize]) -> String {
+    shape
+        .iter()
+        .map(|n| n.to_string())
+        .collect::<Vec<_>>()
+        .join("×")
+}
+
+/// Seconds in words: "42 s", "3.5 min", "2.1 h", "4.0 days", "3.2e3 years".
+fn duration_text(s: f64) -> String {
+    const YEAR: f64 = 365.25 * 86_400.0;
+    match s {
+        s if s < 120.0 => format!("{s:.1} s"),
+        s if s < 7_200.0 => format!("{:.1} min", s / 60.0),
+        s if s < 172_800.0 => format!("{:.1} h", s / 3_600.0),
+        s if s < YEAR => format!("{:.1} days", s / 86_400.0),
+        s => format!("{:.2e} years", s / YEAR),
+    }
+}
+
+/// The line printed before any work (and alone by --dry-run).
+fn plan_text(p: &sweep::Preview, cal: &sweep::Calibration, backend: &str) -> String {
+    let rigid = p
+        .rigid_shape
+        .as_ref()
+        .map(|s| format!(" + rigid twins {}", shape_text(s)))
+        .unwrap_or_default();
+    format!(
+        "plan: {} simulations ({}{rigid}) in {} chunks of at most {} cells; {} chunks done before, {} to compute ({} simulations); estimated {} on {backend} (calibrated: {} simulations spread over the grid took {:.3} s, {:.0} simulations/s)",
+        p.simulations,
+        shape_text(&p.sweep_shape),
+        p.chunks,
+        p.chunk_cells,
+        p.chunks_done,
+        p.chunks_todo,
+        p.simulations_todo,
+        duration_text(cal.estimate_s(p.simulations_todo)),
+        cal.simulations,
+        cal.seconds,
+        cal.simulations_per_s,
+    )
+}
+
 fn counts_text(c: &sweep::Counts) -> String {
     format!(
         "ok {}, not_periodic {}, diverged {}",
@@ -119,15 +169,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let choice = args.backend.or(spec.backend).unwrap_or(BackendChoice::Auto);
     let mut backend = sweep::backend_for(choice, args.precision, &mut super::note)
         .context("opening the backend")?;
-    let bar = progress_bar(&match shard {
-        Some(s) => format!("shard {s}"),
-        None => "sweep".to_string(),
-    });
     let opts = sweep::Options {
         chunk: args.chunk,
         resume: args.resume,
         shard,
     };
+    let preview =
+        sweep::preview(&spec, &args.out, backend.arithmetic(), &opts).map_err(sweep_error)?;
+    let cal = sweep::calibrate(&spec, backend.as_mut(), sweep::plan::CALIBRATION_SAMPLE)
+        .map_err(sweep_error)?;
+    eprintln!(
+        "flapscape: {}",
+        plan_text(&preview, &cal, &backend.describe())
+    );
+    if args.dry_run {
+        return Ok(());
+    }
+    let bar = progress_bar(&match shard {
+        Some(s) => format!("shard {s}"),
+        None => "sweep".to_string(),
+    });
     let r = sweep::run(
         &spec,
         &args.out,
@@ -140,13 +201,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )
     .map_err(sweep_error)?;
     bar.finish_and_clear();
-    let shape = r
-        .sweep
-        .shape
-        .iter()
-        .map(|n| n.to_string())
-        .collect::<Vec<_>>()
-        .join("×");
+    let shape = shape_text(&r.sweep.shape);
     if let Some(s) = &r.shard {
         eprintln!(
             "flapscape: shard {s}: computed {} of {} chunks ({} simulations) in {}; {} chunks were done before. Finish with `flapscape sweep SPEC --out {} --resume` once every shard is done",

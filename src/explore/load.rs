@@ -16,11 +16,12 @@ pub fn load_dir(dir: &Path) -> Result<Vec<Group>, ExploreError> {
     let mut groups = Vec::new();
     for name in names {
         // `.flapscape/` bookkeeping is hidden by `groups`; an unfinished
-        // group other than the sweep itself is skipped, the sweep is required.
+        // group other than the sweep itself is skipped, the sweep is
+        // required, and a damaged group (checksums) is an error.
         match crate::store::read(dir, &name) {
             Ok(data) => groups.push(Group { name, data }),
-            Err(e) if name.is_empty() => return Err(e.into()),
-            Err(_) => {}
+            Err(crate::store::StoreError::Unfinished { .. }) if !name.is_empty() => {}
+            Err(e) => return Err(e.into()),
         }
     }
     Ok(groups)

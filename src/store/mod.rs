@@ -22,9 +22,11 @@
 //! Every chunk passes the `crc32c` codec, so a flipped bit fails to read.
 //! Every file appears whole (see [`fs`]).
 
+pub mod arrays;
 pub mod chunks;
 pub mod export;
 pub mod fs;
+pub mod manifest;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -37,8 +39,10 @@ use zarrs::array::{data_type, Array, ArrayBuilder, ArrayMetadataOptions};
 use zarrs::group::GroupBuilder;
 
 use crate::dataset::{Coord, Dataset, Dim, Spacing, Variable, STATUS_NOT_RUN};
+pub use arrays::ChunkedGroup;
 pub use chunks::ChunkLayout;
 pub use fs::DirStore;
+pub use manifest::{FileSum, Manifest, META_DIR};
 
 /// Version of this layout, in every group's `flapscape_format`.
 pub const FORMAT: u64 = 1;
@@ -83,6 +87,21 @@ pub enum StoreError {
     },
     #[error("`{0}` is not a group name (letters, digits, `_`, `-`, separated by `/`)")]
     BadGroup(String),
+    /// A chunk file of a finished group that does not match the group's
+    /// checksums (missing, truncated, swapped, foreign).
+    #[error("{path} {why}: the store was changed after it was finished, so it is not read. To repair it: {repair}")]
+    Tampered {
+        path: PathBuf,
+        why: String,
+        repair: String,
+    },
+    #[error("{dir}: group `{group}` is marked finished but has no checksums ({manifest} is missing), so its chunks cannot be verified. To repair it: {repair}")]
+    NoChecksums {
+        dir: PathBuf,
+        group: String,
+        manifest: PathBuf,
+        repair: String,
+    },
 }
 
 fn zerr(path: &Path) -> impl FnOnce(Box<dyn std::error::Error + Send + Sync>) -> StoreError + '_ {
@@ -169,6 +188,37 @@ pub fn codec_opts() -> CodecOptions {
     CodecOptions::default()
         .with_store_empty_chunks(true)
         .with_validate_checksums(true)
+}
+
+/// Store one chunk with [`codec_opts`] (zarrs' `store_chunk` uses its
+/// defaults, which skip a chunk that is all fill value: an all-NaN chunk
+/// of diverged cells would then have no file).
+pub fn store_chunk<T: zarrs::array::Element>(
+    a: &Array<DirStore>,
+    idx: &[u64],
+    data: &[T],
+) -> Result<(), zarrs::array::ArrayError> {
+    a.store_chunk_opt(idx, data, &codec_opts())
+}
+
+/// The bookkeeping group `DIR/.flapscape/` (empty, so that Zarr readers
+/// listing the store see a node, not a stray directory).
+pub fn ensure_meta_group(dir: &Path) -> Result<(), StoreError> {
+    let gmeta = dir.join(META_DIR).join("zarr.json");
+    if gmeta.exists() {
+        return Ok(());
+    }
+    let bytes = serde_json::to_vec_pretty(&json!({
+        "zarr_format": 3,
+        "node_type": "group",
+        "attributes": {
+            "description": "flapscape bookkeeping: the sweep's identity, one receipt per finished chunk, the checksums of every finished group (no data)"
+        },
+    }))
+    .expect("json serialises");
+    fs::create_exclusive(&gmeta, &bytes)
+        .map(|_| ())
+        .map_err(ioerr(&gmeta))
 }
 
 /// Write group metadata `attrs` at `node`.
@@ -318,13 +368,49 @@ pub fn var_attrs(units: &str, long_name: &str) -> Map<String, Value> {
     m
 }
 
-/// Write the coordinate arrays of `dims` into group `node` (whole, one chunk each).
+/// The chunk files of array `a`, as paths relative to the store.
+pub fn chunk_files(a: &Array<DirStore>) -> Vec<String> {
+    let grid: Vec<u64> = a.chunk_grid_shape().to_vec();
+    let n: u64 = grid.iter().product();
+    (0..n)
+        .map(|mut c| {
+            let mut idx = vec![0u64; grid.len()];
+            for k in (0..grid.len()).rev() {
+                idx[k] = c % grid[k];
+                c /= grid[k];
+            }
+            a.chunk_key(&idx).as_str().to_string()
+        })
+        .collect()
+}
+
+/// A coordinate chunk file [`write_coords`] wrote.
+pub struct CoordFile {
+    /// Path relative to the store.
+    pub rel: String,
+    /// False when the file was missing or held other bytes before.
+    pub unchanged: bool,
+}
+
+/// Write the coordinate arrays of `dims` into group `node` (whole, one
+/// chunk each); returns their chunk files.
 pub fn write_coords(
     store: &Arc<DirStore>,
     dir: &Path,
     node: &str,
     dims: &[Dim],
-) -> Result<(), StoreError> {
+) -> Result<Vec<CoordFile>, StoreError> {
+    let mut files = Vec::new();
+    let mut note = |a: &Array<DirStore>, before: Option<Vec<u8>>| {
+        for rel in chunk_files(a) {
+            let now = std::fs::read(dir.join(&rel)).ok();
+            files.push(CoordFile {
+                unchanged: before.is_some() && before == now,
+                rel,
+            });
+        }
+    };
+    let previous = |a: &Array<DirStore>| std::fs::read(dir.join(a.chunk_key(&[0]).as_str())).ok();
     for d in dims {
         let cnode = child(node, &d.name);
         let layout = ChunkLayout::new(&[d.len() as u64], u64::MAX);
@@ -339,8 +425,10 @@ pub fn write_coords(
                 attrs.insert("units".into(), json!(d.units));
                 let a = build_array(store, dir, &cnode, Elem::F64, &layout, &[&d.name], attrs)?;
                 store_array_meta(&a, dir, &cnode)?;
-                a.store_chunk(&[0], v.as_slice())
+                let before = previous(&a);
+                store_chunk(&a, &[0], v.as_slice())
                     .map_err(|e| zerr(&meta_path(dir, &cnode))(Box::new(e)))?;
+                note(&a, before);
             }
             Coord::Label(names) => {
                 if names.len() > 255 {
@@ -357,21 +445,62 @@ pub fn write_coords(
                 let a = build_array(store, dir, &cnode, Elem::U8, &layout, &[&d.name], attrs)?;
                 store_array_meta(&a, dir, &cnode)?;
                 let codes: Vec<u8> = (0..names.len() as u8).collect();
-                a.store_chunk(&[0], codes.as_slice())
+                let before = previous(&a);
+                store_chunk(&a, &[0], codes.as_slice())
                     .map_err(|e| zerr(&meta_path(dir, &cnode))(Box::new(e)))?;
+                note(&a, before);
             }
         }
     }
-    Ok(())
+    Ok(files)
+}
+
+/// A finished group opened for reading: every array it opens is first
+/// checked against the group's checksums.
+struct Verified<'a> {
+    dir: &'a Path,
+    group: &'a str,
+    store: Arc<DirStore>,
+    sums: Manifest,
+}
+
+impl<'a> Verified<'a> {
+    /// The checksums of finished group `group` (refused when it has none).
+    fn new(dir: &'a Path, group: &'a str) -> Result<Verified<'a>, StoreError> {
+        let sums = manifest::read(dir, group)?.ok_or_else(|| StoreError::NoChecksums {
+            dir: dir.to_path_buf(),
+            group: group.to_string(),
+            manifest: manifest::path(dir, group),
+            repair: manifest::repair_hint(dir, group),
+        })?;
+        Ok(Verified {
+            dir,
+            group,
+            store: DirStore::new(dir),
+            sums,
+        })
+    }
+
+    /// Open the array at `node` once each of its chunk files matches its
+    /// size and SHA-256.
+    fn open(&self, node: &str) -> Result<Array<DirStore>, StoreError> {
+        let a = open_array(&self.store, self.dir, node)?;
+        for rel in chunk_files(&a) {
+            manifest::check_file(self.dir, &self.sums, &rel).map_err(|why| {
+                StoreError::Tampered {
+                    path: self.dir.join(&rel),
+                    why,
+                    repair: manifest::repair_hint(self.dir, self.group),
+                }
+            })?;
+        }
+        Ok(a)
+    }
 }
 
 /// Read coordinate array `name` of group `node`.
-fn read_coord(
-    store: &Arc<DirStore>,
-    dir: &Path,
-    node: &str,
-    name: &str,
-) -> Result<Dim, StoreError> {
+fn read_coord(g: &Verified, node: &str, name: &str) -> Result<Dim, StoreError> {
+    let dir = g.dir;
     let cnode = child(node, name);
     let meta = read_meta(dir, &cnode)?.ok_or_else(|| StoreError::Corrupt {
         path: meta_path(dir, &cnode),
@@ -389,7 +518,7 @@ fn read_coord(
         .get("spacing")
         .and_then(|v| serde_json::from_value(v.clone()).ok())
         .unwrap_or(Spacing::List);
-    let a = open_array(store, dir, &cnode)?;
+    let a = g.open(&cnode)?;
     let coord = if let Some(meanings) = attrs.get("flag_meanings").and_then(Value::as_str) {
         let names: Vec<String> = meanings.split(' ').map(str::to_string).collect();
         let codes = read_u8(&a, dir, &cnode)?;
@@ -434,9 +563,11 @@ fn known_groups(dir: &Path) -> String {
 }
 
 /// Read group `group` of the store in `dir` (`""` the sweep, `"rigid"`,
-/// `"reduced"`, `"reduced/operating_point"`, …) into a [`Dataset`]. Every
-/// chunk is decoded and checksum-verified; a group not marked finished is
-/// refused.
+/// `"reduced"`, `"reduced/operating_point"`, …) into a [`Dataset`]. A group
+/// not marked finished is refused; so is one whose chunk files (data,
+/// status, coordinates) do not all match the size and SHA-256 its
+/// [`manifest`] lists, naming the file and the command that repairs it.
+/// Every chunk is then decoded and its crc32c checked.
 pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
     let node = node_path(group)?;
     let meta = read_meta(dir, &node)?;
@@ -454,7 +585,7 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
             group: group.to_string(),
         });
     }
-    let store = DirStore::new(dir);
+    let g = Verified::new(dir, group)?;
     let snode = child(&node, STATUS);
     let smeta = read_meta(dir, &snode)?.ok_or_else(|| StoreError::Corrupt {
         path: meta_path(dir, &snode),
@@ -471,10 +602,10 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
         .unwrap_or_default();
     let dims = dim_names
         .iter()
-        .map(|n| read_coord(&store, dir, &node, n))
+        .map(|n| read_coord(&g, &node, n))
         .collect::<Result<Vec<_>, _>>()?;
     let mut ds = Dataset::new(dims);
-    let sarr = open_array(&store, dir, &snode)?;
+    let sarr = g.open(&snode)?;
     let status = read_u8(&sarr, dir, &snode)?;
     ds.set_status(status).map_err(|e| StoreError::Corrupt {
         path: meta_path(dir, &snode),
@@ -495,7 +626,7 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
         })?;
         let va = attrs_of(&vmeta);
         let text = |k: &str| va.get(k).and_then(Value::as_str).unwrap_or("").to_string();
-        let a = open_array(&store, dir, &vnode)?;
+        let a = g.open(&vnode)?;
         let data = read_f64(&a, dir, &vnode)?;
         ds.insert(
             &name,
@@ -572,11 +703,14 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
         let p = dir.join(node.trim_start_matches('/')).join(&name);
         std::fs::remove_dir_all(&p).map_err(ioerr(&p))?;
     }
-    write_coords(&store, dir, &node, &ds.dims)?;
+    let mut files: Vec<String> = write_coords(&store, dir, &node, &ds.dims)?
+        .into_iter()
+        .map(|f| f.rel)
+        .collect();
     let shape: Vec<u64> = ds.shape().iter().map(|&n| n as u64).collect();
     let layout = ChunkLayout::new(&shape, GROUP_CHUNK_CELLS);
     let dims = ds.dim_names();
-    let write =
+    let mut write =
         |name: &str, elem: Elem, attrs: Map<String, Value>, f: &dyn Fn(u64, u64) -> Chunk| {
             let vnode = child(&node, name);
             let a = build_array(&store, dir, &vnode, elem, &layout, &dims, attrs)?;
@@ -587,15 +721,16 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
                 let r = match f(start, count) {
                     Chunk::F64(mut v) => {
                         v.resize(layout.chunk_cells() as usize, f64::NAN);
-                        a.store_chunk(&idx, v.as_slice())
+                        store_chunk(&a, &idx, v.as_slice())
                     }
                     Chunk::U8(mut v) => {
                         v.resize(layout.chunk_cells() as usize, STATUS_NOT_RUN);
-                        a.store_chunk(&idx, v.as_slice())
+                        store_chunk(&a, &idx, v.as_slice())
                     }
                 };
                 r.map_err(|e| zerr(&meta_path(dir, &vnode))(Box::new(e)))?;
             }
+            files.extend(chunk_files(&a));
             Ok::<(), StoreError>(())
         };
     for (name, v) in &ds.vars {
@@ -616,6 +751,12 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
         status_attrs("simulation status"),
         &|s, n| Chunk::U8(st[s as usize..(s + n) as usize].to_vec()),
     )?;
+    let mut sums = Manifest {
+        group: group.to_string(),
+        ..Manifest::default()
+    };
+    manifest::add_files(dir, &mut sums, files)?;
+    manifest::write(dir, &sums)?;
     attrs.insert(ATTR_FINISHED.into(), json!(true));
     write_group_meta(&store, dir, &node, attrs)
 }
@@ -751,14 +892,68 @@ mod tests {
     }
 
     #[test]
-    fn a_flipped_bit_fails_to_read() {
+    fn a_flipped_bit_fails_its_sha256_then_its_crc32c() {
         let dir = tempfile::tempdir().unwrap();
         write_group(dir.path(), "g", &sample()).unwrap();
         let chunk = dir.path().join("g/yaw/c/0/0");
         let mut b = std::fs::read(&chunk).unwrap();
         b[5] ^= 0x10;
-        std::fs::write(&chunk, b).unwrap();
+        std::fs::write(&chunk, &b).unwrap();
+        let e = read(dir.path(), "g").unwrap_err();
+        assert!(
+            matches!(&e, StoreError::Tampered { path, .. } if *path == chunk),
+            "{e}"
+        );
+        // With checksums forged to match, the chunk's own crc32c still fails.
+        let mut m = manifest::read(dir.path(), "g").unwrap().unwrap();
+        m.files.insert("g/yaw/c/0/0".into(), FileSum::of(&b));
+        manifest::write(dir.path(), &m).unwrap();
         let e = read(dir.path(), "g").unwrap_err();
         assert!(matches!(e, StoreError::Zarr { .. }), "{e}");
+    }
+
+    #[test]
+    fn missing_swapped_and_unlisted_chunks_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut ds = sample();
+        // An all-NaN variable: its chunk is written, listed and checked.
+        let nan = ArrayD::from_elem(IxDyn(&[3, 2]), f64::NAN);
+        ds.insert(
+            "lift",
+            Variable {
+                units: "mN".into(),
+                long_name: "lift".into(),
+                data: nan,
+            },
+        )
+        .unwrap();
+        write_group(dir.path(), "g", &ds).unwrap();
+        let d = dir.path();
+        assert!(
+            d.join("g/lift/c/0/0").is_file(),
+            "an all-fill chunk has a file"
+        );
+        let refused = |why: &str| match read(d, "g") {
+            Err(StoreError::Tampered { why: w, .. }) => assert!(w.contains(why), "{w}"),
+            other => panic!("{other:?}"),
+        };
+        let good = std::fs::read(d.join("g/lift/c/0/0")).unwrap();
+        std::fs::remove_file(d.join("g/lift/c/0/0")).unwrap();
+        refused("is missing");
+        // Another valid chunk of the same shape: crc32c passes, SHA-256 not.
+        std::fs::copy(d.join("g/yaw/c/0/0"), d.join("g/lift/c/0/0")).unwrap();
+        refused("differs from its SHA-256");
+        std::fs::write(d.join("g/lift/c/0/0"), &good[..good.len() - 1]).unwrap();
+        refused("is 51 bytes, its checksum entry says 52");
+        std::fs::write(d.join("g/lift/c/0/0"), &good).unwrap();
+        let back = read(d, "g").unwrap();
+        assert!(back.var("lift").unwrap().data.iter().all(|v| v.is_nan()));
+        assert_eq!(back.var("yaw").unwrap(), ds.var("yaw").unwrap());
+        let mut m = manifest::read(d, "g").unwrap().unwrap();
+        m.files.remove("g/freq/c/0");
+        manifest::write(d, &m).unwrap();
+        refused("is not listed");
+        std::fs::remove_file(manifest::path(d, "g")).unwrap();
+        assert!(matches!(read(d, "g"), Err(StoreError::NoChecksums { .. })));
     }
 }
