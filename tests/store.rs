@@ -624,7 +624,7 @@ fn a_huge_grid_prints_its_plan_and_starts_at_once_in_bounded_memory() {
     let e = stderr(&o);
     assert!(
         e.contains("plan: 10000000000 simulations (4000×2500×1000) in 2500000000 chunks of at most 4 cells; 0 chunks done before, 2500000000 to compute (10000000000 simulations); estimated ")
-            && e.contains("calibrated: 64 simulations spread over the grid"),
+            && e.contains("calibrated: 4 simulations spread over the grid"),
         "{e}"
     );
     let mut child = bin()

@@ -835,20 +835,16 @@ fn a_chunk_of_only_diverged_cells_is_written_read_back_and_resumed() {
     }
     let d = tempfile::tempdir().unwrap();
     for (name, mut b) in backends {
-        let opts = |resume, shard| Options {
-            chunk: 2,
-            resume,
-            shard,
+        let mut run = |dir: &Path, resume, shard| {
+            let opts = Options {
+                chunk: 2,
+                resume,
+                shard,
+            };
+            sweep::run(&spec, dir, b.as_mut(), &opts, &mut |_, _| {}).unwrap()
         };
         let whole = d.path().join(name);
-        let r = sweep::run(
-            &spec,
-            &whole,
-            b.as_mut(),
-            &opts(false, None),
-            &mut |_, _| {},
-        )
-        .unwrap();
+        let r = run(&whole, false, None);
         assert_eq!(r.sweep.counts.diverged, 2, "{name}: {:?}", r.sweep.counts);
         assert_eq!(r.sweep.counts.ok + r.sweep.counts.not_periodic, 2, "{name}");
         // Chunk 0 (freq 0.5 Hz, both k0) has a file per array, all NaN.
@@ -864,33 +860,11 @@ fn a_chunk_of_only_diverged_cells_is_written_read_back_and_resumed() {
         // Shard 0 of 2 computes only the diverged chunk; the resume adds the
         // other and finishes to the same bytes; a second resume verifies.
         let sharded = d.path().join(format!("{name}-sharded"));
-        let shard = sweep::Shard { index: 0, count: 2 };
-        sweep::run(
-            &spec,
-            &sharded,
-            b.as_mut(),
-            &opts(false, Some(shard)),
-            &mut |_, _| {},
-        )
-        .unwrap();
-        let r = sweep::run(
-            &spec,
-            &sharded,
-            b.as_mut(),
-            &opts(true, None),
-            &mut |_, _| {},
-        )
-        .unwrap();
+        run(&sharded, false, Some(sweep::Shard { index: 0, count: 2 }));
+        let r = run(&sharded, true, None);
         assert_eq!((r.chunks_before, r.chunks_computed), (1, 1), "{name}");
         assert_same_arrays(&whole, &sharded);
-        let r = sweep::run(
-            &spec,
-            &sharded,
-            b.as_mut(),
-            &opts(true, None),
-            &mut |_, _| {},
-        )
-        .unwrap();
+        let r = run(&sharded, true, None);
         assert!(
             r.recomputed.is_empty() && r.chunks_computed == 0,
             "{name}: {r:?}"

@@ -176,8 +176,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let preview =
         sweep::preview(&spec, &args.out, backend.arithmetic(), &opts).map_err(sweep_error)?;
-    let cal = sweep::calibrate(&spec, backend.as_mut(), sweep::plan::CALIBRATION_SAMPLE)
-        .map_err(sweep_error)?;
+    let cal =
+        sweep::calibrate(&spec, backend.as_mut(), preview.chunk_cells).map_err(sweep_error)?;
     eprintln!(
         "flapscape: {}",
         plan_text(&preview, &cal, &backend.describe())

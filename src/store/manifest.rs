@@ -63,17 +63,7 @@ pub fn path(dir: &Path, group: &str) -> PathBuf {
 
 /// Read the manifest of `group`, or None when it has none.
 pub fn read(dir: &Path, group: &str) -> Result<Option<Manifest>, StoreError> {
-    let p = path(dir, group);
-    match std::fs::read(&p) {
-        Ok(b) => serde_json::from_slice(&b)
-            .map(Some)
-            .map_err(|e| StoreError::Corrupt {
-                path: p,
-                msg: e.to_string(),
-            }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(StoreError::Io { path: p, source: e }),
-    }
+    super::read_json(&path(dir, group))
 }
 
 /// Write the manifest of `m.group`, whole and durable.

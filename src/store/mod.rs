@@ -147,19 +147,23 @@ pub fn meta_path(dir: &Path, node: &str) -> PathBuf {
     dir.join(node.trim_start_matches('/')).join("zarr.json")
 }
 
-/// Read a node's `zarr.json`, or None when it does not exist.
-pub fn read_meta(dir: &Path, node: &str) -> Result<Option<Value>, StoreError> {
-    let p = meta_path(dir, node);
-    match std::fs::read(&p) {
+/// Read a JSON file, or None when it does not exist.
+pub fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> Result<Option<T>, StoreError> {
+    match std::fs::read(p) {
         Ok(b) => serde_json::from_slice(&b)
             .map(Some)
             .map_err(|e| StoreError::Corrupt {
-                path: p,
+                path: p.to_path_buf(),
                 msg: e.to_string(),
             }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(StoreError::Io { path: p, source: e }),
+        Err(e) => Err(ioerr(p)(e)),
     }
+}
+
+/// Read a node's `zarr.json`, or None when it does not exist.
+pub fn read_meta(dir: &Path, node: &str) -> Result<Option<Value>, StoreError> {
+    read_json(&meta_path(dir, node))
 }
 
 fn attrs_of(meta: &Value) -> Map<String, Value> {

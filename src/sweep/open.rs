@@ -3,7 +3,6 @@
 //! later process; the group attributes of a sweep.
 
 use std::fs;
-use std::io;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -34,17 +33,7 @@ pub(super) struct Open {
 }
 
 fn read_identity(dir: &Path) -> Result<Option<IdentityFile>, SweepError> {
-    let id_path = dir.join(META_DIR).join(IDENTITY_FILE);
-    match fs::read(&id_path) {
-        Ok(bytes) => serde_json::from_slice(&bytes)
-            .map(Some)
-            .map_err(|e| SweepError::Corrupt {
-                path: id_path.clone(),
-                msg: e.to_string(),
-            }),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io_at(&id_path)(e)),
-    }
+    Ok(store::read_json(&dir.join(META_DIR).join(IDENTITY_FILE))?)
 }
 
 fn check_same(dir: &Path, stored: &IdentityFile, ident: &Identity) -> Result<(), SweepError> {

@@ -1,6 +1,6 @@
 //! Phase 1, before any work: the spec's grids (validated), cut into work
 //! units, and what a run would cost — [`preview`] (read-only: simulations,
-//! chunks, chunks already done) and [`calibrate`] (a short timed sample on
+//! chunks, chunks already done) and [`calibrate`] (short timed samples on
 //! the chosen backend), which `sweep` prints before it starts and
 //! `sweep --dry-run` prints alone.
 
@@ -160,29 +160,41 @@ impl Calibration {
     }
 }
 
-/// Simulations in a calibration sample.
-pub const CALIBRATION_SAMPLE: u64 = 64;
+/// Simulations in the first calibration sample.
+pub const CALIBRATION_START: u64 = 64;
+/// A calibration sample grows (doubling) until it takes this long.
+pub const CALIBRATION_S: f64 = 0.25;
 
-/// Time `min(sample, cells)` simulations spread evenly over the sweep's
-/// flat range on `backend` (their results are thrown away). On a GPU the
-/// sample is one small batch, so its rate is a lower bound.
+/// Time samples of the sweep's cells spread evenly over its flat range on
+/// `backend` (their results are thrown away): 64 simulations, doubled
+/// until one sample takes [`CALIBRATION_S`] or holds `cap` (a chunk: the
+/// batch size the sweep runs) or every cell. The last sample's rate is the
+/// estimate, so a backend that needs large batches (SIMD lanes on every
+/// core, a GPU) is measured at a size it works at. Costs at most about
+/// 2 × [`CALIBRATION_S`] beyond a chunk's worth.
 pub fn calibrate(
     spec: &Spec,
     backend: &mut dyn Backend,
-    sample: u64,
+    cap: u64,
 ) -> Result<Calibration, SweepError> {
     let grid = Grid::new(spec);
-    let n = grid.len();
-    let k = sample.clamp(1, n.max(1));
-    let params: Vec<_> = (0..k)
-        .map(|i| grid.params(((i as u128 * n as u128) / k as u128) as u64))
-        .collect();
-    let t0 = Instant::now();
-    backend.run(&params, &spec.numerics, &mut |_| {})?;
-    let seconds = t0.elapsed().as_secs_f64();
-    Ok(Calibration {
-        simulations: k,
-        seconds,
-        simulations_per_s: k as f64 / seconds.max(1e-9),
-    })
+    let n = grid.len().max(1);
+    let cap = cap.clamp(1, n);
+    let mut k = CALIBRATION_START.min(cap);
+    loop {
+        let params: Vec<_> = (0..k)
+            .map(|i| grid.params(((i as u128 * n as u128) / k as u128) as u64))
+            .collect();
+        let t0 = Instant::now();
+        backend.run(&params, &spec.numerics, &mut |_| {})?;
+        let seconds = t0.elapsed().as_secs_f64();
+        if seconds >= CALIBRATION_S || k >= cap {
+            return Ok(Calibration {
+                simulations: k,
+                seconds,
+                simulations_per_s: k as f64 / seconds.max(1e-9),
+            });
+        }
+        k = (k * 2).min(cap);
+    }
 }
