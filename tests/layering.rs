@@ -51,10 +51,7 @@ const RULES: &[Rule] = &[
         under: &["src/"],
         not_under: &["src/store/"],
         forbidden: &["zarrs"],
-        except: &[(
-            "src/sweep/mod.rs",
-            "the chunk loop's verify step reads zarrs arrays directly (being moved into store/)",
-        )],
+        except: &[],
     },
     Rule {
         what: "what backends share lives below them: backend.rs names no backend",
