@@ -819,10 +819,7 @@ mod tests {
             mk("/a%b", 2, vec![]),
             Err(SlurmError::BadPath { .. })
         ));
-        assert!(matches!(
-            mk("/a", 0, vec![]),
-            Err(SlurmError::Tasks { value: 0, .. })
-        ));
+        assert!(matches!(mk("/a", 0, vec![]), Err(SlurmError::NoTasks)));
         assert!(matches!(
             mk("/a", 2, vec!["--array=0-9".into()]),
             Err(SlurmError::BadSbatchArg { .. })

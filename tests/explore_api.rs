@@ -566,7 +566,9 @@ fn status_line(addr: std::net::SocketAddr, head: &str) -> String {
     let mut s = std::net::TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(std::time::Duration::from_secs(20)))
         .unwrap();
-    write!(s, "{head}\r\nConnection: close\r\n\r\n").unwrap();
+    // A server at its connection bound may answer and close before the
+    // request is written: the answer is what counts.
+    let _ = write!(s, "{head}\r\nConnection: close\r\n\r\n");
     let mut buf = Vec::new();
     let _ = s.read_to_end(&mut buf);
     String::from_utf8_lossy(&buf)

@@ -204,12 +204,23 @@ async fn serve(
         };
         let Ok(permit) = conns.clone().try_acquire_owned() else {
             tokio::spawn(async move {
+                use tokio::io::{AsyncReadExt, AsyncWriteExt};
+                let mut stream = stream;
                 // A few hundred bytes: one write into an empty socket buffer.
                 if let Ok(Ok(())) =
                     tokio::time::timeout(Duration::from_secs(1), stream.writable()).await
                 {
                     let _ = stream.try_write(busy_response().as_bytes());
                 }
+                // Half-close, then drain what the client still sends for a
+                // moment: closing with unread input would reset the
+                // connection and could discard the 503 before it is read.
+                let _ = stream.shutdown().await;
+                let mut sink = [0u8; 1024];
+                let _ = tokio::time::timeout(Duration::from_millis(500), async {
+                    while matches!(stream.read(&mut sink).await, Ok(n) if n > 0) {}
+                })
+                .await;
             });
             continue;
         };
