@@ -200,6 +200,34 @@ pub fn fmt_number(v: f64) -> String {
     }
 }
 
+/// A number with at most `digits` significant digits for messages and
+/// figure notes: `1.7e-5`, `0.1235`, `120` (never `120.00000000000001`).
+pub fn fmt_sig(v: f64, digits: usize) -> String {
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = digits.max(1);
+    let e = v.abs().log10().floor() as i32;
+    let trim = |s: String| -> String {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    if (-4..5).contains(&e) {
+        let decimals = (digits as i32 - 1 - e).max(0) as usize;
+        trim(format!("{v:.decimals$}"))
+    } else {
+        let s = format!("{:.*e}", digits - 1, v);
+        let (m, x) = s.split_once('e').expect("exponent form");
+        format!("{}e{x}", trim(m.to_string()))
+    }
+}
+
 /// One physical parameter: everything the interface, the specs and the store
 /// need to know about it. Values of `default` and `range` are in the user's
 /// unit; [`ParamDef::get`]/[`ParamDef::set`] work in internal units.
@@ -251,12 +279,17 @@ impl ParamDef {
     pub fn error(&self, user: f64) -> ParamError {
         ParamError {
             field: self.name,
-            value: match self.unit_text {
-                "" => fmt_number(user),
-                "°" => format!("{}°", fmt_number(user)),
-                u => format!("{} {u}", fmt_number(user)),
-            },
+            value: self.show(user),
             allowed: self.allowed(),
+        }
+    }
+
+    /// `user` (in the user unit) with its unit: "200°", "-20 Hz".
+    pub fn show(&self, user: f64) -> String {
+        match self.unit_text {
+            "" => fmt_number(user),
+            "°" => format!("{}°", fmt_number(user)),
+            u => format!("{} {u}", fmt_number(user)),
         }
     }
 
@@ -999,4 +1032,120 @@ mod tests {
         assert_eq!(p.inertia_pitch, 0.889);
         assert!((p.area / p.span - 3.6).abs() < 1e-12);
     }
+}
+
+/// The rows only the stop hinge reads (MODEL.md §3).
+const STOP_ONLY: &[&str] = &["stop", "stop_ratio", "stop_width"];
+
+impl HingeKind {
+    /// True when this hinge's equations read parameter `d`: the rigid wing
+    /// (MODEL.md §7) only the rows marked `rigid`, the linear hinge all but
+    /// the stop's, the stop hinge every row.
+    pub fn uses(self, d: &ParamDef) -> bool {
+        match self {
+            HingeKind::Rigid => d.rigid,
+            HingeKind::Linear => !STOP_ONLY.contains(&d.name),
+            HingeKind::Stop => true,
+        }
+    }
+}
+
+/// A parameter the user set explicitly although no chosen hinge reads it
+/// (`--stop 40 --hinge linear`): refused, since the run would silently not
+/// be what was asked for.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{param} = {value} is ignored by the {hinge} hinge: leave {param} out, or choose a hinge that uses it ({users})")]
+pub struct IgnoredParam {
+    pub param: &'static str,
+    /// The value as given, with its unit.
+    pub value: String,
+    /// The hinges chosen, "linear" or "linear and rigid".
+    pub hinge: String,
+    /// The hinges that read the parameter.
+    pub users: String,
+}
+
+/// Refuse a parameter given explicitly (`given`: its row and the value as
+/// the user wrote it) when none of `hinges` reads it. The one rule for
+/// flags and specs.
+pub fn check_hinge_uses(
+    hinges: &[HingeKind],
+    d: &'static ParamDef,
+    given: &str,
+) -> Result<(), IgnoredParam> {
+    if hinges.iter().any(|h| h.uses(d)) {
+        return Ok(());
+    }
+    let names = |hs: Vec<HingeKind>| hs.iter().map(|h| h.name()).collect::<Vec<_>>();
+    let users = names(
+        HingeKind::ALL
+            .iter()
+            .copied()
+            .filter(|h| h.uses(d))
+            .collect(),
+    )
+    .join(" or ");
+    Err(IgnoredParam {
+        param: d.name,
+        value: given.to_string(),
+        hinge: names(hinges.to_vec()).join(" and "),
+        users: format!("--hinge {users}"),
+    })
+}
+
+/// A value inside its range that is probably a unit slip.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Implausible {
+    /// f below 1 Hz: probably typed in kHz.
+    SubHertz { hz: f64 },
+    /// A stop angle under 3° or not wider than its smoothing width:
+    /// probably typed in radians.
+    TinyStop { deg: f64, width_deg: f64 },
+}
+
+/// The smallest stop angle that is not suspicious (°).
+pub const PLAUSIBLE_STOP_DEG: f64 = 3.0;
+
+impl fmt::Display for Implausible {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Implausible::SubHertz { hz } => write!(
+                f,
+                "freq = {} Hz is below 1 Hz: did you mean {} Hz? frequencies are in Hz",
+                fmt_sig(hz, 6),
+                fmt_sig(hz * 1e3, 6)
+            ),
+            Implausible::TinyStop { deg, width_deg } => {
+                let why = if deg <= width_deg {
+                    format!(
+                        "not wider than its smoothing width (stop_width = {}°)",
+                        fmt_sig(width_deg, 6)
+                    )
+                } else {
+                    format!("under {PLAUSIBLE_STOP_DEG}°")
+                };
+                write!(
+                    f,
+                    "stop = {}° is {why}: did you mean {}°? stop angles are in degrees, not radians",
+                    fmt_sig(deg, 6),
+                    fmt_sig(deg.to_degrees(), 4)
+                )
+            }
+        }
+    }
+}
+
+/// Every likely unit slip in `p` (empty when none). The library does not
+/// print: the CLI warns on stderr.
+pub fn plausibility(p: &Params) -> Vec<Implausible> {
+    let mut out = Vec::new();
+    let hz = p.freq * 1e3;
+    if hz < 1.0 {
+        out.push(Implausible::SubHertz { hz });
+    }
+    let (deg, width_deg) = (p.stop.to_degrees(), p.stop_width.to_degrees());
+    if p.hinge == HingeKind::Stop && (deg < PLAUSIBLE_STOP_DEG || deg <= width_deg) {
+        out.push(Implausible::TinyStop { deg, width_deg });
+    }
+    out
 }

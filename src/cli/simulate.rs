@@ -7,10 +7,12 @@ use anyhow::Context;
 
 use super::param_flags::{NumericFlags, ParamFlags};
 use crate::engine::BackendChoice;
-use crate::params::{AeroModel, HingeKind, Numerics, Params};
+use crate::params::{
+    check_hinge_uses, plausibility, AeroModel, HingeKind, Implausible, Numerics, Params, PARAMS,
+};
 use crate::reference::rk4::{trace, TraceSample};
 use crate::reference::Precision;
-use crate::summary::Summary;
+use crate::summary::{Status, Summary};
 
 /// The wing's parameters as flags, in user units (Hz, degrees): one flag
 /// per row of the parameter table (`crate::params::PARAMS`, `NUMERICS`),
@@ -30,13 +32,20 @@ pub struct WingArgs {
 }
 
 impl WingArgs {
-    /// Convert to internal units and validate (errors name the flag's field).
-    pub fn to_params(&self) -> Result<(Params, Numerics), crate::params::ParamError> {
+    /// Convert to internal units and validate (errors name the flag's
+    /// field); a flag the hinge ignores is refused (exit 2), naming both.
+    pub fn to_params(&self) -> anyhow::Result<(Params, Numerics)> {
         let mut p = self.params.to_params()?;
         p.hinge = self
             .hinge
             .unwrap_or_else(|| HingeKind::unnamed(self.params.given("stop").is_some()));
         p.aero = self.aero;
+        for d in PARAMS {
+            if let Some(v) = self.params.given(d.name) {
+                check_hinge_uses(&[p.hinge], d, &d.show(v))
+                    .map_err(|e| crate::cli::input_error(e.to_string()))?;
+            }
+        }
         let num = self.numerics.to_numerics()?;
         p.validate()?;
         Ok((p, num))
@@ -69,6 +78,9 @@ pub const MAX_TRACE_ROWS: u64 = 1_000_000;
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (p, num) = args.wing.to_params()?;
+    for w in plausibility(&p) {
+        super::note(&format!("warning: {w}"));
+    }
     // The window is `average` cycles, or up to an even number of periods
     // (≤ 8 cycles more) when the auto transient finds a period of 2–4.
     let window = num.longest_window();
@@ -110,6 +122,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         write_report(&mut out, &p, &num, &summary, &backend.describe())?;
     }
+    if summary.status == Status::Diverged {
+        return Err(anyhow::anyhow!(
+            "the simulation diverged (a NaN or an unbounded state): {}",
+            slip_hint(
+                &plausibility(&p),
+                "check the parameters, or try more --steps per cycle"
+            )
+        ));
+    }
     Ok(())
 }
 
@@ -131,7 +152,10 @@ pub fn write_report(
         HingeKind::Linear => "linear hinge".to_string(),
         HingeKind::Rigid => "rigid wing (ψ ≡ 0)".to_string(),
     };
-    writeln!(out, "flapscape simulate — {hinge}, k₀ = {} µN·m/rad", p.k0)?;
+    match p.hinge {
+        HingeKind::Rigid => writeln!(out, "flapscape simulate — {hinge}")?,
+        _ => writeln!(out, "flapscape simulate — {hinge}, k₀ = {} µN·m/rad", p.k0)?,
+    }
     writeln!(
         out,
         "  drive     f = {} Hz, κ = {}, M_max = {} µN·m, k_t = {} µN·m/rad",
@@ -254,4 +278,18 @@ fn write_trace(
     crate::fsutil::write_atomic(path, rows.as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+/// What to try when runs diverged: the likely unit slips when there are
+/// any, else `otherwise`.
+pub fn slip_hint(slips: &[Implausible], otherwise: &str) -> String {
+    if slips.is_empty() {
+        otherwise.to_string()
+    } else {
+        slips
+            .iter()
+            .map(|w| w.to_string())
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
 }

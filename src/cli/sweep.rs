@@ -77,6 +77,11 @@ pub fn load_spec(path: &std::path::Path) -> anyhow::Result<spec::Spec> {
     sweep::grid::Grid::new(&spec)
         .validate_all()
         .map_err(|e| input_error(format!("{}: {e}", path.display())))?;
+    spec.check_hinge_uses()
+        .map_err(|e| input_error(format!("{}: {e}", path.display())))?;
+    for w in spec.plausibility() {
+        super::note(&format!("warning: {}: {w}", path.display()));
+    }
     Ok(spec)
 }
 
@@ -216,5 +221,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "flapscape: {} simulated in this run, {:.1} s, {:.0} simulations/s on {}",
         r.timings.simulated, r.timings.compute_s, r.timings.simulations_per_s, r.backend
     );
+    let c = &r.sweep.counts;
+    if r.shard.is_none() && c.total > 0 && c.diverged == c.total {
+        return Err(anyhow::anyhow!(
+            "every one of the {} simulations diverged (the store is written): {}",
+            c.total,
+            super::simulate::slip_hint(
+                &spec.plausibility(),
+                "check the parameters (units: Hz, degrees), or raise `steps`"
+            )
+        ));
+    }
     Ok(())
 }

@@ -555,6 +555,71 @@ fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
     })
 }
 
+impl Spec {
+    /// The hinges the grid runs: the hinge axis's values, else the base's.
+    pub fn hinges(&self) -> Vec<HingeKind> {
+        self.axes
+            .iter()
+            .find_map(|a| match &a.values {
+                AxisValues::Hinge(v) => Some(v.clone()),
+                AxisValues::Number(_) => None,
+            })
+            .unwrap_or_else(|| vec![self.base.hinge])
+    }
+
+    /// Refuse a parameter key that no hinge of the grid reads
+    /// (`{"hinge": "linear", "stop": 40}`), naming both
+    /// ([`crate::params::check_hinge_uses`]). `parse` itself accepts it, so
+    /// the explorer's rigid-twin queries (the sweep's k₀ with
+    /// `hinge = rigid`) still parse.
+    pub fn check_hinge_uses(&self) -> Result<(), SpecError> {
+        let hinges = self.hinges();
+        for (key, value) in &self.source {
+            if let Some(d) = param_def(key) {
+                let given = match value.as_f64() {
+                    Some(v) => d.show(v),
+                    None => show(value),
+                };
+                crate::params::check_hinge_uses(&hinges, d, &given)
+                    .map_err(|e| key_err(key, e.to_string()))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The likely unit slips of the grid ([`crate::params::plausibility`]
+    /// of the base wing under each hinge with each axis value in turn), the
+    /// first of each kind.
+    pub fn plausibility(&self) -> Vec<crate::params::Implausible> {
+        let mut out: Vec<crate::params::Implausible> = Vec::new();
+        let mut push = |p: &Params| {
+            for w in crate::params::plausibility(p) {
+                if !out
+                    .iter()
+                    .any(|o| std::mem::discriminant(o) == std::mem::discriminant(&w))
+                {
+                    out.push(w);
+                }
+            }
+        };
+        for h in self.hinges() {
+            let base = Params {
+                hinge: h,
+                ..self.base
+            };
+            push(&base);
+            for a in self.axes.iter().filter(|a| a.key != "hinge") {
+                for i in 0..a.len() {
+                    let mut p = base;
+                    a.apply(i, &mut p);
+                    push(&p);
+                }
+            }
+        }
+        out
+    }
+}
+
 fn out_of_range(e: crate::params::ParamError, at: &str) -> SpecError {
     SpecError::OutOfRange {
         key: e.field.to_string(),
@@ -710,9 +775,38 @@ mod tests {
     }
 
     #[test]
-    fn explicit_hinge_wins_over_stop() {
+    fn explicit_hinge_wins_over_stop_and_a_stop_it_ignores_is_refused() {
         let s = parse(r#"{"stop": 30, "hinge": "linear"}"#).unwrap();
         assert_eq!(s.base.hinge, HingeKind::Linear);
+        let e = s.check_hinge_uses().unwrap_err().to_string();
+        assert!(
+            e.contains("`stop`") && e.contains("30°") && e.contains("linear"),
+            "{e}"
+        );
+        let s = parse(r#"{"k0": [1, 2], "hinge": "rigid"}"#).unwrap();
+        let e = s.check_hinge_uses().unwrap_err().to_string();
+        assert!(e.contains("`k0`") && e.contains("rigid"), "{e}");
+        // A hinge axis that includes the stop hinge reads the stop.
+        let s = parse(r#"{"stop": 30, "hinge": ["linear", "stop"]}"#).unwrap();
+        assert!(s.check_hinge_uses().is_ok());
+        assert!(parse(r#"{"stop": 30}"#).unwrap().check_hinge_uses().is_ok());
+    }
+
+    #[test]
+    fn slips_are_found_on_axes_under_each_hinge() {
+        let s =
+            parse(r#"{"freq": [0.12, 120], "stop": 0.7, "hinge": ["linear", "stop"]}"#).unwrap();
+        let w: Vec<String> = s.plausibility().iter().map(|w| w.to_string()).collect();
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("did you mean 120 Hz"), "{w:?}");
+        assert!(
+            w[1].contains("stop = 0.7°") && w[1].contains("radians"),
+            "{w:?}"
+        );
+        assert!(parse(r#"{"freq": [100, 120]}"#)
+            .unwrap()
+            .plausibility()
+            .is_empty());
     }
 
     #[test]
