@@ -30,7 +30,9 @@ pub struct Args {
     pub y: Option<String>,
     /// Fix another axis at the value nearest VALUE (in the spec's units, or
     /// a hinge name), e.g. --at hinge=stop --at kappa=0.5. Repeatable.
-    /// Unfixed axes take their middle value.
+    /// A value outside the axis is refused. Unfixed axes take their middle
+    /// value, but yaw maps take the κ nearest 0.5 that is not 0.5 (where
+    /// yaw is zero by symmetry).
     #[arg(long, value_name = "AXIS=VALUE")]
     pub at: Vec<String>,
     /// Largest |value| the diverging colour map spans, in the field's unit

@@ -82,6 +82,34 @@ pub struct Heatmap {
     pub hatched: Vec<bool>,
     /// What hatching means ("error bar > 0.01").
     pub hatch_label: String,
+    /// The field's unit as people write it (`µN·m`; empty when
+    /// dimensionless), printed after the colour scale's numbers.
+    pub unit: String,
+    /// A categorical field (status codes): one colour per code and a
+    /// legend instead of the colour bar (empty: a continuous field).
+    pub categories: Vec<Category>,
+}
+
+/// One value of a categorical field: its code in `z`, its name, its colour.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Category {
+    pub code: f64,
+    pub name: String,
+    pub color: RGBColor,
+}
+
+/// Significant digits of the numbers in notes and on the colour bar.
+pub const NOTE_DIGITS: usize = 4;
+
+/// `v` with at most [`NOTE_DIGITS`] significant digits and `unit`
+/// (`1.7e-5 µN·m`; `0`, never `-0`).
+pub fn with_unit(v: f64, unit: &str) -> String {
+    let n = crate::params::fmt_sig(v, NOTE_DIGITS);
+    if unit.is_empty() {
+        n
+    } else {
+        format!("{n} {unit}")
+    }
 }
 
 impl Default for PlotAxis {
@@ -350,6 +378,11 @@ where
             EDGE
         } else if h.masked[k] || !h.z[k].is_finite() {
             MASKED
+        } else if !h.categories.is_empty() {
+            h.categories
+                .iter()
+                .find(|c| c.code == h.z[k])
+                .map_or(MASKED, |c| c.color)
         } else {
             map.color(h.z[k])
         }
@@ -525,6 +558,7 @@ fn draw_bar<DB: DrawingBackend>(
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
         .y_labels(9)
+        .y_label_formatter(&|v| with_unit(*v, ""))
         .draw()
         .map_err(draw_err)?;
     let n = 200;
@@ -538,6 +572,35 @@ fn draw_bar<DB: DrawingBackend>(
             )
         }))
         .map_err(draw_err)?;
+    Ok(())
+}
+
+/// The legend of a categorical field: a swatch, the name and the number
+/// of cells shown per category.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    h: &Heatmap,
+) -> Result<(), PlotError> {
+    area.draw(&Text::new(
+        h.bar_label.clone(),
+        (4, 44),
+        (FONT, 15).into_font(),
+    ))
+    .map_err(draw_err)?;
+    for (i, c) in h.categories.iter().enumerate() {
+        let y = 72 + 26 * i as i32;
+        let n = h.z.iter().filter(|&&z| z == c.code).count();
+        area.draw(&Rectangle::new([(4, y), (22, y + 18)], c.color.filled()))
+            .map_err(draw_err)?;
+        area.draw(&Rectangle::new([(4, y), (22, y + 18)], BLACK.stroke_width(1)))
+            .map_err(draw_err)?;
+        area.draw(&Text::new(
+            format!("{} ({n})", c.name),
+            (28, y + 2),
+            (FONT, 13).into_font(),
+        ))
+        .map_err(draw_err)?;
+    }
     Ok(())
 }
 
@@ -594,10 +657,12 @@ fn draw_all<DB: DrawingBackend>(
         }
     }
     let last = notes.len() - 1;
-    notes[last] = if h.diverging {
+    notes[last] = if !h.categories.is_empty() {
+        "Colours: one per category (legend at the right; cells shown in brackets).".to_string()
+    } else if h.diverging {
         format!(
-            "Colour scale ±{:.3} ({}); colours saturate beyond it.",
-            map.hi,
+            "Colour scale ±{} ({}); colours saturate beyond it.",
+            with_unit(map.hi, &h.unit),
             if capped {
                 "the cap"
             } else {
@@ -606,8 +671,9 @@ fn draw_all<DB: DrawingBackend>(
         )
     } else {
         format!(
-            "Colour scale {:.3} to {:.3} (full range of the cells shown).",
-            map.lo, map.hi
+            "Colour scale {} to {} (full range of the cells shown).",
+            with_unit(map.lo, ""),
+            with_unit(map.hi, &h.unit)
         )
     };
     let range = |a: &PlotAxis| {
@@ -673,7 +739,11 @@ fn draw_all<DB: DrawingBackend>(
             )?
         }
     }
-    draw_bar(&bar, h, &map)?;
+    if h.categories.is_empty() {
+        draw_bar(&bar, h, &map)?;
+    } else {
+        draw_legend(&bar, h)?;
+    }
     for (i, n) in notes.iter().enumerate() {
         notes_area
             .draw(&Text::new(
@@ -695,10 +765,16 @@ pub fn render(h: &Heatmap, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
     assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
     let size = (900, 700 + if h.strip.is_some() { 100 } else { 0 });
     let mut rgb = super::rgb_buffer(size);
-    draw_all(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), h)?;
+    draw_all(
+        BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(),
+        h,
+    )?;
     let small = h.decimated(SVG_MAX_CELLS_PER_AXIS);
     let mut svg = String::new();
-    draw_all(SVGBackend::with_string(&mut svg, size).into_drawing_area(), &small)?;
+    draw_all(
+        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
+        &small,
+    )?;
     super::save_figure(base, size, &rgb, &svg)
 }
 

@@ -48,6 +48,16 @@ pub enum PlotError {
     UnknownAxis(String, String),
     #[error("`{0}` needs --at NAME=VALUE: {1}")]
     BadAt(String, String),
+    #[error("--at {axis}={value} lies outside the axis: {axis} runs from {lo} to {hi}{unit} ({n} values); give a value in that range")]
+    OutsideAxis {
+        axis: String,
+        value: String,
+        lo: String,
+        hi: String,
+        /// " Hz", "°" or "".
+        unit: String,
+        n: usize,
+    },
     #[error("a heatmap needs two numeric axes with more than one value; this field has: {0}")]
     NotTwoD(String),
     #[error(transparent)]
@@ -300,13 +310,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
     };
     let f = load_field(dir, &field)?;
     let field = f.name.clone();
-    let names = || {
-        f.dims
-            .iter()
-            .map(|a| a.name.clone())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let names = || dim_names(&f);
     let find = |n: &str| {
         f.dims
             .iter()
@@ -334,50 +338,7 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
             return Err(PlotError::NotTwoD(names()));
         }
     }
-    // Fix every other axis.
-    let mut fixed = vec![0usize; f.dims.len()];
-    let mut slice = Vec::new();
-    for (n, v) in &req.at {
-        let k = find(n)?;
-        let a = &f.dims[k];
-        let j = match (a.coord.numbers(), v.parse::<f64>()) {
-            (Some(nums), Ok(x)) => nums
-                .iter()
-                .enumerate()
-                .min_by(|p, q| (p.1 - x).abs().total_cmp(&(q.1 - x).abs()))
-                .map(|(j, _)| j)
-                .expect("non-empty axis"),
-            (Some(_), Err(_)) => {
-                return Err(PlotError::BadAt(n.clone(), format!("{v} is not a number")))
-            }
-            (None, _) => (0..a.len())
-                .find(|&j| a.coord.text(j) == *v)
-                .ok_or_else(|| {
-                    PlotError::BadAt(
-                        n.clone(),
-                        format!(
-                            "{v} is not one of {}",
-                            (0..a.len())
-                                .map(|j| a.coord.text(j))
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        ),
-                    )
-                })?,
-        };
-        fixed[k] = j;
-        slice.push(format!("{n} = {} (from --at {n}={v})", a.coord.text(j)));
-    }
-    for (k, a) in f.dims.iter().enumerate() {
-        if k != xi && k != yi && a.len() > 1 && !req.at.iter().any(|(n, _)| *n == a.name) {
-            fixed[k] = a.len() / 2;
-            slice.push(format!(
-                "{} = {} (default: middle value; choose with --at)",
-                a.name,
-                a.coord.text(fixed[k])
-            ));
-        }
-    }
+    let (fixed, slice) = fix_axes(&f, &field, (xi, yi), &req.at)?;
     let (nx, ny) = (f.dims[xi].len(), f.dims[yi].len());
     let slice_of = |a| xy_slice(a, &fixed, (xi, nx), (yi, ny));
     let z = slice_of(&f.values);
@@ -397,7 +358,11 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         .filter(|(k, a)| *k != xi && *k != yi && a.len() > 1)
         .map(|(k, a)| format!("{}={}", a.name, a.coord.text(fixed[k])))
         .collect();
-    let (diverging, zero) = signed_field(&field);
+    let (diverging, zero) = if field.ends_with("status") {
+        (false, false)
+    } else {
+        signed_field(&field)
+    };
     let title = if at_text.is_empty() {
         field.clone()
     } else {
@@ -425,11 +390,16 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
                 hatched,
                 format!(
                     "error bar {field}_err > {}",
-                    crate::params::fmt_number(threshold)
+                    heatmap::with_unit(threshold, &crate::units::pretty(&f.unit))
                 ),
             )
         }
         _ => (Vec::new(), String::new()),
+    };
+    let categories = if field.ends_with("status") {
+        status_categories(&z)
+    } else {
+        Vec::new()
     };
     let h = Heatmap {
         hatched,
@@ -443,6 +413,8 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
         diverging,
         zero_contour: zero,
         limit,
+        unit: crate::units::pretty(&f.unit),
+        categories,
         ..Heatmap::default()
     };
     let plots = req.out.clone().unwrap_or_else(|| default_plot_dir(dir));
@@ -459,4 +431,173 @@ pub fn plot_dir(dir: &Path, req: &PlotRequest) -> Result<PlotOutput, PlotError> 
     }
     let files = heatmap::render(&h, &plots.join(stem))?;
     Ok(PlotOutput { files, slice })
+}
+
+/// Index of the cell of axis `a` that `--at NAME=VALUE` names: the nearest
+/// number inside the axis (a value outside it is refused, naming the
+/// axis's range), or the hinge name.
+fn pick_at(a: &Dim, v: &str) -> Result<usize, PlotError> {
+    let n = &a.name;
+    let Some(nums) = a.coord.numbers() else {
+        return (0..a.len())
+            .find(|&j| a.coord.text(j) == *v)
+            .ok_or_else(|| {
+                PlotError::BadAt(
+                    n.clone(),
+                    format!(
+                        "{v} is not one of {}",
+                        (0..a.len())
+                            .map(|j| a.coord.text(j))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            });
+    };
+    let x: f64 = v
+        .parse()
+        .ok()
+        .filter(|x: &f64| x.is_finite())
+        .ok_or_else(|| PlotError::BadAt(n.clone(), format!("{v} is not a number")))?;
+    let lo = nums.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = nums.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // Round-off in a typed value (0.1 + 0.2) is inside.
+    let slack = 1e-9 * (hi - lo).abs().max(hi.abs().max(lo.abs()));
+    if x < lo - slack || x > hi + slack {
+        let unit = match crate::units::pretty(&a.units).as_str() {
+            "" => String::new(),
+            "°" => "°".to_string(),
+            u => format!(" {u}"),
+        };
+        return Err(PlotError::OutsideAxis {
+            axis: n.clone(),
+            value: v.to_string(),
+            lo: crate::params::fmt_sig(lo, 6),
+            hi: crate::params::fmt_sig(hi, 6),
+            unit,
+            n: nums.len(),
+        });
+    }
+    Ok(nums
+        .iter()
+        .enumerate()
+        .min_by(|p, q| (p.1 - x).abs().total_cmp(&(q.1 - x).abs()))
+        .map(|(j, _)| j)
+        .expect("non-empty axis"))
+}
+
+/// κ at which the yaw torque of a wing pair vanishes by symmetry (the two
+/// half-strokes mirror each other).
+const SYMMETRIC_KAPPA: f64 = 0.5;
+
+/// True for fields that are identically zero at κ = 0.5 by symmetry.
+fn zero_at_symmetric_kappa(field: &str) -> bool {
+    matches!(field.strip_prefix("rigid_").unwrap_or(field), "yaw")
+}
+
+/// The default cell of an unfixed axis and why: the middle value, except
+/// that a yaw map avoids κ = 0.5 (zero by symmetry) for the nearest κ that
+/// is not 0.5.
+fn default_cell(a: &Dim, field: &str) -> (usize, &'static str) {
+    let mid = a.len() / 2;
+    let nums = a.coord.numbers();
+    let symmetric = |x: f64| (x - SYMMETRIC_KAPPA).abs() < 1e-12;
+    match nums {
+        Some(v) if a.name == "kappa" && zero_at_symmetric_kappa(field) && symmetric(v[mid]) => {
+            let best = (0..v.len()).filter(|&j| !symmetric(v[j])).min_by(|&p, &q| {
+                let d = |j: usize| (v[j] - SYMMETRIC_KAPPA).abs();
+                d(p).total_cmp(&d(q)).then(v[q].total_cmp(&v[p]))
+            });
+            match best {
+                Some(j) => (
+                    j,
+                    "default: the κ nearest 0.5 but not 0.5, where yaw is zero by symmetry; choose with --at",
+                ),
+                None => (mid, "the only value: yaw is zero by symmetry at κ = 0.5"),
+            }
+        }
+        _ => (mid, "default: middle value; choose with --at"),
+    }
+}
+
+/// The cell of every axis other than x and y (`xy`): from `--at`, else
+/// [`default_cell`]; with one line per axis saying how it was chosen.
+fn fix_axes(
+    f: &FieldData,
+    field: &str,
+    xy: (usize, usize),
+    at: &[(String, String)],
+) -> Result<(Vec<usize>, Vec<String>), PlotError> {
+    let mut fixed = vec![0usize; f.dims.len()];
+    let mut slice = Vec::new();
+    for (n, v) in at {
+        let k = f
+            .dims
+            .iter()
+            .position(|a| a.name == *n)
+            .ok_or_else(|| PlotError::UnknownAxis(n.clone(), dim_names(f)))?;
+        let a = &f.dims[k];
+        fixed[k] = pick_at(a, v)?;
+        slice.push(format!(
+            "{n} = {} (from --at {n}={v})",
+            a.coord.text(fixed[k])
+        ));
+    }
+    for (k, a) in f.dims.iter().enumerate() {
+        let free = k != xy.0 && k != xy.1 && !at.iter().any(|(n, _)| *n == a.name);
+        if free && a.len() > 1 {
+            let (j, why) = default_cell(a, field);
+            fixed[k] = j;
+            slice.push(format!("{} = {} ({why})", a.name, a.coord.text(j)));
+        } else if free && a.name == "kappa" && zero_at_symmetric_kappa(field) {
+            let (_, why) = default_cell(a, field);
+            if a.coord
+                .numbers()
+                .is_some_and(|v| (v[0] - SYMMETRIC_KAPPA).abs() < 1e-12)
+            {
+                slice.push(format!("kappa = 0.5 ({why})"));
+            }
+        }
+    }
+    Ok((fixed, slice))
+}
+
+fn dim_names(f: &FieldData) -> String {
+    f.dims
+        .iter()
+        .map(|a| a.name.clone())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The legend of a status map: every code the slice holds, named as the
+/// store's `flag_meanings` name it (plus the operating point's `edge`).
+fn status_categories(z: &[f64]) -> Vec<heatmap::Category> {
+    use plotters::style::RGBColor;
+    let mut codes: Vec<f64> = z.iter().copied().filter(|v| v.is_finite()).collect();
+    codes.sort_by(f64::total_cmp);
+    codes.dedup();
+    codes
+        .into_iter()
+        .map(|code| {
+            let known = store::STATUS_FLAGS
+                .iter()
+                .find(|(c, _)| f64::from(*c) == code)
+                .map(|(_, n)| n.to_string());
+            let edge = code == f64::from(crate::operating_point::STATUS_EDGE);
+            let name = match (known, edge) {
+                (Some(n), _) => n,
+                (None, true) => "edge (no optimum inside the scan)".to_string(),
+                (None, false) => format!("code {code}"),
+            };
+            let color = match code as u32 {
+                0 => RGBColor(90, 170, 90),
+                1 => RGBColor(240, 160, 40),
+                2 => RGBColor(200, 40, 40),
+                3 => heatmap::EDGE,
+                _ => colormap::MASKED,
+            };
+            heatmap::Category { code, name, color }
+        })
+        .collect()
 }
