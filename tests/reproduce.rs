@@ -40,7 +40,13 @@ fn simulate(freq: f64, kappa: f64, hinge: &str, k0: f64) -> serde_json::Value {
             "--json",
         ])
         .args(["--freq", &freq.to_string(), "--kappa", &kappa.to_string()])
-        .args(["--hinge", hinge, "--k0", &k0.to_string()])
+        .args(["--hinge", hinge])
+        // The rigid wing reads no k0 (giving it is refused, issue 22).
+        .args(if hinge == "rigid" {
+            vec![]
+        } else {
+            vec!["--k0".to_string(), k0.to_string()]
+        })
         .output()
         .unwrap();
     assert_ok(&out);
