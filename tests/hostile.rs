@@ -648,8 +648,12 @@ proptest! {
         let flag = format!("--{}", PARAMS[row].name.replace('_', "-"));
         let o = simulate(&[&flag, &text, "--json"]);
         let code = o.status.code();
-        prop_assert!(code == Some(0) || code == Some(2), "{} {}: {:?} {}", flag, text, code, stderr(&o));
-        if code == Some(0) {
+        // 1: accepted, ran, diverged (the summary is still printed, status diverged).
+        prop_assert!(code == Some(0) || code == Some(2) || (code == Some(1) && stderr(&o).contains("diverged")), "{} {}: {:?} {}", flag, text, code, stderr(&o));
+        if code == Some(1) {
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            prop_assert_eq!(&v["status"], "diverged", "{} {}", flag, text);
+        } else if code == Some(0) {
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
             if v["status"] == "ok" {
                 for (k, x) in v.as_object().unwrap() {
