@@ -627,7 +627,11 @@ fn max_significant_digits(text: &str) -> usize {
         let mantissa = word.split('e').next().unwrap_or("");
         let digits: String = mantissa.chars().filter(|c| c.is_ascii_digit()).collect();
         let sig = digits.trim_start_matches('0');
-        let sig = if mantissa.contains('.') { sig } else { sig.trim_end_matches('0') };
+        let sig = if mantissa.contains('.') {
+            sig
+        } else {
+            sig.trim_end_matches('0')
+        };
         best = best.max(sig.len());
     }
     best
@@ -645,10 +649,18 @@ fn yaw_never_defaults_to_the_symmetric_kappa() {
         err.contains("slice kappa = 0.45 (default: the κ nearest 0.5 but not 0.5, where yaw is zero by symmetry"),
         "{err}"
     );
-    assert!(stdout(&o).contains("yaw-freq-k0-kappa=0.45.svg"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("yaw-freq-k0-kappa=0.45.svg"),
+        "{}",
+        stdout(&o)
+    );
     // Other fields keep the middle value.
     let o = flapscape(&["plot", s, "--field", "lift"]);
-    assert!(stderr(&o).contains("slice kappa = 0.5 (default: middle value"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("slice kappa = 0.5 (default: middle value"),
+        "{}",
+        stderr(&o)
+    );
     // An explicit κ = 0.5 is honoured.
     let o = flapscape(&["plot", s, "--field", "yaw", "--at", "kappa=0.5"]);
     assert!(stdout(&o).contains("kappa=0.5.svg"), "{}", stdout(&o));
@@ -660,9 +672,15 @@ fn at_outside_the_axis_is_refused_naming_its_range() {
     let store = kappa_third_store(dir.path());
     let s = store.to_str().unwrap();
     for (at, needle) in [
-        ("kappa=0.7", "--at kappa=0.7 lies outside the axis: kappa runs from 0.45 to 0.6 (3 values)"),
+        (
+            "kappa=0.7",
+            "--at kappa=0.7 lies outside the axis: kappa runs from 0.45 to 0.6 (3 values)",
+        ),
         ("kappa=0.1", "kappa runs from 0.45 to 0.6 (3 values)"),
-        ("freq=50", "--at freq=50 lies outside the axis: freq runs from 100 to 160 Hz (2 values)"),
+        (
+            "freq=50",
+            "--at freq=50 lies outside the axis: freq runs from 100 to 160 Hz (2 values)",
+        ),
         ("freq=inf", "inf is not a number"),
     ] {
         let o = flapscape(&["plot", s, "--x", "k0", "--y", "kappa", "--at", at]);
@@ -673,7 +691,11 @@ fn at_outside_the_axis_is_refused_naming_its_range() {
     }
     // Inside the axis, between grid values: the nearest.
     let o = flapscape(&["plot", s, "--x", "k0", "--y", "kappa", "--at", "freq=140"]);
-    assert!(stderr(&o).contains("freq = 160 (from --at freq=140)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("freq = 160 (from --at freq=140)"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -682,14 +704,34 @@ fn figure_notes_have_few_digits_and_units() {
     let store = kappa_third_store(dir.path());
     let s = store.to_str().unwrap();
     // A threshold that hatches every cell (error bars are far above 1e-12).
-    let o = flapscape(&["plot", s, "--field", "yaw", "--hatch-error", "1.23456789e-12"]);
+    let o = flapscape(&[
+        "plot",
+        s,
+        "--field",
+        "yaw",
+        "--hatch-error",
+        "1.23456789e-12",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let svg_path = stdout(&o).lines().find(|l| l.ends_with(".svg")).unwrap().to_string();
+    let svg_path = stdout(&o)
+        .lines()
+        .find(|l| l.ends_with(".svg"))
+        .unwrap()
+        .to_string();
     let texts = svg_texts(&std::fs::read_to_string(&svg_path).unwrap());
-    let scale = texts.iter().find(|t| t.starts_with("Colour scale ±")).expect("a colour note");
+    let scale = texts
+        .iter()
+        .find(|t| t.starts_with("Colour scale ±"))
+        .expect("a colour note");
     assert!(scale.contains(" µN·m ("), "{scale}");
-    let hatch = texts.iter().find(|t| t.starts_with("hatched:")).expect("a hatch note");
-    assert!(hatch.contains("yaw_err &gt; 1.235e-12 µN·m") || hatch.contains("yaw_err > 1.235e-12 µN·m"), "{hatch}");
+    let hatch = texts
+        .iter()
+        .find(|t| t.starts_with("hatched:"))
+        .expect("a hatch note");
+    assert!(
+        hatch.contains("yaw_err &gt; 1.235e-12 µN·m") || hatch.contains("yaw_err > 1.235e-12 µN·m"),
+        "{hatch}"
+    );
     for t in &texts {
         assert!(max_significant_digits(t) <= 4, "too many digits: {t}");
     }
@@ -701,17 +743,31 @@ fn status_maps_get_a_categorical_legend() {
     let store = kappa_third_store(dir.path());
     let o = flapscape(&["plot", store.to_str().unwrap(), "--field", "status"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let svg_path = stdout(&o).lines().find(|l| l.ends_with(".svg")).unwrap().to_string();
+    let svg_path = stdout(&o)
+        .lines()
+        .find(|l| l.ends_with(".svg"))
+        .unwrap()
+        .to_string();
     let texts = svg_texts(&std::fs::read_to_string(&svg_path).unwrap());
     // One legend entry per status shown, with its cell count: 4 in all.
     let counted: u32 = texts
         .iter()
         .filter_map(|t| {
             let (name, n) = t.strip_suffix(')')?.split_once(" (")?;
-            ["ok", "not_periodic", "diverged"].contains(&name).then(|| n.parse::<u32>().ok())?
+            ["ok", "not_periodic", "diverged"]
+                .contains(&name)
+                .then(|| n.parse::<u32>().ok())?
         })
         .sum();
     assert_eq!(counted, 4, "{texts:?}");
-    assert!(texts.iter().any(|t| t.starts_with("Colours: one per category")), "{texts:?}");
-    assert!(!texts.iter().any(|t| t.starts_with("Colour scale")), "{texts:?}");
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("Colours: one per category")),
+        "{texts:?}"
+    );
+    assert!(
+        !texts.iter().any(|t| t.starts_with("Colour scale")),
+        "{texts:?}"
+    );
 }

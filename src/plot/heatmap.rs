@@ -592,8 +592,11 @@ fn draw_legend<DB: DrawingBackend>(
         let n = h.z.iter().filter(|&&z| z == c.code).count();
         area.draw(&Rectangle::new([(4, y), (22, y + 18)], c.color.filled()))
             .map_err(draw_err)?;
-        area.draw(&Rectangle::new([(4, y), (22, y + 18)], BLACK.stroke_width(1)))
-            .map_err(draw_err)?;
+        area.draw(&Rectangle::new(
+            [(4, y), (22, y + 18)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(draw_err)?;
         area.draw(&Text::new(
             format!("{} ({n})", c.name),
             (28, y + 2),

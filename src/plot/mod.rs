@@ -48,16 +48,10 @@ pub enum PlotError {
     UnknownAxis(String, String),
     #[error("`{0}` needs --at NAME=VALUE: {1}")]
     BadAt(String, String),
-    #[error("--at {axis}={value} lies outside the axis: {axis} runs from {lo} to {hi}{unit} ({n} values); give a value in that range")]
-    OutsideAxis {
-        axis: String,
-        value: String,
-        lo: String,
-        hi: String,
-        /// " Hz", "°" or "".
-        unit: String,
-        n: usize,
-    },
+    /// `--at` names a value outside its axis (the message names the axis,
+    /// the value and the range).
+    #[error("{0}")]
+    OutsideAxis(String),
     #[error("a heatmap needs two numeric axes with more than one value; this field has: {0}")]
     NotTwoD(String),
     #[error(transparent)]
@@ -469,14 +463,12 @@ fn pick_at(a: &Dim, v: &str) -> Result<usize, PlotError> {
             "°" => "°".to_string(),
             u => format!(" {u}"),
         };
-        return Err(PlotError::OutsideAxis {
-            axis: n.clone(),
-            value: v.to_string(),
-            lo: crate::params::fmt_sig(lo, 6),
-            hi: crate::params::fmt_sig(hi, 6),
-            unit,
-            n: nums.len(),
-        });
+        return Err(PlotError::OutsideAxis(format!(
+            "--at {n}={v} lies outside the axis: {n} runs from {} to {}{unit} ({} values); give a value in that range",
+            crate::params::fmt_sig(lo, 6),
+            crate::params::fmt_sig(hi, 6),
+            nums.len()
+        )));
     }
     Ok(nums
         .iter()
