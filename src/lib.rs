@@ -21,6 +21,7 @@ pub mod quasi_steady;
 pub mod reduce;
 pub mod reference;
 pub mod reproduce;
+pub mod simulate;
 pub mod slurm;
 pub mod store;
 pub mod summary;

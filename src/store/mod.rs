@@ -318,6 +318,32 @@ pub fn var_attrs(units: &str, long_name: &str) -> Map<String, Value> {
     m
 }
 
+/// The attributes of a dimension's coordinate array: `long_name`,
+/// `spacing`, and `units` (numbers) or CF `flag_values` / `flag_meanings`
+/// (labels, stored as `uint8` codes 0…n−1).
+pub fn coord_attrs(d: &Dim) -> Map<String, Value> {
+    let mut attrs = Map::new();
+    attrs.insert("long_name".into(), json!(d.long_name));
+    attrs.insert(
+        "spacing".into(),
+        serde_json::to_value(d.spacing).expect("spacing"),
+    );
+    match &d.coord {
+        Coord::Number(_) => {
+            attrs.insert("units".into(), json!(d.units));
+        }
+        Coord::Label(names) => {
+            let n = names.len().min(256);
+            attrs.insert(
+                "flag_values".into(),
+                json!((0..n).map(|c| c as u8).collect::<Vec<_>>()),
+            );
+            attrs.insert("flag_meanings".into(), json!(names.join(" ")));
+        }
+    }
+    attrs
+}
+
 /// Write the coordinate arrays of `dims` into group `node` (whole, one chunk each).
 pub fn write_coords(
     store: &Arc<DirStore>,
@@ -328,15 +354,9 @@ pub fn write_coords(
     for d in dims {
         let cnode = child(node, &d.name);
         let layout = ChunkLayout::new(&[d.len() as u64], u64::MAX);
-        let mut attrs = Map::new();
-        attrs.insert("long_name".into(), json!(d.long_name));
-        attrs.insert(
-            "spacing".into(),
-            serde_json::to_value(d.spacing).expect("spacing"),
-        );
+        let attrs = coord_attrs(d);
         match &d.coord {
             Coord::Number(v) => {
-                attrs.insert("units".into(), json!(d.units));
                 let a = build_array(store, dir, &cnode, Elem::F64, &layout, &[&d.name], attrs)?;
                 store_array_meta(&a, dir, &cnode)?;
                 a.store_chunk(&[0], v.as_slice())
@@ -349,11 +369,6 @@ pub fn write_coords(
                         msg: format!("{} labels; at most 255 fit a uint8 code", names.len()),
                     });
                 }
-                attrs.insert(
-                    "flag_values".into(),
-                    json!((0..names.len() as u8).collect::<Vec<_>>()),
-                );
-                attrs.insert("flag_meanings".into(), json!(names.join(" ")));
                 let a = build_array(store, dir, &cnode, Elem::U8, &layout, &[&d.name], attrs)?;
                 store_array_meta(&a, dir, &cnode)?;
                 let codes: Vec<u8> = (0..names.len() as u8).collect();

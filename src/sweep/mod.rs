@@ -21,6 +21,7 @@
 
 pub mod grid;
 pub mod identity;
+pub mod memory;
 pub mod shard;
 pub mod spec;
 
@@ -445,6 +446,38 @@ fn base_attrs(spec: &Spec, ident: &Identity, chunk: u64, rigid: bool) -> Map<Str
     a
 }
 
+/// Group attributes of a finished stage: `base` ([`base_attrs`]) with the
+/// run's backends, timings and status counts, and `flapscape_finished: true`.
+fn finished_attrs(
+    mut a: Map<String, Value>,
+    backend: &str,
+    backends: &[String],
+    timings: &Timings,
+    compute_all: f64,
+    counts: Counts,
+) -> Map<String, Value> {
+    a.insert("backend".into(), json!(backend));
+    a.insert("backends".into(), json!(backends));
+    a.insert(
+        "timings".into(),
+        json!({
+            "started_unix": timings.started_unix,
+            "finished_unix": timings.finished_unix,
+            "compute_s": timings.compute_s,
+            "simulated": timings.simulated,
+            "simulations_per_s": timings.simulations_per_s,
+            "compute_s_all_runs": compute_all,
+            "resumed": timings.resumed,
+        }),
+    );
+    a.insert(
+        "status_counts".into(),
+        serde_json::to_value(counts).expect("json"),
+    );
+    a.insert(store::ATTR_FINISHED.into(), json!(true));
+    a
+}
+
 /// Write whatever metadata is missing (idempotent: every process with the
 /// same identity writes the same bytes; group metadata only if absent, so
 /// a finished marker is never undone).
@@ -831,26 +864,14 @@ pub fn run(
     let compute_all: f64 = receipts.iter().map(|r| r.compute_s).sum();
     // The rigid group first, the root (the sweep's finished marker) last.
     for (st, rep) in stages.iter().zip(&reports).rev() {
-        let mut a = base_attrs(spec, &ident, chunk, st.group == "rigid");
-        a.insert("backend".into(), json!(backend.describe()));
-        a.insert("backends".into(), json!(backends));
-        a.insert(
-            "timings".into(),
-            json!({
-                "started_unix": timings.started_unix,
-                "finished_unix": timings.finished_unix,
-                "compute_s": timings.compute_s,
-                "simulated": timings.simulated,
-                "simulations_per_s": timings.simulations_per_s,
-                "compute_s_all_runs": compute_all,
-                "resumed": timings.resumed,
-            }),
+        let a = finished_attrs(
+            base_attrs(spec, &ident, chunk, st.group == "rigid"),
+            &backend.describe(),
+            &backends,
+            &timings,
+            compute_all,
+            rep.counts,
         );
-        a.insert(
-            "status_counts".into(),
-            serde_json::to_value(rep.counts).expect("json"),
-        );
-        a.insert(store::ATTR_FINISHED.into(), json!(true));
         let p = store::meta_path(dir, &st.node());
         sfs::write_whole(&p, &group_meta_bytes(a)).map_err(io_at(&p))?;
     }
