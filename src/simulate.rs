@@ -38,7 +38,12 @@ const fn col(
 
 /// The columns, in CSV order; the first is the time.
 pub const TRACE_COLUMNS: [TraceColumn; 9] = [
-    col("t_ms", "t", "ms", "time since the start of the averaging window"),
+    col(
+        "t_ms",
+        "t",
+        "ms",
+        "time since the start of the averaging window",
+    ),
     col("phi_rad", "phi", "rad", "stroke angle"),
     col("psi_rad", "psi", "rad", "pitch angle"),
     col("dphi_rad_per_ms", "dphi", "rad ms-1", "stroke rate"),
@@ -46,7 +51,12 @@ pub const TRACE_COLUMNS: [TraceColumn; 9] = [
     col("m_act_uNm", "m_act", "uN m", "actuator torque"),
     col("lift_mN", "lift", "mN", "lift of one wing"),
     col("drag_mN", "drag", "mN", "drag of one wing"),
-    col("yaw_moment_uNm", "yaw_moment", "uN m", "yaw moment of one wing"),
+    col(
+        "yaw_moment_uNm",
+        "yaw_moment",
+        "uN m",
+        "yaw moment of one wing",
+    ),
 ];
 
 /// A sample's values in [`TRACE_COLUMNS`] order.

@@ -22,7 +22,7 @@ import json
 import os
 import sys
 import time
-from typing import Any, Dict, List, Mapping, Optional, Union
+from typing import Any, Dict, List, Mapping, Optional, Union, overload
 
 import numpy as np
 import xarray as xr
@@ -251,7 +251,7 @@ def sweep(
         if bar is not None:
             bar.close()
     if out is not None:
-        return open(out)
+        return _open_group(os.fspath(out), "")
     assert got is not None
     rec, rigid = got
     ds = _to_xarray(rec)
@@ -262,6 +262,17 @@ def sweep(
     return ds
 
 
+def _open_group(path: str, group: str) -> xr.Dataset:
+    ds = _to_xarray(_core.read(path, group))
+    ds.encoding["source"] = path
+    ds.encoding["group"] = group
+    return ds
+
+
+@overload
+def open(path: PathLike, group: str = "") -> xr.Dataset: ...
+@overload
+def open(path: PathLike, group: None) -> "xr.DataTree": ...
 def open(path: PathLike, group: Optional[str] = "") -> Union[xr.Dataset, "xr.DataTree"]:
     """Open group ``group`` of the finished store ``path`` as an
     :class:`xarray.Dataset`: ``""`` the sweep, ``"rigid"`` its rigid twins,
@@ -279,10 +290,7 @@ def open(path: PathLike, group: Optional[str] = "") -> Union[xr.Dataset, "xr.Dat
                 if g == "":
                     raise
         return xr.DataTree.from_dict(tree)
-    ds = _to_xarray(_core.read(p, group))
-    ds.encoding["source"] = p
-    ds.encoding["group"] = group
-    return ds
+    return _open_group(p, group)
 
 
 def reduce(
@@ -309,25 +317,25 @@ def reduce(
         source = ds.encoding.get("source")
         if rigid is None and source is not None and ds.encoding.get("group") == "":
             if "rigid" in _core.groups(source):
-                rigid = open(source, "rigid")
+                rigid = _open_group(source, "rigid")
         if rigid is None:
             rigid = _RIGID.get(ds.attrs.get("identity", ""))
         red, op = _core.reduce_records(
             _to_record(ds), None if rigid is None else _to_record(rigid), operating_point
         )
-        if operating_point is not None:
+        if op is not None:
             return _to_xarray(op)
         return _to_xarray(red)
     p = os.fspath(ds_or_path)
     _core.reduce_store(p, operating_point)
-    return open(p, "reduced/operating_point" if operating_point else "reduced")
+    return _open_group(p, "reduced/operating_point" if operating_point else "reduced")
 
 
 def parameters() -> List[Dict[str, Any]]:
     """The parameter table: one dict per spec key (physical parameters,
     then numerics) with ``name``, ``kind``, ``symbol``, ``unit`` (UDUNITS),
     ``unit_text``, ``default`` (in that unit), ``range`` (in words),
-    ``min``/``max`` with ``min_open``/``max_open``, ``doc``, ``why`` (why
+    ``bounds`` (``min``, ``max``, ``min_open``, ``max_open``), ``doc``, ``why`` (why
     the range ends there) and ``rigid`` (whether a rigid twin depends on it).
     """
     rows: List[Dict[str, Any]] = json.loads(_core.parameters())

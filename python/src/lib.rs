@@ -79,9 +79,9 @@ impl Failure {
                 Failure::NotFound(e.to_string())
             }
             StoreError::Io { .. } => Failure::Os(e.to_string()),
-            StoreError::NoGroup { .. } | StoreError::BadGroup(_) | StoreError::Unfinished { .. } => {
-                Failure::Value(e.to_string())
-            }
+            StoreError::NoGroup { .. }
+            | StoreError::BadGroup(_)
+            | StoreError::Unfinished { .. } => Failure::Value(e.to_string()),
             other => Failure::Runtime(chain(&other)),
         }
     }
@@ -119,10 +119,7 @@ fn chain(e: &dyn std::error::Error) -> String {
 }
 
 /// Run `f` with the GIL released; a panic inside becomes a `RuntimeError`.
-fn detached<T: Send>(
-    py: Python<'_>,
-    f: impl FnOnce() -> Result<T, Failure> + Send,
-) -> PyResult<T> {
+fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> Result<T, Failure> + Send) -> PyResult<T> {
     let r = py.detach(move || {
         catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|p| {
             let what = p
@@ -236,7 +233,10 @@ fn record<'py>(py: Python<'py>, ds: Dataset) -> PyResult<Bound<'py, PyDict>> {
     for (name, v) in ds.vars {
         let x = PyDict::new(py);
         x.set_item("name", name)?;
-        x.set_item("attrs", json_text(&store::var_attrs(&v.units, &v.long_name)))?;
+        x.set_item(
+            "attrs",
+            json_text(&store::var_attrs(&v.units, &v.long_name)),
+        )?;
         x.set_item("data", v.data.into_pyarray(py))?;
         vars.append(x)?;
     }
@@ -306,9 +306,9 @@ fn dataset_of(r: &Bound<'_, PyDict>) -> PyResult<Dataset> {
         let data: PyReadonlyArrayDyn<f64> = item(&v, "data")?;
         let name: String = item(&v, "name")?;
         let data: ArrayD<f64> = data.as_array().to_owned();
-        let data = data.into_shape_with_order(IxDyn(&ds.shape())).map_err(|e| {
-            PyValueError::new_err(format!("variable {name}: {e}"))
-        })?;
+        let data = data
+            .into_shape_with_order(IxDyn(&ds.shape()))
+            .map_err(|e| PyValueError::new_err(format!("variable {name}: {e}")))?;
         ds.insert(
             &name,
             Variable {
@@ -332,12 +332,11 @@ fn dataset_of(r: &Bound<'_, PyDict>) -> PyResult<Dataset> {
 #[pyo3(signature = (spec_json, precision, trace))]
 fn simulate<'py>(
     py: Python<'py>,
-    spec_json: &str,
-    precision: &str,
+    spec_json: String,
+    precision: String,
     trace: bool,
 ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyList>>, String)> {
-    let text = spec_json.to_string();
-    let precision = precision.to_string();
+    let text = spec_json;
     let (summary, cols, describe) = detached(py, move || {
         let precision = precision_of(&precision)?;
         let s = parse_spec(&text)?;
@@ -361,7 +360,8 @@ fn simulate<'py>(
         let out = backend
             .run(&[s.base], &s.numerics, &mut |_| {})
             .map_err(Failure::engine)?;
-        let cols = trace.then(|| flapscape::simulate::trace_columns(&s.base, &s.numerics, precision));
+        let cols =
+            trace.then(|| flapscape::simulate::trace_columns(&s.base, &s.numerics, precision));
         Ok((out[0], cols, backend.describe()))
     })?;
     let d = summary_dict(py, &summary)?;
@@ -391,19 +391,17 @@ fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict
 /// returns None), or in memory (returns the sweep's record and the rigid
 /// twins' or None). `progress(done, total)` is called about every 0.1 s.
 #[pyfunction]
-#[pyo3(signature = (spec_json, out, backend, precision, chunk, progress))]
-fn sweep<'py>(
+#[pyo3(name = "sweep", signature = (spec_json, out, backend, precision, chunk, progress))]
+fn run_sweep<'py>(
     py: Python<'py>,
-    spec_json: &str,
+    spec_json: String,
     out: Option<PathBuf>,
-    backend: Option<&str>,
-    precision: &str,
+    backend: Option<String>,
+    precision: String,
     chunk: u64,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Option<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)>> {
-    let text = spec_json.to_string();
-    let backend = backend.map(str::to_string);
-    let precision = precision.to_string();
+    let text = spec_json;
     let memory = detached(py, move || {
         let precision = precision_of(&precision)?;
         let choice = backend.as_deref().map(backend_of).transpose()?;
@@ -452,9 +450,16 @@ fn sweep<'py>(
 
 /// Group `group` of the finished store in `path`.
 #[pyfunction]
-fn read<'py>(py: Python<'py>, path: PathBuf, group: &str) -> PyResult<Bound<'py, PyDict>> {
-    let group = group.to_string();
-    let ds = detached(py, move || store::read(&path, &group).map_err(Failure::store))?;
+fn read<'py>(py: Python<'py>, path: PathBuf, group: String) -> PyResult<Bound<'py, PyDict>> {
+    let ds = detached(py, move || {
+        if !path.is_dir() {
+            return Err(Failure::NotFound(format!(
+                "{}: no such directory (a store is made by flapscape.sweep(spec, out=...) or `flapscape sweep`)",
+                path.display()
+            )));
+        }
+        store::read(&path, &group).map_err(Failure::store)
+    })?;
     record(py, ds)
 }
 
@@ -465,8 +470,11 @@ fn groups(py: Python<'_>, path: PathBuf) -> PyResult<Vec<String>> {
 }
 
 fn criterion_of(s: Option<String>) -> Result<Option<Criterion>, Failure> {
-    s.map(|c| c.parse::<Criterion>().map_err(|e| Failure::Spec(e.to_string())))
-        .transpose()
+    s.map(|c| {
+        c.parse::<Criterion>()
+            .map_err(|e| Failure::Spec(e.to_string()))
+    })
+    .transpose()
 }
 
 /// `flapscape reduce DIR [--operating-point C]`: writes `reduced/` (and
@@ -515,6 +523,11 @@ fn reduce_records<'py>(
     Ok((record(py, red)?, o))
 }
 
+/// A range's ends, each open or closed.
+fn bounds(r: &flapscape::params::Range) -> serde_json::Value {
+    serde_json::json!({"min": r.min, "min_open": r.min_open, "max": r.max, "max_open": r.max_open})
+}
+
 /// The parameter table (physical parameters, then numerics) as JSON text.
 #[pyfunction]
 fn parameters() -> String {
@@ -528,10 +541,7 @@ fn parameters() -> String {
             "unit_text": d.unit_text,
             "default": d.default,
             "range": d.range.describe(d.unit_text),
-            "min": d.range.min,
-            "min_open": d.range.min_open,
-            "max": d.range.max,
-            "max_open": d.range.max_open,
+            "bounds": bounds(&d.range),
             "doc": d.doc,
             "why": d.why,
             "rigid": d.rigid,
@@ -546,10 +556,7 @@ fn parameters() -> String {
             "unit_text": "",
             "default": d.default.map_or(serde_json::Value::from("auto"), serde_json::Value::from),
             "range": d.allowed(),
-            "min": d.range.min,
-            "min_open": d.range.min_open,
-            "max": d.range.max,
-            "max_open": d.range.max_open,
+            "bounds": bounds(&d.range),
             "doc": d.doc,
             "why": d.why,
             "rigid": true,
@@ -564,7 +571,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SpecError", m.py().get_type::<SpecError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(groups, m)?)?;
     m.add_function(wrap_pyfunction!(reduce_store, m)?)?;

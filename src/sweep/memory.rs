@@ -52,11 +52,9 @@ fn compute(
     for c in 0..layout.count() {
         let (start, count) = layout.cells(c);
         let base = *done;
-        let out = backend.run(
-            &grid.params_range(start, count),
-            &spec.numerics,
-            &mut |j| progress(base + j, total),
-        )?;
+        let out = backend.run(&grid.params_range(start, count), &spec.numerics, &mut |j| {
+            progress(base + j, total)
+        })?;
         for s in &out {
             for (f, col) in Summary::FIELDS.iter().zip(v.fields.iter_mut()) {
                 col.push((f.get)(s));
@@ -105,18 +103,7 @@ pub fn run(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<InMemory, SweepError> {
     let started_unix = now_unix();
-    if chunk == 0 {
-        return Err(SweepError::ZeroChunk);
-    }
-    let main = Grid::new(spec);
-    main.validate_all()?;
-    let rigid = if spec.authority_ratio {
-        let r = main.rigid_twin();
-        r.validate_all()?;
-        Some(r)
-    } else {
-        None
-    };
+    let (main, rigid) = super::grids(spec, chunk)?;
     let ident = Identity::of(spec, backend.arithmetic());
     let total = main.len() + rigid.as_ref().map_or(0, Grid::len);
     let mut done = 0;
@@ -155,7 +142,11 @@ pub fn run(
             counts,
         );
         // What `store::read` keeps of a group's attributes.
-        for key in [store::ATTR_FORMAT, store::ATTR_FINISHED, store::ATTR_VARIABLES] {
+        for key in [
+            store::ATTR_FORMAT,
+            store::ATTR_FINISHED,
+            store::ATTR_VARIABLES,
+        ] {
             attrs.shift_remove(key);
         }
         ds.attrs = attrs;

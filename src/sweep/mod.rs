@@ -625,6 +625,24 @@ fn remove_tmp_files(dir: &Path) -> Result<(), SweepError> {
     Ok(())
 }
 
+/// The sweep's grid and, with `authority_ratio`, its rigid twins', every
+/// cell validated; refuses a zero chunk size.
+fn grids(spec: &Spec, chunk: u64) -> Result<(Grid, Option<Grid>), SweepError> {
+    if chunk == 0 {
+        return Err(SweepError::ZeroChunk);
+    }
+    let main = Grid::new(spec);
+    main.validate_all()?;
+    let rigid = if spec.authority_ratio {
+        let r = main.rigid_twin();
+        r.validate_all()?;
+        Some(r)
+    } else {
+        None
+    };
+    Ok((main, rigid))
+}
+
 /// Run `spec` into `dir`. `progress(done, total)` is called with the number
 /// of simulations finished (those of earlier runs included) and the total.
 ///
@@ -638,18 +656,7 @@ pub fn run(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Report, SweepError> {
     let started_unix = now_unix();
-    if opts.chunk == 0 {
-        return Err(SweepError::ZeroChunk);
-    }
-    let main = Grid::new(spec);
-    main.validate_all()?;
-    let rigid = if spec.authority_ratio {
-        let r = main.rigid_twin();
-        r.validate_all()?;
-        Some(r)
-    } else {
-        None
-    };
+    let (main, rigid) = grids(spec, opts.chunk)?;
     let ident = Identity::of(spec, backend.arithmetic());
     fs::create_dir_all(dir).map_err(io_at(dir))?;
     let open = open_store(dir, &ident, opts.chunk)?;

@@ -65,5 +65,5 @@ def test_parameters_are_the_cli_flags(bin_path):
     for n in names:
         assert f"--{n.replace('_', '-')} " in help_text, n
     freq = rows[names.index("freq")]
-    assert freq["unit"] == "Hz" and freq["default"] == 120 and freq["min"] == 0.1
+    assert freq["unit"] == "Hz" and freq["default"] == 120 and freq["bounds"]["min"] == 0.1
     assert "Hz" in freq["range"] and freq["doc"]

@@ -45,14 +45,15 @@ def test_simulate_equals_cli_json(bin_path, case, precision):
     for k, v in want.items():
         assert same(got[k], v), f"{k}: {got[k]!r} != {v!r}"
     assert got["status"] in ("ok", "not_periodic")
-    assert got["lift"] > 0
+    assert got["drag_abs"] > 0
 
 
 def test_trace_equals_cli_csv(bin_path, tmp_path):
     spec = {"freq": 120, "kappa": 0.45, "stop": 40, **NUMERICS}
     path = tmp_path / "trace.csv"
     cli("simulate", "--backend", "cpu", "--trace", path, *flags(spec))
-    rows = list(csv.reader(path.open()))
+    with path.open() as f:
+        rows = list(csv.reader(f))
     header, body = rows[0], np.array(rows[1:], dtype=np.float64)
     got = flapscape.simulate(**spec, backend="cpu", trace=True)
     tr = got["trace"]

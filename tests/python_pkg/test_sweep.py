@@ -32,7 +32,9 @@ def open_zarr(path, group=None):
 
 def assert_same(got, want, skip_attrs=RUN_ATTRS):
     """Every variable, coordinate and attribute equal (NaN equal to NaN)."""
-    assert list(got.data_vars) == list(want.data_vars)
+    assert sorted(got.data_vars) == sorted(want.data_vars)
+    if "flapscape_variables" in want.attrs:  # the store's order
+        assert list(got.data_vars) == [*want.attrs["flapscape_variables"], "status"]
     assert list(got.dims) == list(want.dims)
     for name in list(want.data_vars) + list(want.coords):
         np.testing.assert_array_equal(got[name].values, want[name].values, err_msg=name)

@@ -12,8 +12,15 @@ import pytest
 import flapscape
 from conftest import NUMERICS
 
-# Enough simulations for several seconds on two slow cores, in small chunks.
-BIG = {"freq": {"linspace": [80, 160, 40]}, "kappa": {"linspace": [0.4, 0.6, 50]}, **NUMERICS}
+def big_spec(seconds):
+    """A spec of about `seconds` of CPU work here: the rate is measured on a
+    small sweep first, so the test means the same on slow and fast machines."""
+    probe = {"freq": [100, 120], "kappa": {"linspace": [0.4, 0.6, 50]}, **NUMERICS}
+    t0 = time.monotonic()
+    flapscape.sweep(probe, backend="cpu", progress=False)
+    rate = 100 / max(time.monotonic() - t0, 1e-3)
+    n = max(int(rate * seconds / 40), 10)
+    return {"freq": {"linspace": [80, 160, 40]}, "kappa": {"linspace": [0.4, 0.6, n]}, **NUMERICS}, n
 
 
 def interrupt_after(seconds):
@@ -32,13 +39,13 @@ def interrupt_after(seconds):
 
 def test_keyboard_interrupt_stops_a_sweep_within_a_second_and_resumes(tmp_path):
     out = tmp_path / "store"
+    big, n = big_spec(5.0)
     t, sent = interrupt_after(1.5)
-    t0 = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
-        flapscape.sweep(BIG, out=out, backend="cpu", progress=False, chunk=50)
+        flapscape.sweep(big, out=out, backend="cpu", progress=False, chunk=n)
     stopped = time.monotonic()
     t.join()
-    assert sent, "the sweep finished before the interrupt: make BIG bigger"
+    assert sent, "the sweep finished before the interrupt"
     assert stopped - sent[0] < 1.0, f"stopped {stopped - sent[0]:.2f} s after SIGINT"
     # Clean chunk boundary: receipts for whole chunks, the store unfinished.
     receipts = list((out / ".flapscape" / "done").glob("sweep-*.json"))
@@ -46,18 +53,19 @@ def test_keyboard_interrupt_stops_a_sweep_within_a_second_and_resumes(tmp_path):
     with pytest.raises(ValueError, match="not finished"):
         flapscape.open(out)
     # The same call resumes and finishes it, with the arrays of one run.
-    resumed = flapscape.sweep(BIG, out=out, backend="cpu", progress=False, chunk=50)
+    resumed = flapscape.sweep(big, out=out, backend="cpu", progress=False, chunk=n)
     assert resumed.attrs["timings"]["resumed"] is True
-    whole = flapscape.sweep(BIG, backend="cpu", progress=False, chunk=50)
+    assert resumed.attrs["timings"]["simulated"] < 40 * n
+    whole = flapscape.sweep(big, backend="cpu", progress=False, chunk=n)
     for name in whole.data_vars:
         np.testing.assert_array_equal(resumed[name].values, whole[name].values, err_msg=name)
-    assert time.monotonic() - t0 > 0
 
 
 def test_keyboard_interrupt_stops_an_in_memory_sweep():
+    big, _ = big_spec(5.0)
     t, sent = interrupt_after(1.0)
     with pytest.raises(KeyboardInterrupt):
-        flapscape.sweep(BIG, backend="cpu", progress=False)
+        flapscape.sweep(big, backend="cpu", progress=False)
     stopped = time.monotonic()
     t.join()
     assert sent and stopped - sent[0] < 1.0
@@ -76,7 +84,7 @@ def test_a_second_thread_runs_during_a_sweep():
     th.start()
     time.sleep(0.1)
     t0 = time.monotonic()
-    spec = {**BIG, "kappa": {"linspace": [0.4, 0.6, 20]}}
+    spec, _ = big_spec(2.0)
     flapscape.sweep(spec, backend="cpu", progress=False)
     t1 = time.monotonic()
     stop.set()
