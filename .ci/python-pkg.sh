@@ -13,10 +13,11 @@ cd "$(dirname "$0")/.."
 
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$PWD/target}
 VENV=${FLAPSCAPE_PKGENV:-target/pkgenv}
-PY=$VENV/bin/python
 
 rm -rf "$VENV"
 python3 -m venv "$VENV"
+PY=$(cd "$VENV" && pwd)/bin/python
+BIN=${FLAPSCAPE_BIN:-$PWD/target/release/flapscape}
 "$PY" -m pip install --quiet --disable-pip-version-check pytest mypy
 # The README's command: maturin (PEP 517) builds the wheel, once.
 "$PY" -m pip install --quiet --disable-pip-version-check ./python
@@ -24,6 +25,5 @@ python3 -m venv "$VENV"
 cargo build --release --quiet
 # -p no:cacheprovider: no .pytest_cache in the source tree; run from
 # tests/ so `import flapscape` is the installed wheel, not python/flapscape.
-(cd tests/python_pkg && FLAPSCAPE_BIN=${FLAPSCAPE_BIN:-$OLDPWD/target/release/flapscape} \
-    "$OLDPWD/$PY" -m pytest -p no:cacheprovider -W error -q .)
-(cd tests && "$OLDPWD/$PY" -m mypy.stubtest flapscape --ignore-missing-stub)
+(cd tests/python_pkg && FLAPSCAPE_BIN=$BIN "$PY" -m pytest -p no:cacheprovider -W error -q .)
+(cd tests && "$PY" -m mypy.stubtest flapscape --ignore-missing-stub)
