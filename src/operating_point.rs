@@ -34,7 +34,8 @@ use serde_json::json;
 
 use crate::dataset::{Coord, Dataset, DatasetError, Dim, Variable};
 use crate::reduce::{
-    align, contract, contract_err, kappa_rule, ratio_err_of, worst, KappaRule, ReduceError,
+    align, contract, contract_err, kappa_rule, ratio_err_of, symmetry_broken, worst, KappaRule,
+    ReduceError, SYMMETRY_BROKEN,
 };
 use crate::summary::Status;
 
@@ -126,6 +127,9 @@ pub struct EdgeCounts {
     /// Not ok for another reason (a contributing simulation not ok, or no
     /// ok sample at κ = 0.5 at all).
     pub not_ok: u64,
+    /// Operating point on a symmetry-broken orbit (status
+    /// [`crate::reduce::SYMMETRY_BROKEN`]): no authority there.
+    pub symmetry_broken: u64,
 }
 
 /// Numbers of a numeric dimension.
@@ -267,6 +271,19 @@ fn contract_kappa(
         .map(|e| contract_err(&e.data, k, weights));
     let mut status = worst(&sweep.status, k, &scan.used());
     let center_status = sweep.status.index_axis(Axis(k), c).to_owned();
+    if let Some(e) = sweep.vars.get("yaw_err") {
+        // `reduce`'s mirror-branch check, on the κ points' own statuses.
+        let broken = symmetry_broken(&sweep.var("yaw")?.data, &e.data, k, &scan.rule);
+        let all_ok = worst(&sweep.status, k, &vec![true; scan.rule.values.len()]);
+        Zip::from(&mut status)
+            .and(&broken)
+            .and(&all_ok)
+            .for_each(|s, &b, &a| {
+                if *s == 0 && a == 0 && b {
+                    *s = SYMMETRY_BROKEN
+                }
+            });
+    }
     vars.push(("authority", authority.clone()));
 
     let dims: Vec<Dim> = without(&sweep.dims, k);
@@ -446,6 +463,7 @@ fn write(
         Choice::Edge { low: true, .. } => counts.edge_low += 1,
         Choice::Edge { low: false, .. } => counts.edge_high += 1,
         Choice::Inside(_) if s == ok => counts.ok += 1,
+        Choice::Inside(_) if s == SYMMETRY_BROKEN => counts.symmetry_broken += 1,
         _ => counts.not_ok += 1,
     });
     let freqs = scan.freqs;
@@ -523,7 +541,7 @@ fn write(
     );
     out.attrs.insert(
         "status_codes".into(),
-        json!("0 = ok, 1 = not_periodic, 2 = diverged, 3 = edge (maximum on the edge of the frequency scan)"),
+        json!("0 = ok, 1 = not_periodic, 2 = diverged, 3 = edge (maximum on the edge of the frequency scan), 4 = symmetry_broken (yaw breaks the drive's symmetry at the operating point: mirror orbits, no authority)"),
     );
     Ok(out)
 }
@@ -543,6 +561,7 @@ pub fn counts(ds: &Dataset) -> EdgeCounts {
         edge_low: get("edge_low"),
         edge_high: get("edge_high"),
         not_ok: get("not_ok"),
+        symmetry_broken: get("symmetry_broken"),
     }
 }
 

@@ -500,8 +500,9 @@ impl<L: Lane> Track<L> {
 }
 
 /// One drive cycle of RK4 steps from `y` (WGSL: the step loop of `main`):
-/// the cycle's sums, the state at its end, and `dead` with the lanes that
-/// diverged in it. `observe` sees lane 0's samples when `window_t0` (the
+/// the cycle's sums, the state at its end, the state at the drive's half
+/// phase (θ = π, after n₁ steps), and `dead` with the lanes that diverged
+/// in it. `observe` sees lane 0's samples when `window_t0` (the
 /// time since the window started) is given.
 #[inline(always)]
 fn cycle<L: Lane>(
@@ -511,7 +512,7 @@ fn cycle<L: Lane>(
     mut dead: L::Mask,
     window_t0: Option<f64>,
     observe: &mut impl FnMut(&Sample<L>),
-) -> (CycleAcc<L>, State<L>, L::Mask) {
+) -> (CycleAcc<L>, State<L>, State<L>, L::Mask) {
     let half = L::c(0.5);
     let sixth = L::c(1.0 / 6.0);
     let two = L::c(2.0);
@@ -519,6 +520,7 @@ fn cycle<L: Lane>(
     let p = &w.p;
     let mut acc = CycleAcc::<L>::new();
     let mut m_start = p.mmax; // cos θ(0) = 1, exactly, at every cycle start
+    let mut y_half = y;
     for (j, step) in grid.iter().enumerate() {
         let StepConsts {
             h,
@@ -526,6 +528,8 @@ fn cycle<L: Lane>(
             m_end,
             wt,
         } = *step;
+        // The state at the drive's half phase θ = π (step n₁'s start).
+        y_half = select4(L::c(j as f64).eq(p.n1), y, y_half);
         let k1 = eval(w, &y, m_start);
         let l = &k1.loads;
         acc.lift = wt.mul_add(l.lift, acc.lift);
@@ -575,7 +579,7 @@ fn cycle<L: Lane>(
             break;
         }
     }
-    (acc, y, dead)
+    (acc, y, y_half, dead)
 }
 
 /// Which simulation each lane runs: lane i runs `sim[i]`, `live[i]` until
@@ -640,7 +644,7 @@ pub fn integrate<L: Lane>(
     loop {
         let observing = lanes.sim[0] == 0 && lanes.live[0] && t.mode.lane(0) == 1.0;
         let window_t0 = t.cnt.lane(0) / w.p.inv_period.lane(0);
-        let (acc, y, now_dead) = cycle(
+        let (acc, y, y_half, now_dead) = cycle(
             &w,
             &grid,
             t.y,
@@ -653,7 +657,7 @@ pub fn integrate<L: Lane>(
 
         let mut refill = false;
         if b.finish.any() {
-            let out = summarize(&t, b.sig_now, dead, &w.p, num);
+            let out = summarize(&t, b.sig_now, y_half, dead, &w.p, num);
             for i in 0..L::LANES {
                 if lanes.live[i] && b.finish.lane(i) {
                     emit(lanes.sim[i], out(i), t.y.map(|c| c.lane(i)));
@@ -687,7 +691,8 @@ pub fn integrate<L: Lane>(
 }
 
 /// The summaries of the lanes of `t` at a boundary (those in `finish` are
-/// read): window means, error bars, period, status. A dead lane, or one
+/// read): window means, error bars, period, the last cycle's asymmetry
+/// (its start `t.hist[0]` against `y_half`), status. A dead lane, or one
 /// with any non-finite field (e.g. L/D = 0/0 without drive, or an overflow
 /// that stayed finite in the state), is [`Summary::diverged`]. Twin:
 /// wing.wgsl `summarize`.
@@ -695,6 +700,7 @@ pub fn integrate<L: Lane>(
 fn summarize<'a, L: Lane>(
     t: &Track<L>,
     sig_now: [L; 4],
+    y_half: State<L>,
     dead: L::Mask,
     p: &SimParams<L>,
     num: &'a Numerics,
@@ -757,6 +763,8 @@ fn summarize<'a, L: Lane>(
         phi_pp_err,
         psi_abs_mean_err,
         settle_distance: t.settle_distance,
+        // The last cycle's start (not yet pushed) against its half phase.
+        asymmetry: settle::asymmetry(&t.hist[0], &y_half, inv_omega),
         period: t.period,
         cycles: t.age,
     };
