@@ -234,7 +234,14 @@ impl Comparison {
                 continue;
             }
             both_ok += 1;
+            // A period-k > 1 orbit's asymmetry is read on its last cycle,
+            // whose place in the period depends on where the transient
+            // ended: compared only where both sides end in the same phase.
+            let phase_differs = r.period > 1.0 && (x.cycles - r.cycles) % r.period != 0.0;
             for (fe, f) in fields.iter_mut().zip(Summary::FIELDS.iter()) {
+                if f.name == "asymmetry" && phase_differs {
+                    continue;
+                }
                 let e = ((f.get)(x) - (f.get)(r)).abs() / error_scale(f.name, r, params[i].span);
                 // NaN in an `ok` record is an error as large as they come.
                 let e = if e.is_nan() { f64::INFINITY } else { e };
