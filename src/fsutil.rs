@@ -177,24 +177,7 @@ pub fn check_output(flag: &str, path: &Path, inputs: &[&Path]) -> Result<(), Out
         return Err(refuse("is a directory, not a file name".into()));
     }
     let out = resolve(path).map_err(|e| refuse(format!("cannot be resolved: {e}")))?;
-    for input in inputs {
-        let Ok(inp) = fs::canonicalize(input) else {
-            continue;
-        };
-        if out == inp {
-            return Err(refuse(format!(
-                "is the input {}; write the output elsewhere",
-                input.display()
-            )));
-        }
-        if inp.is_dir() && out.starts_with(&inp) {
-            return Err(refuse(format!(
-                "is inside the store {} being read; write outputs outside it",
-                input.display()
-            )));
-        }
-    }
-    Ok(())
+    clear_of_inputs(&out, inputs).map_err(refuse)
 }
 
 /// Like [`check_output`] for an output directory (`plot --out`,
@@ -215,21 +198,27 @@ pub fn check_output_dir(flag: &str, dir: &Path, inputs: &[&Path]) -> Result<(), 
         ));
     }
     let out = resolve(dir).map_err(|e| refuse(format!("cannot be resolved: {e}")))?;
+    clear_of_inputs(&out, inputs).map_err(refuse)
+}
+
+/// Why the resolved output `out` may not be written: it is one of
+/// `inputs`, or lies inside an input directory (the store being read).
+fn clear_of_inputs(out: &Path, inputs: &[&Path]) -> Result<(), String> {
     for input in inputs {
         let Ok(inp) = fs::canonicalize(input) else {
             continue;
         };
         if out == inp {
-            return Err(refuse(format!(
+            return Err(format!(
                 "is the input {}; write the output elsewhere",
                 input.display()
-            )));
+            ));
         }
         if inp.is_dir() && out.starts_with(&inp) {
-            return Err(refuse(format!(
+            return Err(format!(
                 "is inside the store {} being read; write outputs outside it",
                 input.display()
-            )));
+            ));
         }
     }
     Ok(())
