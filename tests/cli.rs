@@ -362,17 +362,13 @@ fn outputs_inside_the_store_or_onto_an_input_are_refused() {
     assert_eq!(&std::fs::read(&nc).unwrap()[..3], b"CDF");
 }
 
-#[test]
-fn special_files_are_written_through_and_never_replaced() {
-    use std::os::unix::fs::FileTypeExt;
-    let dir = tempfile::tempdir().unwrap();
-    let demo = demo_store(dir.path());
-    let d = demo.to_str().unwrap();
-    // /dev/null stays a device for every writer.
-    for args in [
-        vec!["export", d, "--netcdf", "/dev/null"],
-        vec!["reduce", d, "--csv", "/dev/null"],
-        vec!["explore", d, "--html", "/dev/null"],
+/// Every command that writes an output file, told to write `out`
+/// (`d`: a finished store).
+fn every_writer<'a>(d: &'a str, out: &'a str) -> [Vec<&'a str>; 4] {
+    [
+        vec!["export", d, "--netcdf", out],
+        vec!["reduce", d, "--csv", out],
+        vec!["explore", d, "--html", out],
         vec![
             "simulate",
             "--backend",
@@ -384,9 +380,19 @@ fn special_files_are_written_through_and_never_replaced() {
             "--average",
             "2",
             "--trace",
-            "/dev/null",
+            out,
         ],
-    ] {
+    ]
+}
+
+#[test]
+fn special_files_are_written_through_and_never_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let demo = demo_store(dir.path());
+    let d = demo.to_str().unwrap();
+    // /dev/null stays a device for every writer.
+    for args in every_writer(d, "/dev/null") {
         let o = flapscape(&args);
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));
         let ft = std::fs::metadata("/dev/null").unwrap().file_type();
@@ -427,24 +433,7 @@ fn special_files_are_written_through_and_never_replaced() {
         .file_type()
         .is_symlink());
     // /dev/full: the error says the disk is full and names it, no temporary left.
-    for args in [
-        vec!["export", d, "--netcdf", "/dev/full"],
-        vec!["reduce", d, "--csv", "/dev/full"],
-        vec!["explore", d, "--html", "/dev/full"],
-        vec![
-            "simulate",
-            "--backend",
-            "cpu",
-            "--steps",
-            "32",
-            "--transient",
-            "2",
-            "--average",
-            "2",
-            "--trace",
-            "/dev/full",
-        ],
-    ] {
+    for args in every_writer(d, "/dev/full") {
         let o = flapscape(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
