@@ -705,18 +705,22 @@ fn cell_notes(h: &Heatmap) -> Vec<String> {
 /// The colour map of the cells shown (map and strip, masked cells left
 /// out), whether `h.limit` capped a diverging one, and which ends the
 /// cells go beyond.
-fn fit_colors(h: &Heatmap) -> (ColorMap, bool, Extend) {
+/// The values of the cells shown (map and strip; NaN where masked).
+fn visible(h: &Heatmap) -> Vec<f64> {
     let strip_vals = h.strip.iter().flat_map(|s| {
         s.z.iter()
             .zip(&s.masked)
             .map(|(&v, &m)| if m { f64::NAN } else { v })
     });
-    let visible: Vec<f64> =
-        h.z.iter()
-            .zip(&h.masked)
-            .map(|(&v, &m)| if m { f64::NAN } else { v })
-            .chain(strip_vals)
-            .collect();
+    h.z.iter()
+        .zip(&h.masked)
+        .map(|(&v, &m)| if m { f64::NAN } else { v })
+        .chain(strip_vals)
+        .collect()
+}
+
+fn fit_colors(h: &Heatmap) -> (ColorMap, bool, Extend) {
+    let visible = visible(h);
     let mut map = ColorMap::fit(&visible, h.diverging);
     let mut capped = false;
     if let (true, Some(l)) = (h.diverging, h.limit) {
@@ -841,12 +845,14 @@ fn draw_head<DB: DrawingBackend>(
     .map_err(draw_err)
 }
 
+/// Draw `h` on `root` in the colours `(map, capped, extend)` of
+/// [`fit_colors`]; the caller presents the canvas.
 fn draw_all<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
+    root: &DrawingArea<DB, Shift>,
     h: &Heatmap,
+    (map, capped, extend): (ColorMap, bool, Extend),
 ) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(draw_err)?;
-    let (map, capped, extend) = fit_colors(h);
     let mut notes = cell_notes(h);
     notes.push(scale_note(h, &map, capped));
     let (w, hgt) = root.dim_in_pixel();
@@ -900,29 +906,65 @@ fn draw_all<DB: DrawingBackend>(
             ))
             .map_err(draw_err)?;
     }
-    root.present().map_err(draw_err)?;
     Ok(())
 }
 
 /// Draw `h` to `base.png` and `base.svg` (900 × 680 px; the SVG at most
 /// [`SVG_MAX_CELLS_PER_AXIS`] cells per axis); returns both paths.
 pub fn render(h: &Heatmap, base: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    render_row(std::slice::from_ref(h), base)
+}
+
+/// Draw `maps` side by side (each 900 px wide) on one colour scale, fitted
+/// to the cells of all of them, to `base.png` and `base.svg`: panels to
+/// compare (the same field under two models).
+pub fn render_row(maps: &[Heatmap], base: &Path) -> Result<Vec<PathBuf>, PlotError> {
     ensure_fonts();
-    assert!(h.x.values.len() >= 2 && h.y.values.len() >= 2);
-    assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
-    let size = (900, 700 + if h.strip.is_some() { 100 } else { 0 });
+    assert!(!maps.is_empty(), "a row of no maps");
+    for h in maps {
+        assert!(h.x.values.len() >= 2 && h.y.values.len() >= 2);
+        assert_eq!(h.z.len(), h.x.values.len() * h.y.values.len());
+    }
+    let strip = maps.iter().any(|h| h.strip.is_some());
+    let size = (900 * maps.len() as u32, 700 + if strip { 100 } else { 0 });
+    let z: Vec<f64> = maps.iter().flat_map(visible).collect();
+    let joint = Heatmap {
+        masked: vec![false; z.len()],
+        z,
+        strip: None,
+        ..maps[0].clone()
+    };
+    let (map, capped, _) = fit_colors(&joint);
+    let colors = |h: &Heatmap| (map, capped, Extend::of(&visible(h), &map));
     let mut rgb = super::rgb_buffer(size);
-    draw_all(
+    draw_row(
         BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(),
-        h,
+        maps,
+        &colors,
     )?;
-    let small = h.decimated(SVG_MAX_CELLS_PER_AXIS);
+    let small: Vec<Heatmap> = maps
+        .iter()
+        .map(|h| h.decimated(SVG_MAX_CELLS_PER_AXIS))
+        .collect();
     let mut svg = String::new();
-    draw_all(
+    draw_row(
         SVGBackend::with_string(&mut svg, size).into_drawing_area(),
         &small,
+        &colors,
     )?;
     super::save_figure(base, size, &rgb, &svg)
+}
+
+/// Each of `maps` in its column of `root`, then the canvas presented.
+fn draw_row<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    maps: &[Heatmap],
+    colors: &dyn Fn(&Heatmap) -> (ColorMap, bool, Extend),
+) -> Result<(), PlotError> {
+    for (area, h) in root.split_evenly((1, maps.len())).iter().zip(maps) {
+        draw_all(area, h, colors(h))?;
+    }
+    root.present().map_err(draw_err)
 }
 
 #[cfg(test)]

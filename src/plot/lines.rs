@@ -146,6 +146,9 @@ pub struct Panel {
     pub y_range: Option<(f64, f64)>,
     /// A logarithmic x axis (points at x ≤ 0 are not drawn).
     pub x_log: bool,
+    /// Named x ticks (a categorical axis): when not empty, the x axis is
+    /// labelled only at these x, with these names, and spans them ± 0.5.
+    pub x_ticks: Vec<(f64, String)>,
 }
 
 /// A tick label on an axis that spans `span`: at most 6 significant
@@ -157,6 +160,18 @@ pub fn tick_text(v: f64, span: f64) -> String {
     } else {
         crate::params::fmt_sig(v, 6)
     }
+}
+
+/// The x tick label at `v`: the named tick there (none between named
+/// ticks) or the number.
+fn x_tick(p: &Panel, v: f64, span: f64) -> String {
+    if p.x_ticks.is_empty() {
+        return tick_text(v, span);
+    }
+    p.x_ticks
+        .iter()
+        .find(|t| (t.0 - v).abs() <= 1e-9 * span.abs().max(1.0))
+        .map_or_else(String::new, |t| t.1.clone())
 }
 
 fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
@@ -208,7 +223,13 @@ fn bounds(p: &Panel) -> ((f64, f64), (f64, f64)) {
     let y = p.y_range.unwrap_or_else(|| pad(y0, y1, 0.06));
     let marked = !p.points.is_empty() || p.series.iter().any(|s| s.marker != Marker::None);
     let fx: f64 = if marked { 0.02 } else { 0.0 };
-    let x = if p.x_log {
+    let x = if !p.x_ticks.is_empty() {
+        let xs = p.x_ticks.iter().map(|t| t.0);
+        (
+            xs.clone().fold(f64::INFINITY, f64::min) - 0.5,
+            xs.fold(f64::NEG_INFINITY, f64::max) + 0.5,
+        )
+    } else if p.x_log {
         // Padded in log space; a single x gets a factor e^1.2 each side.
         let (a, b) = (x0.ln(), x1.ln());
         let (a, b) = if b > a {
@@ -349,7 +370,7 @@ where
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
         .light_line_style(RGBColor(238, 238, 238))
-        .x_label_formatter(&|v| tick_text(*v, x_span))
+        .x_label_formatter(&|v| x_tick(p, *v, x_span))
         .y_label_formatter(&|v| tick_text(*v, y1 - y0))
         .draw()
         .map_err(draw_err)?;

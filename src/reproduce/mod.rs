@@ -6,10 +6,13 @@
 //! * The design-space map: a ≥ 10⁶-simulation sweep ([`design_map`]).
 //! * Where wings yaw under a symmetric drive, over the hinge map
 //!   ([`symmetry`], issue 24).
+//! * Whether the anomalous yaw survives docs/model-options.md's options
+//!   ([`robustness`], issue 23).
 
 pub mod design_map;
 pub mod hinge_map;
 pub mod in_memory;
+pub mod robustness;
 pub mod symmetry;
 pub mod translational;
 pub mod wing3d;
@@ -171,6 +174,7 @@ pub fn reproduce(
     let f7 = wing3d::fig7(out, quick, &num, &op, backend, &mut w)?;
     let dm = design_map::design_map(out, quick, op.freq_hz, backend, progress, &mut w)?;
     let hm = hinge_map::hinge_map(out, quick, backend, progress, &mut w)?;
+    let rb = robustness::robustness(out, quick, &num, backend, &mut w)?;
     let summary = serde_json::json!({
         "quick": quick,
         "backend": backend.describe(),
@@ -178,6 +182,7 @@ pub fn reproduce(
         "fig2": f2, "fig3": f3, "fig4": f4, "fig5": f5, "fig7": f7,
         "design_map": dm,
         "hinge_map": hm,
+        "robustness": rb,
     });
     let p = out.join("summary.json");
     fs::write(&p, serde_json::to_vec_pretty(&summary).expect("json"))

@@ -12,7 +12,7 @@ use super::in_memory::run_spec;
 use super::{csv, ReproduceError, Written};
 use crate::engine::Backend;
 use crate::operating_point::{operating_point, Criterion};
-use crate::params::{HingeKind, Numerics, Params};
+use crate::params::{HingeKind, ModelOption, Numerics, Params};
 use crate::plot::lines::{
     render_captioned, render_sized, Dash, Legend, Marker, Panel, Point, Series, VLine, PALETTE,
 };
@@ -44,6 +44,15 @@ impl Config {
             ..Params::default()
         }
     }
+
+    /// [`Config::params`] with the model `options` set (none: MODEL.md's).
+    pub fn params_with(&self, freq_hz: f64, kappa: f64, options: &[ModelOption]) -> Params {
+        let mut p = self.params(freq_hz, kappa);
+        for o in options {
+            o.apply(&mut p);
+        }
+        p
+    }
 }
 
 const fn stop(name: &'static str, deg: f64) -> Config {
@@ -66,7 +75,7 @@ const LINEAR: Config = Config {
 };
 
 /// Yaw of finished simulations, NaN unless ok.
-fn ok_yaw(s: &Summary) -> f64 {
+pub(super) fn ok_yaw(s: &Summary) -> f64 {
     if s.status == Status::Ok {
         s.yaw
     } else {
@@ -76,7 +85,7 @@ fn ok_yaw(s: &Summary) -> f64 {
 
 /// Fig. 5's hinges: stops 30°–90° (quick: three of them), linear, rigid
 /// (last).
-fn fig5_configs(quick: bool) -> Vec<Config> {
+pub(super) fn fig5_configs(quick: bool) -> Vec<Config> {
     let stops: &[(&'static str, f64)] = if quick {
         &[("stop 30°", 30.0), ("stop 60°", 60.0), ("stop 90°", 90.0)]
     } else {
@@ -98,7 +107,7 @@ fn fig5_configs(quick: bool) -> Vec<Config> {
 /// Fig. 5's frequencies (Hz): 50–300 every 5 Hz, or every 10 Hz for
 /// `--quick` (enough to show the linear hinge's reversal band, about
 /// 125–150 Hz, with three samples inside it).
-fn fig5_freqs(quick: bool) -> Vec<f64> {
+pub(super) fn fig5_freqs(quick: bool) -> Vec<f64> {
     let step = if quick { 10.0 } else { 5.0 };
     let n = (250.0 / step) as usize;
     (0..=n).map(|i| 50.0 + step * i as f64).collect()
@@ -106,7 +115,7 @@ fn fig5_freqs(quick: bool) -> Vec<f64> {
 
 /// The first and last frequency where `auth` is negative (reversed yaw),
 /// or None when no sample is.
-fn reversal_band(freqs: &[f64], auth: &[f64]) -> Option<(f64, f64)> {
+pub(super) fn reversal_band(freqs: &[f64], auth: &[f64]) -> Option<(f64, f64)> {
     let neg: Vec<f64> = freqs
         .iter()
         .zip(auth)
@@ -130,18 +139,20 @@ fn reversal_words(freqs: &[f64], band: Option<(f64, f64)>) -> String {
 }
 
 /// The authority ∂τ/∂κ at κ = 0.5 of every hinge at every frequency,
-/// `auth[config][freq]`, and the simulations behind it.
-fn authority_table(
+/// `auth[config][freq]`, and the simulations behind it, with the model
+/// `options` set (none: MODEL.md's model).
+pub(super) fn authority_table(
     configs: &[Config],
     freqs: &[f64],
     num: &Numerics,
+    options: &[ModelOption],
     backend: &mut dyn Backend,
 ) -> Result<(Vec<Vec<f64>>, Vec<Summary>), ReproduceError> {
     let mut params = Vec::new();
     for c in configs {
         for &f in freqs {
-            params.push(c.params(f, 0.5 - H));
-            params.push(c.params(f, 0.5 + H));
+            params.push(c.params_with(f, 0.5 - H, options));
+            params.push(c.params_with(f, 0.5 + H, options));
         }
     }
     let s = backend.run(&params, num, &mut |_| {})?;
@@ -160,7 +171,7 @@ fn authority_table(
 
 /// One line per hinge: rigid grey and thick, linear black dashed, stops
 /// in palette colours and markers, dashes alternating.
-fn fig5_series(configs: &[Config], freqs: &[f64], auth: &[Vec<f64>]) -> Vec<Series> {
+pub(super) fn fig5_series(configs: &[Config], freqs: &[f64], auth: &[Vec<f64>]) -> Vec<Series> {
     const MARKS: [Marker; 4] = [
         Marker::Circle,
         Marker::Triangle,
@@ -221,7 +232,7 @@ pub fn fig5(
 ) -> Result<serde_json::Value, ReproduceError> {
     let configs = fig5_configs(quick);
     let freqs = fig5_freqs(quick);
-    let (auth, s) = authority_table(&configs, &freqs, num, backend)?;
+    let (auth, s) = authority_table(&configs, &freqs, num, &[], backend)?;
     let mut header = vec!["freq_hz".to_string()];
     header.extend(
         configs
