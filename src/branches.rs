@@ -73,31 +73,38 @@ pub struct BranchCounts {
     pub simulations: u64,
 }
 
-/// The branch variables, in output order: name, long_name.
-pub const BRANCH_VARS: [(&str, &str); 6] = [
+/// The branch variables, in output order: name, long_name (a few words,
+/// for a colourbar), description.
+pub const BRANCH_VARS: [(&str, &str, &str); 6] = [
     (
         "branch_authority",
-        "yaw authority d(yaw)/d(kappa) along the branch the kappa = 0.5 orbit settled on (warm-started from it)",
+        "yaw authority on own branch",
+        "Yaw authority d(yaw)/d(kappa) along the branch the kappa = 0.5 orbit settled on (warm-started from it).",
     ),
     (
         "branch_authority_err",
-        "error bar of branch_authority (the yaw error bars through the kappa rule)",
+        "error bar, own-branch authority",
+        "Error bar of branch_authority: the yaw error bars through the kappa rule.",
     ),
     (
         "mirror_authority",
-        "yaw authority d(yaw)/d(kappa) along the mirror-image branch (warm-started from the mirrored state)",
+        "yaw authority on mirror branch",
+        "Yaw authority d(yaw)/d(kappa) along the mirror-image branch (warm-started from the mirrored state).",
     ),
     (
         "mirror_authority_err",
-        "error bar of mirror_authority (the yaw error bars through the kappa rule)",
+        "error bar, mirror authority",
+        "Error bar of mirror_authority: the yaw error bars through the kappa rule.",
     ),
     (
         "branch_yaw",
-        "yaw at kappa = 0.5 on the branch the orbit settled on (signed trim yaw)",
+        "trim yaw on own branch",
+        "Mean yaw torque at kappa = 0.5 on the branch the orbit settled on (signed trim yaw).",
     ),
     (
         "mirror_yaw",
-        "yaw at kappa = 0.5 on the mirror-image branch (signed trim yaw)",
+        "trim yaw on mirror branch",
+        "Mean yaw torque at kappa = 0.5 on the mirror-image branch (signed trim yaw).",
     ),
 ];
 
@@ -250,15 +257,10 @@ pub fn branches(
             counts.both += (a.is_finite() && m.is_finite()) as u64;
         }
     }
-    for ((name, long_name), data) in BRANCH_VARS.iter().zip(out) {
-        reduced.dataset.insert(
-            name,
-            Variable {
-                units: "uN m".into(),
-                long_name: (*long_name).into(),
-                data,
-            },
-        )?;
+    for ((name, long_name, description), data) in BRANCH_VARS.iter().zip(out) {
+        reduced
+            .dataset
+            .insert(name, Variable::new("uN m", long_name, description, data))?;
     }
     reduced.dataset.attrs.insert(
         "branches".into(),

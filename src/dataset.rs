@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::summary::Summary;
 use crate::sweep::grid::Grid;
-use crate::sweep::spec::{Axis, AxisValues};
+use crate::sweep::spec::{Axis, AxisValues, Spec};
 
 /// How an axis was written in the spec (kept so plots can use log axes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -98,9 +98,35 @@ impl Dim {
 pub struct Variable {
     /// UDUNITS spelling (`mN`, `uN m`, `rad`, `mW`, `1`).
     pub units: String,
-    /// In words ("yaw torque of the wing pair").
+    /// A few words that fit a colourbar ("mean yaw torque (wing pair)"):
+    /// the `long_name` attribute.
     pub long_name: String,
+    /// The sentence that says what the values are: the `description`
+    /// attribute.
+    pub description: String,
+    /// A coded variable (`edge`: −1, 0, 1): its codes and their names, the
+    /// CF `flag_values` / `flag_meanings` (stored as `int8`). Empty for a
+    /// quantity.
+    pub flags: Vec<(i8, String)>,
     pub data: ArrayD<f64>,
+}
+
+impl Variable {
+    /// A quantity in `units` with its short name and its sentence.
+    pub fn new(units: &str, long_name: &str, description: &str, data: ArrayD<f64>) -> Variable {
+        Variable {
+            units: units.to_string(),
+            long_name: long_name.to_string(),
+            description: description.to_string(),
+            flags: Vec::new(),
+            data,
+        }
+    }
+
+    /// The variable of summary field `f` (its unit, long name and description).
+    pub fn of_field(f: &crate::summary::Field, data: ArrayD<f64>) -> Variable {
+        Variable::new(f.unit, f.long_name, &f.description(), data)
+    }
 }
 
 /// A labelled n-dimensional result: a sweep, its rigid twins, or a reduction.
@@ -252,6 +278,87 @@ pub fn axis_dim(a: &Axis) -> Dim {
     }
 }
 
+/// Prefix of the attributes that hold a parameter the sweep held fixed.
+pub const FIXED_PREFIX: &str = "fixed_";
+
+/// The parameters a spec holds fixed (every row of the parameter and
+/// numerics tables, and the hinge and model options, that is not an axis)
+/// as scalar attributes a reader sees without parsing the spec's JSON:
+/// `fixed_<key>` the value in the user unit (a number, or a name such as
+/// `"stop"`, or `"auto"`), `fixed_<key>_units` its UDUNITS unit (numbers
+/// only) and `fixed_<key>_long_name` what it is. Attributes rather than
+/// scalar variables: xarray lists them in `ds.attrs` and MATLAB reads one
+/// with `ncreadatt(file, "/", "fixed_mmax")`, while a scalar variable would
+/// sit among the data variables of every `ds.data_vars` loop. A parameter
+/// no hinge of the grid reads (the stop's with a linear hinge) is left out:
+/// it was not held at anything.
+pub fn fixed_attrs(spec: &Spec) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::{json, Value};
+    let swept = |k: &str| spec.axes.iter().any(|a| a.key == k);
+    let given = |k: &str| spec.source.get(k).and_then(Value::as_f64);
+    let hinges = spec.hinges();
+    let mut m = serde_json::Map::new();
+    let mut put = |key: &str, value: Value, units: Option<&str>, long_name: String| {
+        m.insert(format!("{FIXED_PREFIX}{key}"), value);
+        if let Some(u) = units {
+            m.insert(format!("{FIXED_PREFIX}{key}_units"), json!(u));
+        }
+        m.insert(format!("{FIXED_PREFIX}{key}_long_name"), json!(long_name));
+    };
+    let b = &spec.base;
+    let labels = [
+        ("hinge", json!(b.hinge.name()), "hinge model"),
+        ("aero", json!(b.aero.name()), "coefficient fit"),
+        ("cop", json!(b.cop.name()), "centre of pressure"),
+        ("added_mass", json!(b.added_mass), "thin-plate added mass"),
+    ];
+    for (key, value, long_name) in labels {
+        if !swept(key) {
+            put(key, value, None, long_name.to_string());
+        }
+    }
+    for d in crate::params::PARAMS {
+        if swept(d.name) || !hinges.iter().any(|h| h.uses(d)) {
+            continue;
+        }
+        // The spec's number as written (or the table's default): the value
+        // back from internal units could read 40.00000000000001.
+        let v = given(d.name).unwrap_or(d.default);
+        put(
+            d.name,
+            json!(v),
+            Some(d.unit),
+            format!("{} ({})", d.doc, d.symbol),
+        );
+    }
+    for d in crate::params::NUMERICS {
+        let v = match (d.get)(&spec.numerics) {
+            Some(v) => json!(v),
+            None => json!("auto"),
+        };
+        put(
+            d.name,
+            v,
+            Some("1"),
+            format!("{} ({})", d.doc, d.symbol),
+        );
+    }
+    m
+}
+
+/// Copy the [`fixed_attrs`] of `from` (a sweep's attributes) into `to` (a
+/// reduction's): what the sweep held fixed, the reduction did too.
+pub fn copy_fixed(
+    from: &serde_json::Map<String, serde_json::Value>,
+    to: &mut serde_json::Map<String, serde_json::Value>,
+) {
+    for (k, v) in from {
+        if k.starts_with(FIXED_PREFIX) {
+            to.insert(k.clone(), v.clone());
+        }
+    }
+}
+
 /// The dimensions of a grid, in its axes' (the spec's) order: the one way a
 /// sweep, an in-memory run and a test label a grid.
 pub fn grid_dims(g: &Grid) -> Vec<Dim> {
@@ -298,14 +405,7 @@ impl SummaryColumns {
         };
         for (f, v) in Summary::FIELDS.iter().zip(self.fields) {
             let data = array(f.name, v)?;
-            ds.insert(
-                f.name,
-                Variable {
-                    units: f.unit.to_string(),
-                    long_name: f.long_name.to_string(),
-                    data,
-                },
-            )?;
+            ds.insert(f.name, Variable::of_field(f, data))?;
         }
         let got = vec![self.status.len()];
         let status = ArrayD::from_shape_vec(IxDyn(&shape), self.status).map_err(|_| {
@@ -350,17 +450,9 @@ mod tests {
         assert_eq!(ds.len(), 6);
         assert_eq!(ds.dim_index("k0").unwrap(), 1);
         assert!(ds.dim_index("kappa").is_err());
-        let good = Variable {
-            units: "1".into(),
-            long_name: "x".into(),
-            data: ArrayD::zeros(IxDyn(&[3, 2])),
-        };
+        let good = Variable::new("1", "x", "a test value", ArrayD::zeros(IxDyn(&[3, 2])));
         ds.insert("x", good).unwrap();
-        let bad = Variable {
-            units: "1".into(),
-            long_name: "y".into(),
-            data: ArrayD::zeros(IxDyn(&[2, 3])),
-        };
+        let bad = Variable::new("1", "y", "a test value", ArrayD::zeros(IxDyn(&[2, 3])));
         assert!(matches!(
             ds.insert("y", bad),
             Err(DatasetError::Shape { .. })
@@ -392,7 +484,7 @@ mod tests {
         let yaw = ds.var("yaw").unwrap();
         assert_eq!(
             (yaw.units.as_str(), yaw.long_name.as_str()),
-            ("uN m", "mean yaw torque of the wing pair")
+            ("uN m", "mean yaw torque (wing pair)")
         );
         assert_eq!(yaw.data[[0, 2, 1]], 0.25);
         assert_eq!(ds.status[[0, 2, 1]], 0);

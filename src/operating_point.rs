@@ -407,18 +407,22 @@ enum Unit {
 
 /// The operating point's variables read at the chosen frequency, in output
 /// order (`freq` before them, `edge` after).
-const COLUMNS: &[(&str, Unit, &str)] = &[
-    ("lift_to_drag", Unit::Fixed("1"), "lift-to-drag ratio at kappa = 0.5 at the operating point"),
-    ("phi_pp", Unit::Of("phi_pp"), "stroke peak-to-peak at kappa = 0.5 at the operating point"),
-    ("psi_abs_mean", Unit::Of("psi_abs_mean"), "stroke-averaged |pitch| at kappa = 0.5 at the operating point"),
-    ("authority", Unit::Of("yaw"), "yaw authority d(yaw)/d(kappa) at kappa = 0.5 at the operating point"),
-    ("rigid_authority", Unit::Of("yaw"), "yaw authority of the rigid twin at the operating frequency"),
-    ("authority_ratio", Unit::Fixed("1"), "authority / rigid twin's authority at the operating point (1 = rigid-like, 0 = none, < 0 = reversed)"),
-    ("authority_err", Unit::Of("yaw"), "error bar of authority (the yaw error bars through the kappa rule)"),
-    ("rigid_authority_err", Unit::Of("yaw"), "error bar of rigid_authority"),
-    ("authority_ratio_err", Unit::Fixed("1"), "error bar of authority_ratio (first order, from both error bars)"),
-    ("trim_yaw", Unit::Of("yaw"), "|yaw| at kappa = 0.5 at the operating point (a symmetric command; kept on symmetry_broken designs)"),
+/// (name, unit, long_name: a few words for a colourbar, description).
+const COLUMNS: &[(&str, Unit, &str, &str)] = &[
+    ("lift_to_drag", Unit::Fixed("1"), "lift over drag", "Lift over absolute drag at kappa = 0.5 at the operating point."),
+    ("phi_pp", Unit::Of("phi_pp"), "peak-to-peak stroke angle", "Peak-to-peak stroke angle at kappa = 0.5 at the operating point."),
+    ("psi_abs_mean", Unit::Of("psi_abs_mean"), "mean absolute pitch angle", "Stroke-averaged |pitch| at kappa = 0.5 at the operating point."),
+    ("authority", Unit::Of("yaw"), "yaw authority d(yaw)/d(kappa)", "Yaw authority d(yaw)/d(kappa) at kappa = 0.5 at the operating point."),
+    ("rigid_authority", Unit::Of("yaw"), "rigid twin's yaw authority", "Yaw authority of the rigid twin (psi held at 0) at the operating frequency."),
+    ("authority_ratio", Unit::Fixed("1"), "authority over rigid authority", "Authority over the rigid twin's authority at the operating point: 1 = rigid-like, 0 = none, < 0 = reversed."),
+    ("authority_err", Unit::Of("yaw"), "error bar of yaw authority", "Error bar of authority: the yaw error bars through the kappa rule."),
+    ("rigid_authority_err", Unit::Of("yaw"), "error bar of rigid authority", "Error bar of rigid_authority: the rigid twins' yaw error bars through the kappa rule."),
+    ("authority_ratio_err", Unit::Fixed("1"), "error bar of authority ratio", "Error bar of authority_ratio, to first order from both error bars."),
+    ("trim_yaw", Unit::Of("yaw"), "trim yaw |yaw| at kappa = 0.5", "Absolute mean yaw torque at kappa = 0.5 at the operating point, a symmetric command (kept on symmetry_broken designs)."),
 ];
+
+/// The codes of `edge` and their names (CF flags).
+pub const EDGE_FLAGS: [(i8, &str); 3] = [(-1, "low_edge"), (0, "inside"), (1, "high_edge")];
 
 /// Kept on a [`SYMMETRY_BROKEN`] design (its trim point is a real orbit):
 /// the frequency and the yaw it makes there.
@@ -496,21 +500,17 @@ fn write(
         Criterion::MaxLiftToDrag => "largest L/D at kappa = 0.5",
         Criterion::MaxStroke => "largest stroke phi_pp at kappa = 0.5",
     };
-    let var = |units: &str, long_name: String, data: ArrayD<f64>| Variable {
-        units: units.to_string(),
-        long_name,
-        data,
-    };
     let mut out = Dataset::new(without(&without(&sweep.dims, scan.kappa_axis), fa));
     out.insert(
         "freq",
-        var(
+        Variable::new(
             "Hz",
-            format!("operating frequency: the frequency sample with the {by} (on edge designs: where the scanned maximum lies)"),
+            "operating frequency",
+            &format!("Operating frequency: the frequency sample with the {by} (on edge designs: where the scanned maximum lies)."),
             freq,
         ),
     )?;
-    for (name, unit, long_name) in COLUMNS {
+    for (name, unit, long_name, description) in COLUMNS {
         let Some((_, per)) = per_freq.vars.iter().find(|v| v.0 == *name) else {
             continue;
         };
@@ -526,16 +526,16 @@ fn write(
             Unit::Fixed(u) => u.to_string(),
             Unit::Of(v) => sweep.var(v)?.units.clone(),
         };
-        out.insert(name, var(&units, long_name.to_string(), data))?;
+        out.insert(name, Variable::new(&units, long_name, description, data))?;
     }
-    out.insert(
-        "edge",
-        var(
-            "1",
-            "-1 / +1: the criterion peaks on the lowest / highest usable frequency sample (no operating point inside the scan), 0: inside".into(),
-            edge,
-        ),
-    )?;
+    let mut edge = Variable::new(
+        "1",
+        "criterion peak on scan edge",
+        "Where the criterion peaks: low_edge (-1) / high_edge (1) on the lowest / highest usable frequency sample (no operating point inside the scan), inside (0).",
+        edge,
+    );
+    edge.flags = EDGE_FLAGS.iter().map(|&(c, n)| (c, n.to_string())).collect();
+    out.insert("edge", edge)?;
     out.set_status(status)?;
     out.attrs
         .insert("criterion".into(), json!(criterion.name()));
@@ -553,6 +553,7 @@ fn write(
         "counts".into(),
         serde_json::to_value(counts).expect("counts serialise"),
     );
+    crate::dataset::copy_fixed(&sweep.attrs, &mut out.attrs);
     out.attrs.insert(
         "status_codes".into(),
         json!("0 = ok, 1 = not_periodic, 2 = diverged, 3 = edge (maximum on the edge of the frequency scan), 4 = symmetry_broken (yaw breaks the drive's symmetry at the operating point: mirror orbits, no authority)"),
@@ -640,11 +641,7 @@ mod tests {
                 g(pos("design"), FREQS[pos("freq")], KAPPAS[pos("kappa")])
             })
         };
-        let v = |data| Variable {
-            units: "1".into(),
-            long_name: String::new(),
-            data,
-        };
+        let v = |data| Variable::new("1", "", "", data);
         ds.insert(
             "lift_to_drag",
             v(fill(&|d, f, k| ld(d, f) - (k - 0.5).powi(2))),
@@ -674,11 +671,7 @@ mod tests {
         for (name, data) in [("yaw", yaw), ("yaw_err", yaw_err)] {
             ds.insert(
                 name,
-                Variable {
-                    units: "uN m".into(),
-                    long_name: String::new(),
-                    data,
-                },
+                Variable::new("uN m", "", "", data),
             )
             .unwrap();
         }
@@ -810,11 +803,7 @@ mod tests {
             no_centre
                 .insert(
                     n,
-                    Variable {
-                        units: "1".into(),
-                        long_name: n.into(),
-                        data,
-                    },
+                    Variable::new("1", n, "", data),
                 )
                 .unwrap();
         }

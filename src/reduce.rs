@@ -301,12 +301,36 @@ pub struct Reduced {
     pub counts: Counts,
 }
 
-fn var(units: &str, long_name: &str, data: ArrayD<f64>) -> Variable {
-    Variable {
-        units: units.into(),
-        long_name: long_name.into(),
-        data,
-    }
+/// The reduced variables, declared once: name, UDUNITS unit, `long_name`
+/// (a few words, what a colourbar says), description (the sentence).
+pub const REDUCED_VARS: &[(&str, &str, &str, &str)] = &[
+    ("authority", "uN m", "yaw authority d(yaw)/d(kappa)",
+     "Yaw authority: the slope d(yaw)/d(kappa) of the wing pair's mean yaw torque at kappa = 0.5, by the kappa rule (kappa_rule attribute) over the sweep's kappa values."),
+    ("authority_err", "uN m", "error bar of yaw authority",
+     "Error bar of authority: the yaw error bars carried through the kappa rule."),
+    ("lift_to_drag", "1", "lift over drag at kappa = 0.5",
+     "Lift over absolute drag (lift / drag_abs) of the sweep's kappa = 0.5 simulation."),
+    ("lift_to_drag_err", "1", "error bar of L/D at kappa = 0.5",
+     "Error bar of lift_to_drag at kappa = 0.5 (the sweep's lift_to_drag_err there)."),
+    ("authority_ratio_err", "1", "error bar of authority ratio",
+     "Error bar of authority_ratio, to first order from the error bars of both authorities."),
+    ("rigid_authority_err", "uN m", "error bar of rigid authority",
+     "Error bar of rigid_authority: the rigid twins' yaw error bars through the kappa rule."),
+    ("authority_ratio", "1", "authority over rigid authority",
+     "Yaw authority over the authority of the rigid twin (same parameters, psi held at 0): 1 = rigid-like, 0 = none, < 0 = reversed."),
+    ("rigid_authority", "uN m", "rigid twin's yaw authority",
+     "Yaw authority d(yaw)/d(kappa) at kappa = 0.5 of the rigid twin (psi held at 0), by the same kappa rule."),
+    ("trim_yaw", "uN m", "trim yaw |yaw| at kappa = 0.5",
+     "Absolute mean yaw torque at kappa = 0.5, a symmetric command: 0 up to error bars on a symmetric orbit, the trim yaw of a symmetry-broken one (kept on those cells)."),
+];
+
+/// Reduced variable `name` of [`REDUCED_VARS`] with `data`.
+fn var(name: &str, data: ArrayD<f64>) -> Variable {
+    let (_, units, long_name, description) = REDUCED_VARS
+        .iter()
+        .find(|v| v.0 == name)
+        .expect("a variable of REDUCED_VARS");
+    Variable::new(units, long_name, description, data)
 }
 
 /// Reduced variables in output order, and the worst status each cell uses.
@@ -355,22 +379,14 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
     let mut parts = Parts {
         vars: vec![(
             "authority",
-            var(
-                "uN m",
-                "yaw authority d(yaw)/d(kappa) at kappa = 0.5",
-                authority.clone(),
-            ),
+            var("authority", authority.clone()),
         )],
         status: worst(&sweep.status, k, &used),
     };
     if let Some(e) = &authority_err {
         parts.vars.push((
             "authority_err",
-            var(
-                "uN m",
-                "error bar of authority (the yaw error bars through the kappa rule)",
-                e.clone(),
-            ),
+            var("authority_err", e.clone()),
         ));
     }
     if let Some(c) = rule.center {
@@ -403,16 +419,12 @@ fn lift_to_drag_at_center(
     parts.uses(&worst(&sweep.status, k, &at_c));
     parts.vars.push((
         "lift_to_drag",
-        var("1", "lift / drag_abs at kappa = 0.5", ld),
+        var("lift_to_drag", ld),
     ));
     if let Some(v) = sweep.vars.get("lift_to_drag_err") {
         parts.vars.push((
             "lift_to_drag_err",
-            var(
-                "1",
-                "error bar of lift / drag_abs at kappa = 0.5",
-                v.data.index_axis(Axis(k), c).to_owned(),
-            ),
+            var("lift_to_drag_err", v.data.index_axis(Axis(k), c).to_owned()),
         ));
     }
     Ok(())
@@ -450,31 +462,22 @@ fn rigid_ratio(
         parts.vars.push((
             "authority_ratio_err",
             var(
-                "1",
-                "error bar of authority_ratio (first order, from both error bars)",
+                "authority_ratio_err",
                 ratio_err_of(authority, a_err, &r_auth, r_err),
             ),
         ));
         parts.vars.push((
             "rigid_authority_err",
-            var("uN m", "error bar of rigid_authority", r_err.clone()),
+            var("rigid_authority_err", r_err.clone()),
         ));
     }
     parts.vars.push((
         "authority_ratio",
-        var(
-            "1",
-            "authority / authority of the rigid twin (1 = rigid-like, 0 = none, < 0 = reversed)",
-            authority / &r_auth,
-        ),
+        var("authority_ratio", authority / &r_auth),
     ));
     parts.vars.push((
         "rigid_authority",
-        var(
-            "uN m",
-            "yaw authority of the rigid twin at kappa = 0.5",
-            r_auth,
-        ),
+        var("rigid_authority", r_auth),
     ));
     parts.uses(&r_stat);
     Ok(())
@@ -512,7 +515,7 @@ fn mirror_branches(
         });
     parts.vars.push((
         "trim_yaw",
-        var("uN m", "|yaw| at kappa = 0.5 (a symmetric command)", trim),
+        var("trim_yaw", trim),
     ));
     Ok(())
 }
@@ -559,6 +562,7 @@ fn finish(
     if let Some(id) = sweep.attrs.get("identity") {
         out.attrs.insert("sweep_identity".into(), id.clone());
     }
+    crate::dataset::copy_fixed(&sweep.attrs, &mut out.attrs);
     Ok(Reduced {
         kappa: rule,
         dataset: out,

@@ -213,7 +213,7 @@ summary_fields! {
     /// lift / drag_abs.
     lift_to_drag: "1", "lift over absolute drag", Derived, err lift_to_drag_err;
     /// Yaw torque τ_yaw = 2·mean M_z of the wing pair (µN·m).
-    yaw: "uN m", "mean yaw torque of the wing pair", WindowMean, err yaw_err;
+    yaw: "uN m", "mean yaw torque (wing pair)", WindowMean, err yaw_err;
     /// Peak-to-peak stroke φ_max − φ_min (rad).
     phi_pp: "rad", "peak-to-peak stroke angle", WindowExtreme, err phi_pp_err;
     /// Mean stroke angle φ̄ (stroke bias, rad).
@@ -223,37 +223,40 @@ summary_fields! {
     /// Mean |ψ|, the paper's stroke-averaged pitch angle (rad).
     psi_abs_mean: "rad", "mean absolute pitch angle", WindowMean, err psi_abs_mean_err;
     /// Mean actuator power M_act·φ̇ of one wing (mW).
-    power: "mW", "mean actuator power of one wing", WindowMean;
+    power: "mW", "mean actuator power (one wing)", WindowMean;
     /// Mean power of the aerodynamic and damping forces of one wing (mW);
     /// in a periodic state `power + power_aero = 0` (MODEL.md §9).
-    power_aero: "mW", "mean aerodynamic and damping power", WindowMean;
+    power_aero: "mW", "mean aero and damping power", WindowMean;
     /// Largest relative change of (lift, drag_abs, yaw, phi_pp) between the
     /// last two periods (dimensionless; see
     /// [`crate::reference::rk4::periodicity`]).
-    periodicity: "1", "relative change over the last period", Derived;
+    periodicity: "1", "change over the last period", Derived;
     /// Error bar of `lift` (mN): how far the window mean can be from the
     /// periodic steady state's (see [`crate::reference::settle`]).
     lift_err: "mN", "error bar of the mean lift", ErrorBar;
     /// Error bar of `drag_abs` (mN).
-    drag_abs_err: "mN", "error bar of the mean absolute drag", ErrorBar;
+    drag_abs_err: "mN", "error bar of the mean drag", ErrorBar;
     /// Error bar of `lift_to_drag` (propagated from lift and drag).
     lift_to_drag_err: "1", "error bar of lift over drag", ErrorBar;
     /// Error bar of `yaw` (µN·m).
-    yaw_err: "uN m", "error bar of the mean yaw torque", ErrorBar;
+    yaw_err: "uN m", "error bar of mean yaw torque", ErrorBar;
     /// Error bar of `phi_pp` (rad).
-    phi_pp_err: "rad", "error bar of the stroke amplitude", ErrorBar;
+    phi_pp_err: "rad", "error bar of stroke amplitude", ErrorBar;
     /// Error bar of `psi_abs_mean` (rad).
-    psi_abs_mean_err: "rad", "error bar of the mean pitch angle", ErrorBar;
+    psi_abs_mean_err: "rad", "error bar of mean pitch angle", ErrorBar;
     /// Normalised distance |yₙ − yₙ₋ₖ| of the cycle-start state when the
-    /// transient ended (rad; rates × 1/ω); for a not_periodic simulation
-    /// the smallest over k = 1…4 at the cap.
-    settle_distance: "rad", "state distance when settled", AtSettling;
+    /// transient ended, a mixed-unit distance stored as a plain number
+    /// (unit 1): the largest of |Δφ| and |Δψ| (rad) and of |Δφ̇|/ω and
+    /// |Δψ̇|/ω (rates in rad/s over the drive's ω = 2πf); for a
+    /// not_periodic simulation the smallest over k = 1…4 at the cap.
+    settle_distance: "1", "state distance when settled", AtSettling;
     /// Period of the response in drive cycles (1–4); 0 when none fitted.
     period: "1", "period in drive cycles", Period;
     /// Drive cycles integrated, transient and window.
     cycles: "1", "drive cycles integrated", Cycles;
-    /// Distance of the orbit from the drive's half-period symmetry (rad;
-    /// rates × 1/ω, as `settle_distance`): |y(0) + y(κT)| of the last
+    /// Distance of the orbit from the drive's half-period symmetry (a
+    /// mixed-unit distance, unit 1: angles in rad, rates × 1/ω, as
+    /// `settle_distance`): |y(0) + y(κT)| of the last
     /// averaged cycle, the cycle-start state against the negated state at
     /// the drive's half phase θ = π. At κ = 0.5 that is half a period
     /// later, M_act(t + T/2) = −M_act(t), and a symmetric orbit has 0 (up to
@@ -261,7 +264,7 @@ summary_fields! {
     /// (see [`crate::reference::settle::asymmetry`]). At κ ≠ 0.5 the drive
     /// itself is asymmetric and so is every orbit: the same distance then
     /// measures the drive's and the orbit's asymmetry together.
-    asymmetry: "rad", "distance from half-period symmetry", Derived;
+    asymmetry: "1", "half-period asymmetry", Derived;
     /// RK4 steps per drive cycle of the run reported: the fixed count, or
     /// the one `steps: "auto"` chose (see [`crate::steps`]).
     steps: "1", "RK4 steps per cycle", Steps;
@@ -332,7 +335,7 @@ mod tests {
             }
             assert!(!f.unit.contains(['*', '^', '/']), "{}: {}", f.name, f.unit);
             assert!(
-                f.long_name.len() <= 40,
+                f.long_name.chars().count() <= 30,
                 "{}: long_name too long for a colourbar",
                 f.name
             );
@@ -369,7 +372,7 @@ mod tests {
         assert!(Summary::FIELDS[3].description().contains("wing pair"));
         assert_eq!(
             Summary::field("yaw").unwrap().label(),
-            "mean yaw torque of the wing pair [µN·m]"
+            "mean yaw torque (wing pair) [µN·m]"
         );
     }
 }

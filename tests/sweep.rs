@@ -117,11 +117,7 @@ fn synthetic_sweep(
     for (name, data) in [("yaw", yaw), ("lift_to_drag", ld), ("yaw_err", yaw_err)] {
         ds.insert(
             name,
-            Variable {
-                units: "1".into(),
-                long_name: name.into(),
-                data,
-            },
+            Variable::new("1", name, "a test variable", data),
         )
         .unwrap();
     }

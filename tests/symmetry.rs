@@ -252,7 +252,7 @@ fn branch_authorities_are_finite_and_mirror_consistent() {
     assert_eq!((b.cells, b.both, b.simulations), (1, 1, 1 + 6));
     let v = |n: &str, i: usize| r.dataset.vars[n].data[IxDyn(&[i])];
     // The symmetric cell has no branches: NaN there.
-    for (name, _) in BRANCH_VARS {
+    for (name, _, _) in BRANCH_VARS {
         assert!(v(name, 0).is_nan(), "{name} of the symmetric cell");
     }
     let (a, ae) = (v("branch_authority", 1), v("branch_authority_err", 1));

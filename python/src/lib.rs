@@ -314,6 +314,8 @@ fn dataset_of(r: &Bound<'_, PyDict>) -> PyResult<Dataset> {
             Variable {
                 units: text_attr(&a, "units"),
                 long_name: text_attr(&a, "long_name"),
+                description: text_attr(&a, "description"),
+                flags: Vec::new(),
                 data,
             },
         )

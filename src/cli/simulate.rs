@@ -68,10 +68,16 @@ impl WingArgs {
 pub struct Args {
     #[command(flatten)]
     pub wing: WingArgs,
-    /// Floating-point precision of the CPU backend (the GPU is always f32).
+    /// Arithmetic of `--backend cpu`. `--backend auto` does not read it: it
+    /// takes a hardware GPU (f32) or else the CPU's f32 SIMD lanes at this
+    /// CPU's level (avx512 16, avx2 8, sse 4 lanes; `FLAPSCAPE_SIMD` forces
+    /// one), the path `flapscape validate` checks; the GPU is always f32.
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
-    /// Where to integrate.
+    /// Where to integrate. auto: a hardware GPU adapter (f32) when there is
+    /// one, else the CPU's f32 SIMD lanes at the run-time level (not f64:
+    /// ask for `--backend cpu` for the f64 reference). The header says
+    /// which path ran.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     pub backend: BackendChoice,
     /// Print one JSON object (MODEL.md §6 field names, MODEL.md units: mN, µN·m, rad, mW).
@@ -117,7 +123,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&summary)?)?;
     } else {
-        write_report(&mut out, &p, &num, &summary, &backend.describe())?;
+        let path = format!("{} (--backend {})", backend.describe(), args.backend);
+        write_report(&mut out, &p, &num, &summary, &path)?;
     }
     if summary.status == Status::Diverged {
         return Err(anyhow::anyhow!(
@@ -190,9 +197,10 @@ fn write_header(
     };
     writeln!(
         out,
-        "  numerics  {steps}, {transient}, ≥ {} averaged; {backend}",
+        "  numerics  {steps}, {transient}, ≥ {} averaged",
         num.average
     )?;
+    writeln!(out, "  path      {backend}")?;
     writeln!(out)
 }
 

@@ -39,11 +39,15 @@ pub struct Args {
     /// `status`, coordinates per axis, `rigid/` for the rigid twins.
     #[arg(long)]
     pub out: PathBuf,
-    /// Where to integrate [default: the spec's `backend`, else auto].
+    /// Where to integrate [default: the spec's `backend`, else auto]. auto:
+    /// a hardware GPU adapter (f32) when there is one, else the CPU's f32
+    /// SIMD lanes at the run-time level (stored as float32).
     #[arg(long, value_enum)]
     pub backend: Option<BackendChoice>,
-    /// Arithmetic of the CPU backend (the GPU is always f32): f64 is the
-    /// reference, f32-simd (the SIMD lanes; old name f32x8) the fastest CPU path.
+    /// Arithmetic of `--backend cpu` (auto does not read it; the GPU is
+    /// always f32): f64 is the reference (stored as float64), f32-simd (the
+    /// SIMD lanes at this CPU's level; old name f32x8) the fastest CPU path
+    /// and what auto runs without a hardware GPU.
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Continue an interrupted sweep in --out (or finish a sharded one):

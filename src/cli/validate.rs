@@ -1,17 +1,19 @@
-//! `flapscape validate`: random simulations on the GPU and on the CPU
-//! reference (f32 twin and f64), compared field by field against stated
-//! tolerances (`compare::Tolerances`). Exits with status 1 when one is
-//! exceeded.
+//! `flapscape validate`: random simulations on the GPU, on the CPU's SIMD
+//! lanes at the run-time level (the path `--backend auto` takes without a
+//! hardware GPU) and on the CPU reference (f32 twin and f64), compared
+//! field by field against stated tolerances (`compare::Tolerances`): the
+//! GPU and the SIMD lanes each against the f32 twin (twin tolerances) and
+//! against f64 (reference tolerances). Without a GPU adapter the GPU rows
+//! are left out (and said so). Exits with status 1 when one is exceeded.
 
 use std::time::Instant;
 
-use anyhow::Context;
-
 use super::param_flags::NumericFlags;
+use crate::arith::SimdLevel;
 use crate::compare::{random_params, scale_label, Comparison, Tolerances, BORDERLINE_FACTOR};
 use crate::engine::{Backend, CpuBackend};
 use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
-use crate::params::Numerics;
+use crate::params::{Numerics, Params};
 use crate::reference::Precision;
 use crate::summary::Summary;
 
@@ -26,7 +28,8 @@ pub struct Args {
     #[command(flatten)]
     pub numerics: NumericFlags,
     /// GPU adapter: an index or part of a name or PCI bus id from
-    /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default adapter].
+    /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default
+    /// adapter; none found: the GPU rows are left out].
     #[arg(long, value_name = "INDEX|NAME", value_parser = crate::backend::parse_adapter)]
     pub adapter: Option<crate::backend::AdapterSelector>,
     /// Print JSON instead of a table.
@@ -34,28 +37,48 @@ pub struct Args {
     pub json: bool,
 }
 
+/// One compared pair: `a` against the reference side `b`.
+#[derive(serde::Serialize)]
+struct Pair {
+    /// "gpu~f32", "simd~f64", …
+    label: String,
+    /// True: held to the twin tolerances (f32 against f32), else to the
+    /// reference ones (f32 against f64).
+    twin: bool,
+    checked: bool,
+    comparison: Comparison,
+}
+
 #[derive(serde::Serialize)]
 struct Report<'a> {
-    adapter: String,
+    /// The GPU adapter, or null when none opened.
+    adapter: Option<String>,
+    /// The SIMD level the lanes ran at (`FLAPSCAPE_SIMD`, else the best
+    /// this CPU has: what `auto` takes).
+    simd_level: &'static str,
+    simd_lanes: usize,
     n: usize,
     seed: u64,
     numerics: Numerics,
     tolerances: &'a Tolerances,
-    gpu_vs_f32: &'a Comparison,
-    gpu_vs_f64: &'a Comparison,
-    f32_vs_f64: &'a Comparison,
+    pairs: &'a [Pair],
     failures: &'a [String],
-    seconds: [f64; 3],
+    /// Seconds per side: gpu (when run), simd, f32, f64.
+    seconds: &'a [(&'static str, f64)],
 }
 
 fn timed(
     b: &mut dyn Backend,
-    params: &[crate::params::Params],
+    params: &[Params],
     num: &Numerics,
 ) -> anyhow::Result<(Vec<Summary>, f64)> {
     let t = Instant::now();
     let out = b.run(params, num, &mut |_| {})?;
     Ok((out, t.elapsed().as_secs_f64()))
+}
+
+fn cpu(precision: Precision) -> CpuBackend {
+    CpuBackend { precision }
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -66,6 +89,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )));
     }
     let num = args.numerics.to_numerics()?;
+    let level = SimdLevel::from_env().map_err(|e| super::input_error(e.to_string()))?;
     let params = random_params(args.n, args.seed);
     let opts = GpuOptions {
         adapter: args
@@ -74,86 +98,71 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .or_else(crate::backend::AdapterSelector::from_env),
         ..GpuOptions::default()
     };
-    let ctx = GpuContext::open(opts).context("validate needs a GPU adapter")?;
-    let adapter = ctx.adapter_label();
-    let mut gpu = GpuBackend::new(ctx);
-    let (g, tg) = timed(&mut gpu, &params, &num)?;
-    let (s32, t32) = timed(
-        &mut CpuBackend {
-            precision: Precision::F32,
-        },
-        &params,
-        &num,
-    )?;
-    let (s64, t64) = timed(
-        &mut CpuBackend {
-            precision: Precision::F64,
-        },
-        &params,
-        &num,
-    )?;
+    let gpu = match GpuContext::open(opts) {
+        Ok(ctx) => Some(ctx),
+        // An adapter asked for by name must open.
+        Err(e) if args.adapter.is_some() => {
+            return Err(anyhow::Error::new(e).context("validate: the adapter --adapter names"))
+        }
+        Err(e) => {
+            super::note(&format!("validate: no GPU adapter ({e}): the GPU rows are left out"));
+            None
+        }
+    };
+    let adapter = gpu.as_ref().map(GpuContext::adapter_label);
+    let mut seconds = Vec::new();
+    let g = match gpu {
+        Some(ctx) => {
+            let (g, t) = timed(&mut GpuBackend::new(ctx), &params, &num)?;
+            seconds.push(("gpu", t));
+            Some(g)
+        }
+        None => None,
+    };
+    let mut side = |name, precision| -> anyhow::Result<Vec<Summary>> {
+        let (out, t) = timed(&mut cpu(precision), &params, &num)?;
+        seconds.push((name, t));
+        Ok(out)
+    };
+    let simd = side("simd", Precision::F32Simd)?;
+    let s32 = side("f32", Precision::F32)?;
+    let s64 = side("f64", Precision::F64)?;
+    let pair = |label: &str, a: &[Summary], b: &[Summary], twin, checked| Pair {
+        label: label.to_string(),
+        twin,
+        checked,
+        comparison: Comparison::new(&params, a, b, num.periodic_tol),
+    };
+    let mut pairs = Vec::new();
+    if let Some(g) = &g {
+        pairs.push(pair("gpu~f32", g, &s32, true, true));
+        pairs.push(pair("gpu~f64", g, &s64, false, true));
+    }
+    pairs.push(pair("simd~f32", &simd, &s32, true, true));
+    pairs.push(pair("simd~f64", &simd, &s64, false, true));
+    pairs.push(pair("f32~f64", &s32, &s64, false, false));
     let tol = Tolerances::default();
-    let gf = Comparison::new(&params, &g, &s32, num.periodic_tol);
-    let gd = Comparison::new(&params, &g, &s64, num.periodic_tol);
-    let fd = Comparison::new(&params, &s32, &s64, num.periodic_tol);
-    let mut failures = tol.check("gpu vs cpu f32", &gf, args.n, true);
-    failures.extend(tol.check("gpu vs cpu f64", &gd, args.n, false));
-
+    let failures: Vec<String> = pairs
+        .iter()
+        .filter(|p| p.checked)
+        .flat_map(|p| tol.check(&p.label, &p.comparison, args.n, p.twin))
+        .collect();
     if args.json {
         let r = Report {
             adapter,
+            simd_level: level.name(),
+            simd_lanes: level.lanes(),
             n: args.n,
             seed: args.seed,
             numerics: num,
             tolerances: &tol,
-            gpu_vs_f32: &gf,
-            gpu_vs_f64: &gd,
-            f32_vs_f64: &fd,
+            pairs: &pairs,
             failures: &failures,
-            seconds: [tg, t32, t64],
+            seconds: &seconds,
         };
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        println!("adapter: {adapter}");
-        println!(
-            "{} random simulations (seed {}), {} steps/cycle, transient {}, average {}; gpu {:.2} s, cpu f32 {:.2} s, cpu f64 {:.2} s",
-            args.n, args.seed, num.steps, num.transient, num.average, tg, t32, t64
-        );
-        println!(
-            "max error over simulations both sides call ok with periodicity <= threshold/{} ({}, {}, {} of them; {}, {}, {} more ok but nearer the threshold):",
-            BORDERLINE_FACTOR, gf.both_ok, gd.both_ok, fd.both_ok, gf.near_threshold, gd.near_threshold, fd.near_threshold
-        );
-        println!(
-            "{:<16} {:>14} {:>11} {:>11} {:>11} {:>10} {:>10}",
-            "field", "scale", "gpu~f32", "gpu~f64", "f32~f64", "tol~f32", "tol~f64"
-        );
-        for (i, f) in Summary::FIELDS.iter().enumerate() {
-            println!(
-                "{:<16} {:>14} {:>11.2e} {:>11.2e} {:>11.2e} {:>10.1e} {:>10.1e}",
-                f.name,
-                scale_label(f.name),
-                gf.fields[i].max,
-                gd.fields[i].max,
-                fd.fields[i].max,
-                tol.twin(f.name),
-                tol.reference(f.name),
-            );
-        }
-        println!(
-            "status mismatches (periodicity within {}x of the threshold: borderline):",
-            BORDERLINE_FACTOR
-        );
-        for (name, c) in [("gpu~f32", &gf), ("gpu~f64", &gd), ("f32~f64", &fd)] {
-            println!(
-                "  {name}: {} clear, {} borderline; both ok: {} compared, {} on different orbits, {} with error bars > {:.0e} (not compared)",
-                c.mismatches.len(),
-                c.borderline_mismatches,
-                c.both_ok,
-                c.different_orbit.len(),
-                c.loose,
-                crate::compare::COMPARABLE_ERROR
-            );
-        }
+        print_table(&args, &num, level, adapter.as_deref(), &pairs, &tol, &seconds);
         if failures.is_empty() {
             println!("ok: every tolerance holds");
         }
@@ -165,4 +174,86 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("{} tolerance(s) exceeded", failures.len());
     }
     Ok(())
+}
+
+/// The table: one row per field, one column per pair, then the tolerances.
+fn print_table(
+    args: &Args,
+    num: &Numerics,
+    level: SimdLevel,
+    adapter: Option<&str>,
+    pairs: &[Pair],
+    tol: &Tolerances,
+    seconds: &[(&str, f64)],
+) {
+    println!(
+        "adapter: {}",
+        adapter.unwrap_or("none (no GPU adapter opened: gpu rows left out)")
+    );
+    println!(
+        "simd: {} ({} lanes{}), the level --backend auto runs on the CPU",
+        level.name(),
+        level.lanes(),
+        if level.fused() { ", fused multiply-adds" } else { "" }
+    );
+    let times: Vec<String> = seconds
+        .iter()
+        .map(|(n, t)| format!("{n} {t:.2} s"))
+        .collect();
+    println!(
+        "{} random simulations (seed {}), {} steps/cycle, transient {}, average {}; {}",
+        args.n,
+        args.seed,
+        num.steps,
+        num.transient,
+        num.average,
+        times.join(", ")
+    );
+    let counts = |f: &dyn Fn(&Comparison) -> usize| {
+        pairs
+            .iter()
+            .map(|p| f(&p.comparison).to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    println!(
+        "max error over simulations both sides call ok with periodicity <= threshold/{} ({} of them; {} more ok but nearer the threshold):",
+        BORDERLINE_FACTOR,
+        counts(&|c| c.both_ok),
+        counts(&|c| c.near_threshold)
+    );
+    let mut head = format!("{:<16} {:>14}", "field", "scale");
+    for p in pairs {
+        head += &format!(" {:>10}", p.label);
+    }
+    println!("{head} {:>10} {:>10}", "tol~f32", "tol~f64");
+    for (i, f) in Summary::FIELDS.iter().enumerate() {
+        let mut row = format!("{:<16} {:>14}", f.name, scale_label(f.name));
+        for p in pairs {
+            row += &format!(" {:>10.2e}", p.comparison.fields[i].max);
+        }
+        println!(
+            "{row} {:>10.1e} {:>10.1e}",
+            tol.twin(f.name),
+            tol.reference(f.name)
+        );
+    }
+    println!(
+        "status mismatches (periodicity within {}x of the threshold: borderline):",
+        BORDERLINE_FACTOR
+    );
+    for p in pairs {
+        let c = &p.comparison;
+        println!(
+            "  {}: {} clear, {} borderline; both ok: {} compared, {} on different orbits, {} with error bars > {:.0e} (not compared){}",
+            p.label,
+            c.mismatches.len(),
+            c.borderline_mismatches,
+            c.both_ok,
+            c.different_orbit.len(),
+            c.loose,
+            crate::compare::COMPARABLE_ERROR,
+            if p.checked { "" } else { "; shown, not checked" }
+        );
+    }
 }

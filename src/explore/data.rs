@@ -657,6 +657,8 @@ mod tests {
             Variable {
                 units: "uN m".into(),
                 long_name: "yaw".into(),
+                description: String::new(),
+                flags: Vec::new(),
                 data,
             },
         )

@@ -1,5 +1,6 @@
 //! The arrays of one group that a sweep fills one work unit (chunk) at a
-//! time: one `float64` array per variable and `status`, all on the same
+//! time: one array per variable (`float64`, or gzip-compressed `float32`
+//! for a sweep in f32: [`super::summary_elem`]) and `status`, all on the same
 //! [`ChunkLayout`]. Callers see chunk numbers, columns of values and file
 //! paths, never Zarr.
 
@@ -11,15 +12,32 @@ use zarrs::array::Array;
 
 use super::{
     build_array, child, chunk_files, meta_path, node_path, status_attrs, store_array_meta,
-    store_chunk, var_attrs, ChunkLayout, DirStore, Elem, StoreError, STATUS,
+    store_chunk, var_attrs, ChunkLayout, DirStore, Elem, StoreError, STATUS, STATUS_LONG_NAME,
 };
-use crate::dataset::STATUS_NOT_RUN;
+use crate::dataset::{Variable, STATUS_NOT_RUN};
 
-/// One variable of a [`ChunkedGroup`]: name, UDUNITS unit, long name.
+/// One variable of a [`ChunkedGroup`]: name, UDUNITS unit, long name,
+/// description.
 pub struct VarDef<'a> {
     pub name: &'a str,
     pub units: String,
     pub long_name: &'a str,
+    pub description: String,
+}
+
+impl VarDef<'_> {
+    /// The variables of the summary table, in storage order.
+    pub fn summary() -> Vec<VarDef<'static>> {
+        crate::summary::Summary::FIELDS
+            .iter()
+            .map(|f| VarDef {
+                name: f.name,
+                units: f.unit.to_string(),
+                long_name: f.long_name,
+                description: f.description(),
+            })
+            .collect()
+    }
 }
 
 /// The variables and status of one group, chunked by `layout`.
@@ -27,12 +45,16 @@ pub struct ChunkedGroup {
     dir: PathBuf,
     node: String,
     layout: ChunkLayout,
+    /// The variables' element type (`F64` or `F32`).
+    elem: Elem,
     /// The variables in order, then `status`.
     arrays: Vec<(String, Array<DirStore>)>,
 }
 
 impl ChunkedGroup {
-    /// The arrays of `group` (built, not written) over dimensions `dims`.
+    /// The arrays of `group` (built, not written) over dimensions `dims`,
+    /// the variables stored as `elem` (`F64`, or `F32` for values
+    /// computed in f32).
     pub fn new(
         zs: &Arc<DirStore>,
         dir: &Path,
@@ -40,23 +62,26 @@ impl ChunkedGroup {
         layout: ChunkLayout,
         dims: &[&str],
         vars: &[VarDef],
+        elem: Elem,
     ) -> Result<ChunkedGroup, StoreError> {
+        assert!(matches!(elem, Elem::F64 | Elem::F32), "summary arrays are floats");
         let node = node_path(group)?;
         let mut arrays = Vec::new();
         for v in vars {
             let vnode = child(&node, v.name);
-            let attrs = var_attrs(&v.units, v.long_name);
-            let a = build_array(zs, dir, &vnode, Elem::F64, &layout, dims, attrs)?;
+            let var = Variable::new(&v.units, v.long_name, &v.description, Default::default());
+            let a = build_array(zs, dir, &vnode, elem, &layout, dims, var_attrs(&var))?;
             arrays.push((v.name.to_string(), a));
         }
         let snode = child(&node, STATUS);
-        let attrs: Map<String, Value> = status_attrs("simulation status");
+        let attrs: Map<String, Value> = status_attrs(STATUS_LONG_NAME);
         let a = build_array(zs, dir, &snode, Elem::U8, &layout, dims, attrs)?;
         arrays.push((STATUS.to_string(), a));
         Ok(ChunkedGroup {
             dir: dir.to_path_buf(),
             node,
             layout,
+            elem,
             arrays,
         })
     }
@@ -87,7 +112,9 @@ impl ChunkedGroup {
 
     /// Write chunk `c`: one column of values per variable and the
     /// statuses, each as long as the chunk's cells (padded here), every
-    /// file written even when it holds only fill values.
+    /// file written even when it holds only fill values. In a `float32`
+    /// group each value is rounded to f32 (exact for values an f32
+    /// backend computed).
     pub fn write_chunk(
         &self,
         c: u64,
@@ -99,9 +126,16 @@ impl ChunkedGroup {
         let (vars, st) = self.arrays.split_at(self.arrays.len() - 1);
         assert_eq!(columns.len(), vars.len(), "one column per variable");
         for ((name, a), col) in vars.iter().zip(columns) {
-            let mut v = col.clone();
-            v.resize(full, f64::NAN);
-            store_chunk(a, &idx, v.as_slice()).map_err(|e| self.zerr(name, e))?;
+            let r = if self.elem == Elem::F32 {
+                let mut v: Vec<f32> = col.iter().map(|&x| x as f32).collect();
+                v.resize(full, f32::NAN);
+                store_chunk(a, &idx, v.as_slice())
+            } else {
+                let mut v = col.clone();
+                v.resize(full, f64::NAN);
+                store_chunk(a, &idx, v.as_slice())
+            };
+            r.map_err(|e| self.zerr(name, e))?;
         }
         let mut s = status.to_vec();
         s.resize(full, STATUS_NOT_RUN);

@@ -2,13 +2,18 @@
 //!
 //! * NetCDF classic (CDF-1; 64-bit offset CDF-2 past 2 GiB), for MATLAB's
 //!   `ncread` and `xarray.open_dataset`: one variable per dataset variable
-//!   (`float64`, NaN where not computed), coordinate variables named like
+//!   (`float64`, NaN where not computed; a coded one such as `edge` as
+//!   `int` with `flag_values` / `flag_meanings`), each with `units`,
+//!   `long_name` and `description`, coordinate variables named like
 //!   their dimensions, `status` as `int` with `flag_values` /
 //!   `flag_meanings` (not `short`: the netcdf3 writer pads an attribute
 //!   with fill bytes, and five `short` flag values need padding, which
 //!   strict readers refuse), a label dimension as `int` codes with
-//!   `flag_values` / `flag_meanings`; global attributes as text (nested
-//!   values as JSON).
+//!   `flag_values` / `flag_meanings`; global attributes: numbers as
+//!   `double` (the `fixed_*` parameters: `ncreadatt(f, "/", "fixed_mmax")`
+//!   is 18), text as text, nested values as JSON text; and
+//!   [`MATLAB_ORDER`] under `dimension_order`, since MATLAB's `ncread`
+//!   returns the dimensions reversed.
 //! * `.npy` files (numpy `<f8` / `|u1`, C order) in a directory: one per
 //!   variable, `status.npy`, `coord_<dim>.npy` per dimension (label
 //!   dimensions as `|u1` codes), and `metadata.json` with names, units,
@@ -60,6 +65,9 @@ fn nc_at(path: &Path) -> impl Fn(netcdf3::error::WriteError) -> ExportError + '_
     }
 }
 
+/// The `dimension_order` global attribute: how MATLAB sees the arrays.
+pub const MATLAB_ORDER: &str = "Variables are stored in C (row-major) order, dimensions as listed in the file (the last varies fastest). MATLAB's ncread and Fortran readers return them reversed: size(ncread(f, 'yaw')) lists the last dimension first; permute(x, ndims(x):-1:1) restores the listed order. Python (xarray, netCDF4) keeps the listed order.";
+
 fn attr_text(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
@@ -93,18 +101,33 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
         }
         d.add_var_attr_string(n, "long_name", &dim.long_name)
             .map_err(nc)?;
+        d.add_var_attr_string(n, "description", super::coord_description(dim))
+            .map_err(nc)?;
         d.add_var_attr_string(n, "spacing", attr_text(&json!(dim.spacing)))
             .map_err(nc)?;
     }
     let dims = ds.dim_names();
     for (name, v) in &ds.vars {
-        d.add_var_f64(name, &dims).map_err(nc)?;
+        if v.flags.is_empty() {
+            d.add_var_f64(name, &dims).map_err(nc)?;
+        } else {
+            d.add_var_i32(name, &dims).map_err(nc)?;
+            d.add_var_attr_i32(name, "flag_values", v.flags.iter().map(|f| f.0 as i32).collect())
+                .map_err(nc)?;
+            let meanings: Vec<&str> = v.flags.iter().map(|f| f.1.as_str()).collect();
+            d.add_var_attr_string(name, "flag_meanings", meanings.join(" "))
+                .map_err(nc)?;
+        }
         d.add_var_attr_string(name, "units", &v.units).map_err(nc)?;
         d.add_var_attr_string(name, "long_name", &v.long_name)
             .map_err(nc)?;
+        d.add_var_attr_string(name, "description", &v.description)
+            .map_err(nc)?;
     }
     d.add_var("status", &dims, DataType::I32).map_err(nc)?;
-    d.add_var_attr_string("status", "long_name", "simulation status")
+    d.add_var_attr_string("status", "long_name", super::STATUS_LONG_NAME)
+        .map_err(nc)?;
+    d.add_var_attr_string("status", "description", super::STATUS_DESCRIPTION)
         .map_err(nc)?;
     d.add_var_attr_i32(
         "status",
@@ -124,9 +147,15 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
     .map_err(nc)?;
     d.add_global_attr_string("Conventions", "CF-1.8")
         .map_err(nc)?;
+    d.add_global_attr_string("dimension_order", MATLAB_ORDER)
+        .map_err(nc)?;
     for (k, v) in &ds.attrs {
-        if netcdf3::is_valid_name(k) {
-            d.add_global_attr_string(k, attr_text(v)).map_err(nc)?;
+        if !netcdf3::is_valid_name(k) || k == "dimension_order" {
+            continue;
+        }
+        match v.as_f64() {
+            Some(x) => d.add_global_attr_f64(k, vec![x]).map_err(nc)?,
+            None => d.add_global_attr_string(k, attr_text(v)).map_err(nc)?,
         }
     }
     let bytes: u64 = (ds.len() as u64) * (8 * ds.vars.len() as u64 + 2);
@@ -149,8 +178,17 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
         }
         for (name, v) in &ds.vars {
             let data = v.data.as_standard_layout();
-            w.write_var_f64(name, data.as_slice().expect("standard layout"))
-                .map_err(nc_at(path))?;
+            let data = data.as_slice().expect("standard layout");
+            if v.flags.is_empty() {
+                w.write_var_f64(name, data).map_err(nc_at(path))?;
+            } else {
+                // NaN (no code) as the int fill value NetCDF defines.
+                let codes: Vec<i32> = data
+                    .iter()
+                    .map(|&x| if x.is_finite() { x as i32 } else { i32::MIN + 1 })
+                    .collect();
+                w.write_var_i32(name, &codes).map_err(nc_at(path))?;
+            }
         }
         let st: Vec<i32> = ds.status.iter().map(|&s| s as i32).collect();
         w.write_var_i32("status", &st).map_err(nc_at(path))?;
@@ -216,7 +254,10 @@ pub fn to_npy(ds: &Dataset, outdir: &Path) -> Result<Vec<PathBuf>, ExportError> 
             "labels": match &d.coord { Coord::Label(l) => json!(l), Coord::Number(_) => Value::Null },
         })).collect::<Vec<_>>(),
         "variables": ds.vars.iter().map(|(n, v)| json!({
-            "name": n, "units": v.units, "long_name": v.long_name, "file": format!("{n}.npy"),
+            "name": n, "units": v.units, "long_name": v.long_name, "description": v.description,
+            "flag_values": v.flags.iter().map(|f| f.0).collect::<Vec<_>>(),
+            "flag_meanings": v.flags.iter().map(|f| f.1.as_str()).collect::<Vec<_>>(),
+            "file": format!("{n}.npy"),
         })).collect::<Vec<_>>(),
         "status": {
             "file": "status.npy",

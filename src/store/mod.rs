@@ -5,16 +5,24 @@
 //! Layout of one group (the sweep at the root, `rigid/`, `reduced/`,
 //! `reduced/operating_point/`):
 //!
-//! * one `float64` array per variable, `dimension_names` = the dataset's
-//!   dimensions in order, fill value NaN, attributes `units` (UDUNITS) and
-//!   `long_name`;
+//! * one array per variable, `dimension_names` = the dataset's dimensions
+//!   in order, attributes `units` (UDUNITS), `long_name` (a few words, what
+//!   a colourbar says) and `description` (the sentence): `float64` with
+//!   fill value NaN; a sweep computed in f32 (GPU, f32, SIMD lanes) stores
+//!   its summary fields as `float32` (the lanes' values exactly) through
+//!   the standard `gzip` codec (level [`GZIP_LEVEL`]), which zarr-python
+//!   and xarray read without extras; a coded variable (`edge`) as `int8`
+//!   with CF `flag_values` / `flag_meanings` (fill −128);
 //! * one 1-D coordinate array per dimension, named like it: `float64` values
 //!   in user units with `units`, `long_name`, `spacing`; a label dimension
 //!   (the hinge) is a `uint8` code 0…n−1 with CF `flag_values` /
 //!   `flag_meanings` (xarray reads it as integers: `sel(hinge=1)`);
 //! * `status`: `uint8`, fill value 255 ([`STATUS_NOT_RUN`]), `flag_values`
-//!   `[0, 1, 2, 5, 255]`, `flag_meanings` `"ok not_periodic diverged inferred
-//!   not_run"` (5: a refined sweep's reduced cell filled by interpolation);
+//!   `[0, 1, 2, 3, 4, 5, 255]`, `flag_meanings` `"ok not_periodic diverged
+//!   edge symmetry_broken inferred not_run"` ([`STATUS_FLAGS`]: every code
+//!   any group uses; 3: an operating point on the scan's edge, 4: a
+//!   symmetry-broken reduced cell, 5: a refined sweep's reduced cell filled
+//!   by interpolation);
 //! * group attributes: the dataset's own attributes plus
 //!   `flapscape_format` (1), `flapscape_variables` (variable order) and
 //!   `flapscape_finished` (written `true` last, atomically: a group without
@@ -35,7 +43,7 @@ use std::sync::Arc;
 
 use ndarray::{ArrayD, IxDyn};
 use serde_json::{json, Map, Value};
-use zarrs::array::codec::Crc32cCodec;
+use zarrs::array::codec::{Crc32cCodec, GzipCodec};
 use zarrs::array::CodecOptions;
 use zarrs::array::{data_type, Array, ArrayBuilder, ArrayMetadataOptions};
 use zarrs::group::GroupBuilder;
@@ -55,14 +63,32 @@ pub const ATTR_VARIABLES: &str = "flapscape_variables";
 /// Name of the status array in every group.
 pub const STATUS: &str = "status";
 /// Status codes and names, as in the status array's attributes.
-pub const STATUS_FLAGS: [(u8, &str); 6] = [
+pub const STATUS_FLAGS: [(u8, &str); 7] = [
     (0, "ok"),
     (1, "not_periodic"),
     (2, "diverged"),
+    (crate::operating_point::STATUS_EDGE, "edge"),
     (crate::status_counts::SYMMETRY_BROKEN, "symmetry_broken"),
     (crate::dataset::STATUS_INFERRED, "inferred"),
     (STATUS_NOT_RUN, "not_run"),
 ];
+/// The gzip level of `float32` arrays: level 1 compresses the sweep's
+/// arrays nearly as well as 6 at a fraction of the time (BENCHMARKS.md).
+pub const GZIP_LEVEL: u32 = 1;
+/// Fill value of an `int8` coded variable (a NaN in the dataset).
+pub const CODE_FILL: i8 = i8::MIN;
+
+/// The element type a sweep's summary arrays are stored in: `float32` for
+/// arithmetic in f32 (`gpu_f32`, `cpu_f32`, the SIMD lanes' `cpu_f32x8*`),
+/// whose values every f32 holds exactly, else `float64`.
+pub fn summary_elem(arithmetic: &str) -> Elem {
+    if arithmetic == crate::arith::arithmetic(crate::arith::Precision::F64, crate::arith::SimdLevel::Scalar) {
+        Elem::F64
+    } else {
+        Elem::F32
+    }
+}
+
 /// Cells per chunk of arrays written by [`write_group`].
 pub const GROUP_CHUNK_CELLS: u64 = 1 << 18;
 
@@ -251,7 +277,23 @@ pub fn write_group_meta(
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Elem {
     F64,
+    /// gzip-compressed (see [`summary_elem`]).
+    F32,
     U8,
+    /// A coded variable's codes.
+    I8,
+}
+
+impl Elem {
+    /// The Zarr `data_type` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Elem::F64 => "float64",
+            Elem::F32 => "float32",
+            Elem::U8 => "uint8",
+            Elem::I8 => "int8",
+        }
+    }
 }
 
 /// Build (without writing) an array at `node`.
@@ -272,14 +314,31 @@ pub fn build_array(
             data_type::float64(),
             f64::NAN,
         ),
+        Elem::F32 => ArrayBuilder::new(
+            layout.shape.clone(),
+            layout.chunk.clone(),
+            data_type::float32(),
+            f32::NAN,
+        ),
         Elem::U8 => ArrayBuilder::new(
             layout.shape.clone(),
             layout.chunk.clone(),
             data_type::uint8(),
             STATUS_NOT_RUN,
         ),
+        Elem::I8 => ArrayBuilder::new(
+            layout.shape.clone(),
+            layout.chunk.clone(),
+            data_type::int8(),
+            CODE_FILL,
+        ),
     };
-    b.bytes_to_bytes_codecs(vec![Arc::new(Crc32cCodec::new())])
+    let mut codecs: Vec<Arc<dyn zarrs::array::codec::api::BytesToBytesCodecTraits>> = Vec::new();
+    if elem == Elem::F32 {
+        codecs.push(Arc::new(GzipCodec::new(GZIP_LEVEL).expect("a valid gzip level")));
+    }
+    codecs.push(Arc::new(Crc32cCodec::new()));
+    b.bytes_to_bytes_codecs(codecs)
         .dimension_names(Some(dims.iter().map(|d| d.to_string())))
         .attributes(attrs);
     let a = b
@@ -352,10 +411,40 @@ pub fn read_u8(a: &Array<DirStore>, dir: &Path, node: &str) -> Result<ArrayD<u8>
     read_elems(a, dir, node)
 }
 
+/// Read a whole variable array of element type `elem` as f64 (`float32`
+/// values exactly, `int8` codes with [`CODE_FILL`] as NaN).
+pub fn read_as_f64(
+    a: &Array<DirStore>,
+    dir: &Path,
+    node: &str,
+    elem: Elem,
+) -> Result<ArrayD<f64>, StoreError> {
+    Ok(match elem {
+        Elem::F32 => read_elems::<f32>(a, dir, node)?.mapv(f64::from),
+        Elem::I8 => read_elems::<i8>(a, dir, node)?
+            .mapv(|c| if c == CODE_FILL { f64::NAN } else { f64::from(c) }),
+        Elem::U8 => read_elems::<u8>(a, dir, node)?.mapv(f64::from),
+        Elem::F64 => read_elems(a, dir, node)?,
+    })
+}
+
+/// The element type named by an array's `zarr.json` (`data_type`).
+fn elem_of(meta: &Value) -> Option<Elem> {
+    let name = meta.get("data_type").and_then(Value::as_str)?;
+    [Elem::F64, Elem::F32, Elem::U8, Elem::I8]
+        .into_iter()
+        .find(|e| e.name() == name)
+}
+
+/// The status array's `long_name` and `description`.
+pub const STATUS_LONG_NAME: &str = "simulation status";
+pub const STATUS_DESCRIPTION: &str = "How the cell's simulation (or reduction) ended, as a code: see flag_values and flag_meanings; readers mask every cell that is not ok (0).";
+
 /// Attributes of the status array.
 pub fn status_attrs(long_name: &str) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("long_name".into(), json!(long_name));
+    m.insert("description".into(), json!(STATUS_DESCRIPTION));
     m.insert(
         "flag_values".into(),
         json!(STATUS_FLAGS.iter().map(|f| f.0).collect::<Vec<_>>()),
@@ -371,12 +460,48 @@ pub fn status_attrs(long_name: &str) -> Map<String, Value> {
     m
 }
 
-/// Attributes of a variable.
-pub fn var_attrs(units: &str, long_name: &str) -> Map<String, Value> {
+/// Attributes of a variable: `units`, `long_name`, `description`, and for
+/// a coded one CF `flag_values` / `flag_meanings`.
+pub fn var_attrs(v: &Variable) -> Map<String, Value> {
     let mut m = Map::new();
-    m.insert("units".into(), json!(units));
-    m.insert("long_name".into(), json!(long_name));
+    m.insert("units".into(), json!(v.units));
+    m.insert("long_name".into(), json!(v.long_name));
+    m.insert("description".into(), json!(v.description));
+    if !v.flags.is_empty() {
+        m.insert(
+            "flag_values".into(),
+            json!(v.flags.iter().map(|f| f.0).collect::<Vec<_>>()),
+        );
+        m.insert(
+            "flag_meanings".into(),
+            json!(v.flags.iter().map(|f| f.1.as_str()).collect::<Vec<_>>().join(" ")),
+        );
+    }
     m
+}
+
+/// The flags of a coded variable's attributes (empty for a quantity).
+fn flags_of(attrs: &Map<String, Value>) -> Vec<(i8, String)> {
+    let values = attrs.get("flag_values").and_then(Value::as_array);
+    let meanings = attrs.get("flag_meanings").and_then(Value::as_str);
+    match (values, meanings) {
+        (Some(v), Some(m)) => v
+            .iter()
+            .zip(m.split(' '))
+            .filter_map(|(c, n)| Some((i8::try_from(c.as_i64()?).ok()?, n.to_string())))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The `description` of a dimension's coordinate: the parameter table's
+/// doc and symbol, or the label axis's choices.
+pub fn coord_description(d: &Dim) -> String {
+    match (crate::params::param_def(&d.name), &d.coord) {
+        (Some(p), _) => format!("{} ({}), in {}", p.doc, p.symbol, crate::units::pretty(p.unit)),
+        (None, Coord::Label(names)) => format!("{}: one of {}", d.long_name, names.join(", ")),
+        (None, Coord::Number(_)) => d.long_name.clone(),
+    }
 }
 
 /// The attributes of a dimension's coordinate array: `long_name`,
@@ -385,6 +510,7 @@ pub fn var_attrs(units: &str, long_name: &str) -> Map<String, Value> {
 pub fn coord_attrs(d: &Dim) -> Map<String, Value> {
     let mut attrs = Map::new();
     attrs.insert("long_name".into(), json!(d.long_name));
+    attrs.insert("description".into(), json!(coord_description(d)));
     attrs.insert(
         "spacing".into(),
         serde_json::to_value(d.spacing).expect("spacing"),
@@ -656,13 +782,22 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
         })?;
         let va = attrs_of(&vmeta);
         let text = |k: &str| va.get(k).and_then(Value::as_str).unwrap_or("").to_string();
+        let elem = elem_of(&vmeta).ok_or_else(|| StoreError::Corrupt {
+            path: meta_path(dir, &vnode),
+            msg: format!(
+                "variable `{name}` has data type {}; flapscape stores float64, float32 or int8",
+                vmeta.get("data_type").unwrap_or(&Value::Null)
+            ),
+        })?;
         let a = g.open(&vnode)?;
-        let data = read_f64(&a, dir, &vnode)?;
+        let data = read_as_f64(&a, dir, &vnode, elem)?;
         ds.insert(
             &name,
             Variable {
                 units: text("units"),
                 long_name: text("long_name"),
+                description: text("description"),
+                flags: flags_of(&va),
                 data,
             },
         )
@@ -753,6 +888,10 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
                         v.resize(layout.chunk_cells() as usize, f64::NAN);
                         store_chunk(&a, &idx, v.as_slice())
                     }
+                    Chunk::I8(mut v) => {
+                        v.resize(layout.chunk_cells() as usize, CODE_FILL);
+                        store_chunk(&a, &idx, v.as_slice())
+                    }
                     Chunk::U8(mut v) => {
                         v.resize(layout.chunk_cells() as usize, STATUS_NOT_RUN);
                         store_chunk(&a, &idx, v.as_slice())
@@ -766,19 +905,23 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
     for (name, v) in &ds.vars {
         let flat = v.data.as_standard_layout();
         let flat = flat.as_slice().expect("standard layout");
-        write(
-            name,
-            Elem::F64,
-            var_attrs(&v.units, &v.long_name),
-            &|s, n| Chunk::F64(flat[s as usize..(s + n) as usize].to_vec()),
-        )?;
+        let cells = |s: u64, n: u64| &flat[s as usize..(s + n) as usize];
+        if v.flags.is_empty() {
+            write(name, Elem::F64, var_attrs(v), &|s, n| {
+                Chunk::F64(cells(s, n).to_vec())
+            })?;
+        } else {
+            write(name, Elem::I8, var_attrs(v), &|s, n| {
+                Chunk::I8(cells(s, n).iter().map(|&x| code_of(x)).collect())
+            })?;
+        }
     }
     let st = ds.status.as_standard_layout();
     let st = st.as_slice().expect("standard layout");
     write(
         STATUS,
         Elem::U8,
-        status_attrs("simulation status"),
+        status_attrs(STATUS_LONG_NAME),
         &|s, n| Chunk::U8(st[s as usize..(s + n) as usize].to_vec()),
     )?;
     let mut sums = Manifest {
@@ -796,6 +939,17 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
 pub enum Chunk {
     F64(Vec<f64>),
     U8(Vec<u8>),
+    I8(Vec<i8>),
+}
+
+/// The `int8` code of a coded variable's value (NaN, or a value that is
+/// no code, is the fill [`CODE_FILL`]).
+fn code_of(x: f64) -> i8 {
+    if x.is_finite() && x.fract() == 0.0 && (-127.0..=127.0).contains(&x) {
+        x as i8
+    } else {
+        CODE_FILL
+    }
 }
 
 /// Every group of the store in `dir` (`""` for the root), sorted; finished
@@ -862,15 +1016,8 @@ mod tests {
         ];
         let mut ds = Dataset::new(dims);
         let data = ArrayD::from_shape_fn(IxDyn(&[3, 2]), |i| i[0] as f64 * 10.0 + i[1] as f64);
-        ds.insert(
-            "yaw",
-            Variable {
-                units: "uN m".into(),
-                long_name: "yaw torque".into(),
-                data,
-            },
-        )
-        .unwrap();
+        ds.insert("yaw", Variable::new("uN m", "yaw torque", "a test yaw", data))
+            .unwrap();
         let mut st = ArrayD::zeros(IxDyn(&[3, 2]));
         st[[2, 1]] = 2u8;
         ds.set_status(st).unwrap();
@@ -949,15 +1096,8 @@ mod tests {
         let mut ds = sample();
         // An all-NaN variable: its chunk is written, listed and checked.
         let nan = ArrayD::from_elem(IxDyn(&[3, 2]), f64::NAN);
-        ds.insert(
-            "lift",
-            Variable {
-                units: "mN".into(),
-                long_name: "lift".into(),
-                data: nan,
-            },
-        )
-        .unwrap();
+        ds.insert("lift", Variable::new("mN", "lift", "a test lift", nan))
+            .unwrap();
         write_group(dir.path(), "g", &ds).unwrap();
         let d = dir.path();
         assert!(

@@ -78,7 +78,7 @@ impl<'a> Run<'a> {
         let plans = grids.stages(open.chunk);
         let arrays = plans
             .iter()
-            .map(|st| stage_arrays(st, &open.zs, dir))
+            .map(|st| stage_arrays(st, &open.zs, dir, ident))
             .collect::<Result<_, _>>()?;
         let mut run = Run {
             spec,
@@ -264,28 +264,23 @@ impl<'a> Run<'a> {
     }
 }
 
-/// The arrays of a stage (built, not written): the summary fields, then
-/// `status`.
+/// The arrays of a stage (built, not written): the summary fields (in the
+/// element type the identity's arithmetic stores), then `status`.
 fn stage_arrays(
     st: &StagePlan,
     zs: &std::sync::Arc<DirStore>,
     dir: &Path,
+    ident: &Identity,
 ) -> Result<ChunkedGroup, SweepError> {
     let dims: Vec<&str> = st.grid.axes.iter().map(|a| a.key.as_str()).collect();
-    let vars: Vec<VarDef> = Summary::FIELDS
-        .iter()
-        .map(|f| VarDef {
-            name: f.name,
-            units: f.unit.to_string(),
-            long_name: f.long_name,
-        })
-        .collect();
+    let arithmetic = ident.doc["arithmetic"].as_str().unwrap_or("");
     Ok(ChunkedGroup::new(
         zs,
         dir,
         st.group,
         st.layout.clone(),
         &dims,
-        &vars,
+        &VarDef::summary(),
+        store::summary_elem(arithmetic),
     )?)
 }

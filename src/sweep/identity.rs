@@ -12,6 +12,10 @@ use super::spec::Spec;
 /// The version of the kernel that computes the arrays.
 pub const KERNEL_VERSION: &str = concat!("flapscape ", env!("CARGO_PKG_VERSION"));
 
+/// The identity's `storage` of a sweep whose arrays are `float32`
+/// (through gzip); absent for `float64`.
+pub const STORAGE_F32: &str = "float32 gzip";
+
 /// A sweep's identity document and its hash.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Identity {
@@ -70,6 +74,12 @@ impl Identity {
             "authority_ratio": spec.authority_ratio,
         });
         let mut doc = doc;
+        // Arrays in f32 are stored as gzip-compressed float32: a store
+        // written before that (float64 arrays) is another layout, and an f64
+        // sweep's identity is unchanged.
+        if crate::store::summary_elem(arithmetic) == crate::store::Elem::F32 {
+            doc["storage"] = json!(STORAGE_F32);
+        }
         // A refined sweep holds other cells than the uniform one; a
         // uniform sweep's identity is unchanged.
         if let (Some(_), Some(r)) = (&spec.refine, spec.source.get("refine")) {

@@ -152,6 +152,7 @@ pub(super) fn base_attrs(
     a.insert("identity".into(), json!(ident.hash));
     a.insert("arithmetic".into(), ident.doc["arithmetic"].clone());
     a.insert("chunk_cells".into(), json!(chunk));
+    a.extend(crate::dataset::fixed_attrs(spec));
     a.insert(
         "spec".into(),
         Value::Object(spec.source.clone().into_iter().collect()),

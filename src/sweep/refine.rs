@@ -128,11 +128,7 @@ impl Cells {
             let data = ArrayD::from_shape_vec(IxDyn(&shape), v).expect("shape");
             ds.insert(
                 f.name,
-                Variable {
-                    units: f.unit.into(),
-                    long_name: f.long_name.into(),
-                    data,
-                },
+                Variable::of_field(f, data),
             )
             .map_err(refine_err)?;
         }

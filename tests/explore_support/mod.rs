@@ -53,6 +53,8 @@ pub fn groups() -> Vec<Group> {
             Variable {
                 units: "uN m".into(),
                 long_name: "d yaw / d kappa at kappa = 0.5".into(),
+                description: String::new(),
+                flags: Vec::new(),
                 data: auth,
             },
         )
