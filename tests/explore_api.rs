@@ -677,3 +677,169 @@ fn slow_and_idle_connections_are_closed_and_bounded() {
     }
     srv.stop();
 }
+
+/// `flapscape sweep SPEC --out DIR/store` with extra flags (no reduce).
+fn sweep_store(dir: &std::path::Path, spec: &str, flags: &[&str]) -> std::path::PathBuf {
+    let path = dir.join("spec.json");
+    std::fs::write(&path, spec).unwrap();
+    let out = dir.join("store");
+    let mut args = vec!["sweep", path.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(flags);
+    let s = cli(&args);
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    out
+}
+
+fn explorer_of(dir: &std::path::Path) -> flapscape::explore::Explorer {
+    let groups = flapscape::explore::load::load_dir(dir).unwrap();
+    flapscape::explore::Explorer::new("t", groups).unwrap()
+}
+
+/// The yaw `flapscape <args> --json` prints.
+fn cli_yaw(args: &[String]) -> f64 {
+    let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+    a.push("--json");
+    let out = cli(&a);
+    assert!(
+        out.status.success(),
+        "{a:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    f(&v["yaw"])
+}
+
+#[test]
+fn a_cell_s_simulate_line_reproduces_the_stored_cell() {
+    // Two hinges (the stop angle only for the stop one), the SIMD lanes,
+    // spec numerics, rigid twins: each cell's line, run by the CLI, gives
+    // the stored yaw bit for bit.
+    let spec = r#"{"hinge": ["linear", "stop"], "stop": 30, "freq": [100, 137.5],
+        "kappa": [0.45, 0.5, 0.55], "k0": 1.2, "steps": 64, "transient": 6, "average": 3,
+        "authority_ratio": true}"#;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = sweep_store(
+        tmp.path(),
+        spec,
+        &["--backend", "cpu", "--precision", "f32-simd"],
+    );
+    let e = explorer_of(&dir);
+    let arith = e.arithmetic.clone().unwrap();
+    assert!(arith.starts_with("cpu_f32x8"), "{arith}");
+    let mut checked = 0;
+    for g in &e.groups {
+        let yaw = &g.data.vars["yaw"].data;
+        for (idx, &want) in yaw.indexed_iter() {
+            let cell = e.cell_json(&g.name, ndarray::Dimension::slice(&idx)).unwrap();
+            let c = &cell["command"];
+            let args: Vec<String> = c["args"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|w| w.as_str().unwrap().to_string())
+                .collect();
+            let text = c["text"].as_str().unwrap();
+            assert_eq!(text, format!("flapscape {}", args.join(" ")));
+            assert!(text.contains("--backend cpu --precision f32-simd"), "{text}");
+            assert!(text.contains("--k0 1.2") == (g.name.is_empty()), "{text}");
+            assert!(text.contains("--steps 64 --transient 6 --average 3"), "{text}");
+            let hinge = cell["simulate"]["hinge"].as_str().unwrap();
+            assert!(text.contains(&format!("--hinge {hinge}")), "{text}");
+            assert_eq!(text.contains("--stop 30"), hinge == "stop", "{text}");
+            assert_eq!(cli_yaw(&args), want, "{text}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 12 + 6, "sweep cells and rigid twins");
+}
+
+#[test]
+fn trace_csv_is_what_simulate_trace_writes() {
+    let (e, srv) = start();
+    let cell = e.cell_json("", &[4, 6, 0]).unwrap();
+    let q = query_of(cell["simulate"].as_object().unwrap());
+    let r = get(srv.addr(), &format!("/api/trace.csv?{q}"));
+    assert_eq!(r.status, 200, "{}", r.body);
+    assert!(r.header("content-type").unwrap().starts_with("text/csv"));
+    assert!(r
+        .header("content-disposition")
+        .unwrap()
+        .starts_with("attachment"));
+    let header = r.body.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "t_ms,phi_rad,psi_rad,dphi_rad_per_ms,dpsi_rad_per_ms,m_act_uNm,lift_mN,drag_mN,yaw_moment_uNm"
+    );
+    // The cell's own simulate line (the f64 reference here) with --trace
+    // writes the same bytes.
+    let tmp = tempfile::tempdir().unwrap();
+    let csv = tmp.path().join("trace.csv");
+    let mut args: Vec<String> = cell["command"]["args"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap().to_string())
+        .collect();
+    assert!(args.join(" ").ends_with("--backend cpu --precision f64"));
+    args.extend(["--trace".to_string(), csv.to_str().unwrap().to_string()]);
+    let out = cli(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(r.body, std::fs::read_to_string(&csv).unwrap());
+    let rows = r.body.lines().count() - 1;
+    assert_eq!(rows, 256 * 4, "steps × average samples");
+    // Refused like /api/simulate, naming the field.
+    let bad = get(srv.addr(), "/api/trace.csv?freq=abc");
+    assert_eq!(bad.status, 400);
+    assert_eq!(bad.json()["field"], json!("freq"));
+    srv.stop();
+}
+
+/// A refined sweep (issue 19) of the linear hinge's freq × k₀ map, reduced.
+const REFINED: &str = r#"{"freq": {"linspace": [80, 200, 9]}, "k0": {"logspace": [0.4, 4, 9]},
+  "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "steps": 64, "transient": 6, "average": 3,
+  "authority_ratio": true, "refine": {"field": "authority_ratio", "level": 0, "start": 3}}"#;
+
+#[test]
+fn a_refined_store_says_which_cells_were_simulated() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = explore_support::sweep_dir(tmp.path(), REFINED);
+    let e = explorer_of(&dir);
+    let sweep = e.sweep_json(true);
+    assert!(sweep["refine"]["simulations"].as_u64().unwrap() > 0);
+    let sw = &e.groups[0].data;
+    let v = e.field_json("yaw", Some("freq"), Some("k0"), &[]).unwrap();
+    assert_eq!(v["at"]["kappa"]["index"], json!(1));
+    let (mut run, mut total) = (0, 0);
+    for j in 0..9 {
+        for i in 0..9 {
+            let s = sw.status[[i, j, 1]];
+            assert_eq!(v["simulated"][j][i], json!(s != 255), "cell {i},{j}");
+            run += usize::from(s != 255);
+            total += 1;
+        }
+    }
+    assert!(run > 0 && run < total, "{run} of {total} simulated");
+    // A reduced cell was simulated when its design was (any κ); inferred
+    // cells were not.
+    let r = e
+        .field_json("reduced/authority_ratio", Some("freq"), Some("k0"), &[])
+        .unwrap();
+    let mut inferred = 0;
+    for j in 0..9 {
+        for i in 0..9 {
+            let any = (0..3).any(|k| sw.status[[i, j, k]] != 255);
+            assert_eq!(r["simulated"][j][i], json!(any), "reduced cell {i},{j}");
+            if r["status"][j][i] == json!(5) {
+                assert!(!any);
+                inferred += 1;
+            }
+        }
+    }
+    assert!(inferred > 0, "the reduction inferred cells");
+    // A uniform store has no overlay.
+    let (u, srv) = start();
+    assert_eq!(u.sweep_json(true)["refine"], Value::Null);
+    let s = get(srv.addr(), "/api/field?name=yaw").json();
+    assert_eq!(s["simulated"], Value::Null);
+    srv.stop();
+}

@@ -236,6 +236,18 @@ impl Browser {
         self.wait_for("window.flapscape && window.flapscape.state.drawn");
     }
 
+    /// Load `url` afresh (a new document even when only the hash differs).
+    fn load(&mut self, url: &str) {
+        self.call("Page.navigate", json!({"url": "about:blank"}));
+        self.wait_for("location.href === 'about:blank'");
+        self.navigate(url);
+    }
+
+    /// Whether the tooltip is hidden.
+    fn tip_hidden(&mut self) -> bool {
+        self.eval("document.getElementById('tooltip').hidden") == json!(true)
+    }
+
     fn mouse(&mut self, kind: &str, x: f64, y: f64) {
         let mut p = json!({"type": kind, "x": x, "y": y, "button": "none"});
         if kind != "mouseMoved" {
@@ -637,10 +649,271 @@ fn a_newcomer_explores_the_readme_demo() {
         slope < 0.0 && (slope - auth).abs() <= 1e-9 * auth.abs(),
         "{slope} vs {auth}"
     );
+    assert!(b.tip_hidden(), "the tooltip hides after the click");
+
+    // The copyable line: the CLI runs it and prints the stored yaw.
+    let text = b.eval("document.getElementById('commandText').textContent");
+    let words: Vec<&str> = text.as_str().unwrap().split_whitespace().collect();
+    assert_eq!(words[..2], ["flapscape", "simulate"], "{text}");
+    let out = explore_support::bin()
+        .args(&words[1..])
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{text}: {}", String::from_utf8_lossy(&out.stderr));
+    let printed: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(printed["yaw"], stored["values"]["yaw"], "{text}");
+    for want in [
+        "--hinge linear".to_string(),
+        format!("--freq {freq}"),
+        format!("--k0 {k0}"),
+        "--backend cpu --precision f64".to_string(),
+    ] {
+        assert!(text.as_str().unwrap().contains(&want), "{want} not in {text}");
+    }
+    // The CSV download is the trace that line's --trace writes.
+    let downloads = tempfile::tempdir().unwrap();
+    b.call_browser(
+        "Browser.setDownloadBehavior",
+        json!({"behavior": "allow", "downloadPath": downloads.path().to_str().unwrap()}),
+    );
+    let name = b.eval("document.getElementById('traceCsv').download");
+    b.eval("document.getElementById('traceCsv').click()");
+    let file = downloads.path().join(name.as_str().unwrap());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !file.is_file() {
+        assert!(Instant::now() < deadline, "no download {}", file.display());
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let csv = tmp.path().join("cli-trace.csv");
+    let out = explore_support::bin()
+        .args(&words[1..])
+        .arg("--trace")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let want = std::fs::read_to_string(&csv).unwrap();
+    assert!(want.starts_with("t_ms,phi_rad,psi_rad,"), "header with units");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), want);
+
+    // For the screenshot: leave the clicked cell and come back (the tooltip
+    // stays hidden while the pointer has not left it).
+    let (nx, ny) = b.cell_centre(if bi > 0 { bi - 1 } else { bi + 1 }, bj);
+    b.mouse("mouseMoved", nx, ny);
     b.mouse("mouseMoved", x + 1.0, y);
-    b.wait_for("flapscape.state.hover && flapscape.state.hover.cell");
+    b.wait_for(&format!(
+        "flapscape.state.hover.i === {bi} && flapscape.state.hover.cell && !document.getElementById('tooltip').hidden"
+    ));
     let shot = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/explore/screenshot.png");
     b.screenshot(&shot);
+    let errors = b.errors();
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
+    drop(b);
+    drop(server);
+}
+
+/// The RGB of the map's pixel at the centre of cell (i, j).
+fn centre_pixel(b: &mut Browser, i: usize, j: usize) -> (i64, i64, i64) {
+    let v = b.eval(&format!(
+        "(() => {{ const g = flapscape.state.geometry, c = document.getElementById('map');
+           const dpr = c.width / c.getBoundingClientRect().width, p = g.centre({i}, {j});
+           return Array.from(c.getContext('2d').getImageData(Math.round(p.x * dpr), Math.round(p.y * dpr), 1, 1).data); }})()"
+    ));
+    let c: Vec<i64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_i64().unwrap())
+        .collect();
+    (c[0], c[1], c[2])
+}
+
+#[test]
+fn the_view_round_trips_through_the_url() {
+    let Some(exe) = browser_or_skip() else { return };
+    let (e, srv) = start();
+    let sweep = &e.groups[0].data;
+    let yaw = &sweep.vars["yaw"].data;
+    // Limits that saturate part of the map: ±¼ of the largest |yaw| at κ = 0.45.
+    let big = yaw
+        .indexed_iter()
+        .filter(|(ix, z)| ix[2] == 0 && sweep.status[ix.clone()] == 0 && z.is_finite())
+        .map(|(_, z)| z.abs())
+        .fold(0.0, f64::max);
+    let (lo, hi) = (-0.25 * big, 0.125 * big);
+    let mut b = Browser::launch(&exe);
+    b.load(&format!(
+        "{}#field=yaw&x=k0&y=freq&at.kappa=0.45&cmin={lo}&cmax={hi}",
+        srv.url()
+    ));
+    assert_eq!(b.eval("flapscape.state.slice.name"), json!("yaw"));
+    assert_eq!(b.eval("flapscape.state.slice.x.name"), json!("k0"));
+    assert_eq!(b.eval("flapscape.state.slice.y.name"), json!("freq"));
+    assert_eq!(b.eval("flapscape.state.slice.at.kappa.index"), json!(0));
+    assert_eq!(b.eval("document.getElementById('notice').hidden"), json!(true));
+    let d = b.eval("flapscape.state.drawnSummary");
+    assert_eq!(d["lo"].as_f64(), Some(lo));
+    assert_eq!(d["hi"].as_f64(), Some(hi));
+    assert_eq!(d["autoLimits"], json!(false));
+    assert_eq!(d["samples"], json!(0), "a uniform store has no overlay");
+    assert_eq!(b.eval("document.getElementById('samplesBox').hidden"), json!(true));
+    assert_eq!(
+        b.eval("Number(document.getElementById('cmin').value)").as_f64(),
+        Some(lo)
+    );
+    // Cells beyond the limits take the colour map's end colours.
+    let mut saturated = 0;
+    for j in 0..sweep.dims[0].len() {
+        for i in 0..sweep.dims[1].len() {
+            let (z, st) = (yaw[[j, i, 0]], sweep.status[[j, i, 0]]);
+            if st != 0 || !(z > 1.05 * hi || z < 1.05 * lo) {
+                continue;
+            }
+            let px = centre_pixel(&mut b, i, j);
+            if px.0 < 60 && px.1 < 60 && px.2 < 60 {
+                continue; // under the zero contour
+            }
+            let want = if z > 0.0 { (178, 24, 43) } else { (33, 102, 172) };
+            assert_eq!(px, want, "cell k0 {i}, freq {j}: yaw {z}");
+            saturated += 1;
+        }
+    }
+    assert!(saturated > 0, "some cells lie beyond the limits");
+
+    // The page's own changes go into the URL, and a reload restores them.
+    b.eval("(() => { const s = document.getElementById('slider-kappa'); s.value = 2; s.dispatchEvent(new Event('input')); })()");
+    b.wait_for("flapscape.state.slice.at.kappa.index === 2 && location.hash.includes('at.kappa=0.55')");
+    let hash = b.eval("location.hash").as_str().unwrap().to_string();
+    for want in ["field=yaw", "x=k0", "y=freq", "cmin=", "cmax="] {
+        assert!(hash.contains(want), "{want} not in {hash}");
+    }
+    let view = "JSON.stringify([flapscape.state.field, flapscape.state.x, flapscape.state.y, flapscape.state.slice.at, flapscape.state.clim, flapscape.state.drawnSummary])";
+    let before = b.eval(view);
+    b.load(&format!("{}{hash}", srv.url()));
+    assert_eq!(b.eval(view), before, "the reloaded link shows the same view");
+    let z = b.eval("flapscape.state.slice.values[3][5]");
+    assert_eq!(z.as_f64().unwrap_or(f64::NAN).to_bits(), yaw[[3, 5, 2]].to_bits());
+    // Editing the hash by hand changes the view.
+    b.eval("location.hash = '#field=lift&x=freq&y=k0'");
+    b.wait_for("flapscape.state.slice.name === 'lift' && flapscape.state.drawnSummary.autoLimits");
+
+    // The colour-limit control: min/max typed, refused when min ≥ max, auto.
+    let set = |b: &mut Browser, lo: &str, hi: &str| {
+        b.eval(&format!(
+            "(() => {{ for (const [id, v] of [['cmin', '{lo}'], ['cmax', '{hi}']]) {{
+                 const e = document.getElementById(id); e.value = v; e.dispatchEvent(new Event('change')); }} }})()"
+        ));
+    };
+    set(&mut b, "0.1", "0.3");
+    b.wait_for("flapscape.state.drawnSummary.lo === 0.1 && flapscape.state.drawnSummary.hi === 0.3 && location.hash.includes('cmin=0.1')");
+    set(&mut b, "0.5", "0.2");
+    assert_eq!(b.eval("document.getElementById('cmax').classList.contains('bad')"), json!(true));
+    assert_eq!(b.eval("flapscape.state.drawnSummary.hi"), json!(0.3), "a bad pair is not drawn");
+    b.eval("document.getElementById('cauto').click()");
+    b.wait_for("flapscape.state.drawnSummary.autoLimits && !location.hash.includes('cmin')");
+    assert_eq!(b.eval("document.getElementById('cmin').value"), json!(""));
+
+    // Values the store cannot show fall back, with a visible notice.
+    b.load(&format!("{}#field=nope", srv.url()));
+    assert_eq!(b.eval("flapscape.state.slice.name"), json!("reduced/authority"));
+    let notice = b.eval("document.getElementById('notice').hidden ? '' : document.getElementById('notice').innerText");
+    assert!(notice.as_str().unwrap().contains("\"nope\""), "{notice}");
+    b.load(&format!(
+        "{}#field=yaw&x=zz&at.kappa=0.47&cmin=abc&bogus=1",
+        srv.url()
+    ));
+    assert_eq!(b.eval("flapscape.state.slice.x.name"), json!("freq"));
+    assert_eq!(b.eval("flapscape.state.slice.at.kappa.index"), json!(0));
+    assert_eq!(b.eval("flapscape.state.drawnSummary.autoLimits"), json!(true));
+    let notice = b.eval("document.getElementById('notice').innerText");
+    let notice = notice.as_str().unwrap();
+    for want in ["\"zz\"", "0.47", "nearest, 0.45", "\"abc\"", "\"bogus\""] {
+        assert!(notice.contains(want), "notice lacks {want}: {notice}");
+    }
+    let errors = b.errors();
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
+    drop(b);
+    srv.stop();
+}
+
+#[test]
+fn the_tooltip_hides_after_a_click() {
+    let Some(exe) = browser_or_skip() else { return };
+    let (_e, srv) = start();
+    let mut b = Browser::launch(&exe);
+    b.navigate(&srv.url());
+    let (x, y) = b.cell_centre(5, 3);
+    b.mouse("mouseMoved", x, y);
+    b.wait_for("flapscape.state.hover && flapscape.state.hover.cell && !document.getElementById('tooltip').hidden");
+    b.mouse("mousePressed", x, y);
+    b.mouse("mouseReleased", x, y);
+    assert!(b.tip_hidden(), "hidden at the click");
+    b.wait_for("flapscape.state.sim && !flapscape.state.simulating");
+    // Moving inside the clicked cell does not bring it back…
+    b.mouse("mouseMoved", x + 1.0, y + 1.0);
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(b.tip_hidden(), "hidden while the pointer stays in the clicked cell");
+    // …another cell does.
+    let (x2, y2) = b.cell_centre(6, 3);
+    b.mouse("mouseMoved", x2, y2);
+    b.wait_for("flapscape.state.hover.i === 6 && !document.getElementById('tooltip').hidden");
+    // Hover, click at once: the hover's late answer does not show it again.
+    let (x3, y3) = b.cell_centre(7, 4);
+    b.mouse("mouseMoved", x3, y3);
+    b.mouse("mousePressed", x3, y3);
+    b.mouse("mouseReleased", x3, y3);
+    b.wait_for("flapscape.state.sim.index[0] === 7 && !flapscape.state.simulating");
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(b.tip_hidden(), "a late hover answer does not reopen it");
+    // Leaving the map hides it.
+    b.mouse("mouseMoved", x2, y2);
+    b.wait_for("!document.getElementById('tooltip').hidden");
+    b.mouse("mouseMoved", 3.0, 3.0);
+    b.wait_for("document.getElementById('tooltip').hidden");
+    let errors = b.errors();
+    assert!(errors.is_empty(), "console errors: {errors:#?}");
+    drop(b);
+    srv.stop();
+}
+
+/// A refined sweep (issue 19), reduced: 9 × 9 finest, started at 3 × 3.
+const REFINED_SPEC: &str = r#"{"freq": {"linspace": [80, 200, 9]}, "k0": {"logspace": [0.4, 4, 9]},
+  "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "steps": 64, "transient": 6, "average": 3,
+  "authority_ratio": true, "refine": {"field": "authority_ratio", "level": 0, "start": 3},
+  "backend": "cpu"}"#;
+
+#[test]
+fn a_refined_store_shows_where_it_simulated() {
+    let Some(exe) = browser_or_skip() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = sweep_dir(tmp.path(), REFINED_SPEC);
+    let (server, addr) = spawn_explore(&dir);
+    let mut b = Browser::launch(&exe);
+    b.navigate(&format!("http://{addr}/"));
+    assert_eq!(b.eval("document.getElementById('samplesBox').hidden"), json!(false));
+    assert_eq!(b.eval("document.getElementById('samples').checked"), json!(true));
+    let want = b.eval("flapscape.state.slice.simulated.flat().filter((s) => s).length");
+    let d = b.eval("flapscape.state.drawnSummary");
+    assert_eq!(d["samples"], want, "one dot per simulated cell");
+    let (n, cells) = (want.as_u64().unwrap(), d["cells"].as_u64().unwrap());
+    assert!(n > 0 && n < cells, "{n} of {cells} cells simulated");
+    // The dots are the API's simulated cells.
+    let f = get(addr, "/api/field?name=reduced/authority_ratio&x=freq&y=k0").json();
+    assert_eq!(b.eval("flapscape.state.slice.simulated"), f["simulated"]);
+    let (i, j) = (0..81)
+        .map(|k| (k % 9, k / 9))
+        .find(|&(i, j)| f["simulated"][j][i] == json!(true))
+        .unwrap();
+    let px = centre_pixel(&mut b, i, j);
+    assert!(px.0 < 60 && px.1 < 60 && px.2 < 60, "a dark dot at {i},{j}: {px:?}");
+    // Switched off, in the URL, and so after a reload.
+    b.eval("(() => { const c = document.getElementById('samples'); c.checked = false; c.dispatchEvent(new Event('change')); })()");
+    b.wait_for("flapscape.state.drawnSummary.samples === 0 && location.hash.includes('samples=0')");
+    let hash = b.eval("location.hash").as_str().unwrap().to_string();
+    b.load(&format!("http://{addr}/{hash}"));
+    assert_eq!(b.eval("document.getElementById('samples').checked"), json!(false));
+    assert_eq!(b.eval("flapscape.state.drawnSummary.samples"), json!(0));
     let errors = b.errors();
     assert!(errors.is_empty(), "console errors: {errors:#?}");
     drop(b);

@@ -15,6 +15,9 @@
     slice: null, geometry: null,
     hover: null, cursor: null,
     sim: null, simulating: false, plots: {},
+    // Colour limits typed by the user (null: automatic), the overlay of a
+    // refined store's simulated points, what the URL asked for but could not get.
+    clim: { min: null, max: null }, samples: true, notices: [],
     errors: [],
   };
 
@@ -97,11 +100,12 @@
         const fixed = dims.map((d, k) => (d.name in at ? nearest(d, at[d.name]) : Math.floor(shape[k] / 2)));
         const nx = xi >= 0 ? shape[xi] : 1, ny = yi >= 0 ? shape[yi] : 1;
         const vals = f.status ? null : data.vars[f.var];
-        const values = [], status = [], absOk = [];
+        const sim = data.simulated || null;
+        const values = [], status = [], absOk = [], simulated = sim ? [] : null;
         let lo = Infinity, hi = -Infinity;
         const idx = fixed.slice();
         for (let j = 0; j < ny; j++) {
-          const row = [], srow = [];
+          const row = [], srow = [], mrow = [];
           for (let i = 0; i < nx; i++) {
             if (xi >= 0) idx[xi] = i;
             if (yi >= 0) idx[yi] = j;
@@ -112,9 +116,9 @@
             if ((f.status || drawn(s)) && z !== null && isFinite(z)) {
               lo = Math.min(lo, z); hi = Math.max(hi, z); absOk.push(Math.abs(z));
             }
-            row.push(z); srow.push(s);
+            row.push(z); srow.push(s); if (sim) mrow.push(sim[flat] === 1);
           }
-          values.push(row); status.push(srow);
+          values.push(row); status.push(srow); if (sim) simulated.push(mrow);
         }
         const atOut = {};
         dims.forEach((d, k) => { if (k !== xi && k !== yi) atOut[d.name] = { index: fixed[k], value: d.values[fixed[k]] }; });
@@ -122,7 +126,7 @@
           name, group: f.group, var: f.var, units: f.units, long_name: f.long_name,
           signed: f.signed, zero_contour: f.zero_contour,
           x: xi >= 0 ? dims[xi] : null, y: yi >= 0 ? dims[yi] : null, at: atOut,
-          values, status, range: lo <= hi ? { min: lo, max: hi } : null, limit: percentile95(absOk),
+          values, status, simulated, range: lo <= hi ? { min: lo, max: hi } : null, limit: percentile95(absOk),
         };
       },
       cell: async (group, index) => {
@@ -134,8 +138,8 @@
         g.dims.forEach((d, k) => { params[d.name] = d.values[index[k]]; dimUnits[d.name] = d.units; });
         for (const f of g.fields) if (!f.status) { values[f.var] = data.vars[f.var][flat]; units[f.var] = f.units; }
         const code = data.status[flat];
-        const names = { 0: "ok", 1: "not_periodic", 2: "diverged", 255: "not_run" };
-        return { group, index, params, values, units, dim_units: dimUnits, status: names[code] || "unknown", status_code: code, simulate: null };
+        const names = { 0: "ok", 1: "not_periodic", 2: "diverged", 4: "symmetry_broken", 5: "inferred", 255: "not_run" };
+        return { group, index, params, values, units, dim_units: dimUnits, status: names[code] || "unknown", status_code: code, simulate: null, command: null };
       },
       simulate: async () => { throw new Error("this static page cannot simulate: run flapscape explore DIR"); },
     };
@@ -157,18 +161,36 @@
     const x = t * (stops.length - 1), i = Math.min(Math.floor(x), stops.length - 2), f = x - i;
     return stops[i].map((a, c) => Math.round(a + f * (stops[i + 1][c] - a)));
   }
-  function colourMap(slice) {
-    const isStatus = slice.var === "status";
-    if (isStatus) return { kind: "status", colour: (z) => STATUS_COLOURS[z] || MASKED };
+  // The automatic limits: ±(95th percentile of |z|) for a signed field,
+  // the ok cells' range otherwise.
+  function autoLimits(slice) {
     if (slice.signed) {
       let lim = slice.limit || 1;
       if (slice.var === "authority_ratio") lim = Math.min(lim, 1.2);
       if (!(lim > 0)) lim = 1;
-      return { kind: "diverging", lo: -lim, hi: lim, colour: (z) => interp(RDBU, (z / lim + 1) / 2) };
+      return { lo: -lim, hi: lim };
     }
     let lo = slice.range ? slice.range.min : 0, hi = slice.range ? slice.range.max : 1;
     if (!(hi > lo)) { lo -= 0.5; hi += 0.5; }
-    return { kind: "sequential", lo, hi, colour: (z) => interp(VIRIDIS, (z - lo) / (hi - lo)) };
+    return { lo, hi };
+  }
+  // The limits drawn: the user's where given (and min < max), else automatic.
+  function colourLimits(slice) {
+    const auto = autoLimits(slice);
+    const lo = state.clim.min !== null ? state.clim.min : auto.lo;
+    const hi = state.clim.max !== null ? state.clim.max : auto.hi;
+    return hi > lo ? { lo, hi, auto: state.clim.min === null && state.clim.max === null } : { ...auto, auto: true };
+  }
+  function colourMap(slice) {
+    const isStatus = slice.var === "status";
+    if (isStatus) return { kind: "status", colour: (z) => STATUS_COLOURS[z] || MASKED };
+    const { lo, hi, auto } = colourLimits(slice);
+    if (slice.signed) {
+      // White at zero when the limits straddle it (each side its own slope).
+      const t = lo < 0 && hi > 0 ? (z) => (z < 0 ? 0.5 * (1 - z / lo) : 0.5 * (1 + z / hi)) : (z) => (z - lo) / (hi - lo);
+      return { kind: "diverging", lo, hi, auto, colour: (z) => interp(RDBU, t(z)) };
+    }
+    return { kind: "sequential", lo, hi, auto, colour: (z) => interp(VIRIDIS, (z - lo) / (hi - lo)) };
   }
 
   // ---------- axes: value → position ----------
@@ -284,6 +306,7 @@
     }
     let contour = 0;
     if (s.zero_contour) contour = drawZeroContour(s, g);
+    const samples = state.samples && s.simulated ? drawSamples(s, g) : 0;
     drawAxes(s, g);
     drawColourBar(s, cmap);
     const at = Object.entries(s.at).filter(([k]) => dimLen(k) > 1).map(([k, v]) => `${k} = ${fmtCoord(v.value)}`);
@@ -291,7 +314,31 @@
     ctx.fillText(`${s.name}${at.length ? "  at " + at.join(", ") : ""}`, M.left, 20);
     if (state.cursor) drawCursor(g, state.cursor);
     state.drawn = true; state.draws++;
-    state.drawnSummary = { cells: drawnCells, masked: maskedCells, contourSegments: contour, colourMap: cmap.kind, lo: cmap.lo, hi: cmap.hi, logX: g.sx.log, logY: g.sy.log };
+    state.drawnSummary = { cells: drawnCells, masked: maskedCells, contourSegments: contour, colourMap: cmap.kind, lo: cmap.lo, hi: cmap.hi, autoLimits: !!cmap.auto, samples, logX: g.sx.log, logY: g.sy.log };
+    showLimits(s, cmap);
+  }
+  // A refined store's simulated cells: a dot at each centre (issue 19).
+  function drawSamples(s, g) {
+    let n = 0;
+    const r0 = g.cellRect(0, 0), rad = Math.max(1, Math.min(3, Math.min(r0.w, r0.h) / 4));
+    ctx.fillStyle = "rgba(17,17,17,0.9)";
+    for (let j = 0; j < g.ny; j++) {
+      for (let i = 0; i < g.nx; i++) {
+        if (!s.simulated[j][i]) continue;
+        const p = g.centre(i, j);
+        ctx.beginPath(); ctx.arc(p.x, p.y, rad, 0, 2 * Math.PI); ctx.fill();
+        n++;
+      }
+    }
+    return n;
+  }
+  // The colour-limit inputs show the automatic limits as placeholders.
+  function showLimits(s, cmap) {
+    const box = $("climBox");
+    box.hidden = cmap.kind === "status";
+    if (box.hidden) return;
+    const auto = autoLimits(s);
+    $("cmin").placeholder = fmt(auto.lo, 4); $("cmax").placeholder = fmt(auto.hi, 4);
   }
   function fmtCoord(v) { return typeof v === "number" ? fmt(v, 4) : String(v); }
   function dimLen(name) {
@@ -379,6 +426,8 @@
     ctx.font = "12px DejaVu Sans, sans-serif"; ctx.fillStyle = "#222";
     if (cmap.kind === "status") {
       const entries = [[0, "ok"], [1, "not periodic"], [2, "diverged"], [255, "not run"]];
+      // A refined store's reduction: interpolated cells (issue 19).
+      if (s.status.some((row) => row.includes(5))) entries.splice(3, 0, [5, "inferred"]);
       entries.forEach(([code, name], k) => {
         const c = STATUS_COLOURS[code];
         ctx.fillStyle = `rgb(${c[0]},${c[1]},${c[2]})`; ctx.fillRect(x, top + k * 22, w, 16);
@@ -393,7 +442,7 @@
     }
     ctx.strokeStyle = "#333"; ctx.strokeRect(x, top, w, h);
     ctx.fillStyle = "#222"; ctx.textAlign = "left"; ctx.textBaseline = "middle";
-    const ticks = cmap.kind === "diverging" ? [cmap.hi, cmap.hi / 2, 0, cmap.lo / 2, cmap.lo] : niceTicks(cmap.lo, cmap.hi, 5);
+    const ticks = cmap.kind === "diverging" && cmap.lo < 0 && cmap.hi > 0 ? [cmap.hi, cmap.hi / 2, 0, cmap.lo / 2, cmap.lo] : niceTicks(cmap.lo, cmap.hi, 5);
     for (const v of ticks) {
       const y = top + (cmap.hi - v) / (cmap.hi - cmap.lo) * h;
       ctx.beginPath(); ctx.moveTo(x + w, y); ctx.lineTo(x + w + 4, y); ctx.stroke();
@@ -473,6 +522,7 @@
       state.slice = slice;
       if (state.cursor && (state.cursor.i >= slice.values[0].length || state.cursor.j >= slice.values.length)) state.cursor = null;
       drawMap();
+      writeUrl();
     } catch (e) { report(e); }
   }
   function report(e) {
@@ -514,24 +564,32 @@
     if (y + h > CSS_H) y = Math.max(0, CSS_H - h);
     tip.style.left = x + "px"; tip.style.top = y + "px";
   }
+  // Hidden after a click, on leaving the map, and on Escape; a late
+  // answer for the cell hovered before is dropped (hoverSeq).
+  function hideTip() { tip.hidden = true; hoverSeq++; }
   function mousePos(ev) {
     const r = canvas.getBoundingClientRect();
     return { x: ev.clientX - r.left, y: ev.clientY - r.top };
   }
   let lastHover = null;
+  // The clicked cell: no tooltip over it until the pointer leaves it.
+  let clicked = null;
+  const same = (a, b) => a && b && a.i === b.i && a.j === b.j;
   canvas.addEventListener("mousemove", (ev) => {
     if (!state.geometry) return;
     const p = mousePos(ev), c = cellAt(state.geometry, p.x, p.y);
-    if (!c) { tip.hidden = true; lastHover = null; return; }
-    if (lastHover && lastHover.i === c.i && lastHover.j === c.j) { placeTip(p); return; }
+    if (!c) { hideTip(); lastHover = null; clicked = null; return; }
+    if (same(clicked, c)) return;
+    clicked = null;
+    if (same(lastHover, c)) { placeTip(p); return; }
     lastHover = c;
     showCell(c, p);
   });
-  canvas.addEventListener("mouseleave", () => { tip.hidden = true; lastHover = null; });
+  canvas.addEventListener("mouseleave", () => { hideTip(); lastHover = null; clicked = null; });
   canvas.addEventListener("click", (ev) => {
     if (!state.geometry) return;
     const p = mousePos(ev), c = cellAt(state.geometry, p.x, p.y);
-    if (c) { state.cursor = c; drawMap(); simulateCell(c); }
+    if (c) { hideTip(); clicked = c; state.cursor = c; drawMap(); simulateCell(c); }
   });
   canvas.addEventListener("keydown", (ev) => {
     const g = state.geometry;
@@ -545,8 +603,8 @@
       showCell(state.cursor, g.centre(state.cursor.i, state.cursor.j));
       ev.preventDefault();
     } else if (ev.key === "Enter" || ev.key === " ") {
-      state.cursor = c; drawMap(); simulateCell(c); ev.preventDefault();
-    } else if (ev.key === "Escape") { tip.hidden = true; }
+      hideTip(); state.cursor = c; drawMap(); simulateCell(c); ev.preventDefault();
+    } else if (ev.key === "Escape") { hideTip(); }
   });
 
   // ---------- simulation and its plots ----------
@@ -561,12 +619,43 @@
     $("simStatus").textContent = "simulating…";
     try {
       const cell = await api.cell(g.name, index);
+      showCommand(cell);
       const t0 = performance.now();
       const r = await api.simulate(cell.simulate);
       state.sim = { index, group: g.name, cell, query: cell.simulate, response: r, ms: performance.now() - t0 };
       drawSimulation(state.sim);
     } catch (e) { report(e); }
     state.simulating = false;
+  }
+
+  // The `flapscape simulate …` line that reproduces the stored cell, and
+  // the design's trace (CPU f64 reference) as the CSV `simulate --trace` writes.
+  function showCommand(cell) {
+    const c = cell.command || null;
+    state.command = c;
+    $("command").hidden = !c;
+    if (!c) return;
+    $("commandText").textContent = c.text;
+    $("commandNote").textContent = c.note;
+    const a = $("traceCsv");
+    a.hidden = !cell.simulate;
+    if (cell.simulate) {
+      a.href = "/api/trace.csv?" + query(cell.simulate);
+      a.download = `flapscape-trace-${(cell.group || "sweep").replace(/\//g, "-")}-${cell.index.join("-")}.csv`;
+      a.title = "every sample of the averaged cycles, CPU f64 reference; header names carry the units";
+    }
+  }
+  async function copyCommand() {
+    const text = $("commandText").textContent;
+    try {
+      await navigator.clipboard.writeText(text);
+      $("commandNote").textContent = "copied";
+    } catch (e) {
+      // No clipboard (permissions, a file page): select the line instead.
+      const r = document.createRange(), sel = window.getSelection();
+      r.selectNodeContents($("commandText")); sel.removeAllRanges(); sel.addRange(r);
+      $("commandNote").textContent = "selected: press Ctrl-C to copy";
+    }
   }
 
   const SVGNS = "http://www.w3.org/2000/svg";
@@ -659,6 +748,114 @@
     });
   }
 
+  // ---------- the view in the URL, colour limits, overlay ----------
+  const URL_STATE = window.flapscapeUrl;
+  let lastHash = null;
+  function currentView() {
+    const g = currentGroup(), at = {};
+    for (const d of g.dims) if (d.name !== state.x && d.name !== state.y && d.values.length > 1) at[d.name] = d.values[state.at[d.name]];
+    return { field: state.field, x: state.x, y: state.y, at, cmin: state.clim.min, cmax: state.clim.max, samples: state.samples };
+  }
+  function writeUrl() {
+    const h = URL_STATE.format(currentView());
+    if (h === location.hash) return;
+    lastHash = h;
+    try { history.replaceState(null, "", h); } catch (e) { location.replace(h); }
+  }
+  // The index along `d` of the text `text`: exact, nearest (with why), or null (with why).
+  function axisIndex(d, text) {
+    if (d.kind === "label") {
+      const k = d.values.indexOf(text);
+      return k >= 0 ? { index: k } : { index: null, why: `not one of ${d.values.join(", ")}` };
+    }
+    const x = Number(text);
+    if (text.trim() === "" || !isFinite(x)) return { index: null, why: "not a finite number" };
+    let best = 0;
+    d.values.forEach((v, j) => { if (Math.abs(v - x) < Math.abs(d.values[best] - x)) best = j; });
+    const v = d.values[best];
+    if (Math.abs(v - x) <= 1e-9 * Math.max(1, Math.abs(x))) return { index: best };
+    return { index: best, why: `not a value of the axis; showing the nearest, ${fmtCoord(v)} ${prettyUnit(d.units)}`.trim() };
+  }
+  function applyField(u, notes) {
+    if (u.field === undefined) return;
+    if (sweep.fields.some((f) => f.name === u.field)) state.field = u.field;
+    else notes.push(`field "${u.field}" is not in this store; showing ${state.field}`);
+  }
+  function applyAxes(u, notes) {
+    const names = currentGroup().dims.map((d) => d.name);
+    for (const key of ["x", "y"]) {
+      if (u[key] === undefined) continue;
+      if (names.includes(u[key])) state[key] = u[key];
+      else notes.push(`${key} = "${u[key]}" is not a dimension of ${state.field} (${names.join(", ")})`);
+    }
+    if (u.x !== undefined && u.x === u.y) { notes.push(`x and y are both ${u.x}`); state.y = null; }
+    chooseAxes();
+  }
+  function applySlice(u, notes) {
+    const g = currentGroup();
+    for (const [name, text] of Object.entries(u.at)) {
+      const d = g.dims.find((q) => q.name === name);
+      if (!d) { notes.push(`at.${name}: ${state.field} has no dimension ${name}`); continue; }
+      if (name === state.x || name === state.y) { notes.push(`at.${name}: ${name} is an axis of the map`); continue; }
+      const k = axisIndex(d, text);
+      if (k.index !== null) state.at[name] = k.index;
+      if (k.why) notes.push(`at.${name} = "${text}": ${k.why}`);
+    }
+  }
+  function applyLimits(u, notes) {
+    state.clim = { min: null, max: null };
+    const lim = { cmin: null, cmax: null };
+    for (const key of ["cmin", "cmax"]) {
+      if (u[key] === undefined) continue;
+      const v = Number(u[key]);
+      if (u[key].trim() === "" || !isFinite(v)) notes.push(`${key} = "${u[key]}" is not a finite number: automatic colour limits`);
+      else lim[key] = v;
+    }
+    if (lim.cmin !== null && lim.cmax !== null && !(lim.cmin < lim.cmax)) notes.push(`cmin = ${lim.cmin} is not below cmax = ${lim.cmax}: automatic colour limits`);
+    else state.clim = { min: lim.cmin, max: lim.cmax };
+    if (u.samples === undefined) return;
+    if (u.samples === "0" || u.samples === "1") state.samples = u.samples === "1";
+    else notes.push(`samples = "${u.samples}" is not 0 or 1`);
+  }
+  // Take the view from the hash; what cannot be used falls back, with a notice.
+  function applyUrl(hash) {
+    const u = URL_STATE.parse(hash), notes = u.unknown.map((k) => `unknown key "${k}" ignored`);
+    applyField(u, notes); applyAxes(u, notes); applySlice(u, notes); applyLimits(u, notes);
+    state.notices = notes;
+    const box = $("notice");
+    box.hidden = !notes.length;
+    box.textContent = notes.length ? "This link's view could not be shown as written: " + notes.join("; ") + "." : "";
+  }
+  function syncViewControls() {
+    $("field").value = state.field;
+    $("cmin").value = state.clim.min === null ? "" : String(state.clim.min);
+    $("cmax").value = state.clim.max === null ? "" : String(state.clim.max);
+    $("cmin").classList.remove("bad"); $("cmax").classList.remove("bad");
+    $("samplesBox").hidden = !sweep.refine;
+    $("samples").checked = state.samples;
+  }
+  // The typed limits, drawn at once when they make sense (min < max).
+  function readLimits() {
+    const read = (id) => { const t = $(id).value.trim(); return t === "" ? null : Number(t); };
+    const lo = read("cmin"), hi = read("cmax");
+    const bad = (lo !== null && !isFinite(lo)) || (hi !== null && !isFinite(hi)) || (lo !== null && hi !== null && !(lo < hi));
+    $("cmin").classList.toggle("bad", bad); $("cmax").classList.toggle("bad", bad);
+    if (bad) return;
+    state.clim = { min: lo, max: hi };
+    drawMap(); writeUrl();
+  }
+  function listenViewControls() {
+    $("cmin").addEventListener("change", readLimits);
+    $("cmax").addEventListener("change", readLimits);
+    $("cauto").addEventListener("click", () => { state.clim = { min: null, max: null }; syncViewControls(); drawMap(); writeUrl(); });
+    $("samples").addEventListener("change", (e) => { state.samples = e.target.checked; drawMap(); writeUrl(); });
+    $("copyCommand").addEventListener("click", copyCommand);
+    window.addEventListener("hashchange", () => {
+      if (location.hash === lastHash) return;
+      applyUrl(location.hash); syncViewControls(); buildControls(); state.cursor = null; refresh();
+    });
+  }
+
   // ---------- start ----------
   function fieldLabel(f) { return withUnit(f.name, f.units); }
   async function init() {
@@ -669,9 +866,14 @@
       $("counts").textContent = `${sweep.groups[0].cells} cells: ${c.ok} ok, ${c.not_periodic} not periodic, ${c.diverged} diverged` + (c.not_run ? `, ${c.not_run} not run` : "") + (state.mode === "static" ? " · static page (no simulation)" : "");
       state.field = sweep.default_field;
       fillSelect($("field"), sweep.fields.map((f) => [f.name, fieldLabel(f)]), state.field);
-      chooseAxes();
+      applyUrl(location.hash);
+      syncViewControls();
       buildControls();
-      $("field").addEventListener("change", (e) => { state.field = e.target.value; chooseAxes(); buildControls(); state.cursor = null; refresh(); });
+      listenViewControls();
+      $("field").addEventListener("change", (e) => {
+        state.field = e.target.value; state.clim = { min: null, max: null };
+        chooseAxes(); syncViewControls(); buildControls(); state.cursor = null; refresh();
+      });
       $("xaxis").addEventListener("change", (e) => { const v = e.target.value; if (v === state.y) state.y = state.x; state.x = v; buildControls(); state.cursor = null; refresh(); });
       $("yaxis").addEventListener("change", (e) => { const v = e.target.value; if (v === state.x) state.x = state.y; state.y = v; buildControls(); state.cursor = null; refresh(); });
       state.ready = true;

@@ -8,6 +8,7 @@
 //! group also has the pseudo-field `status` (its status codes).
 
 use indexmap::IndexMap;
+use ndarray::ArrayD;
 use serde_json::{json, Map, Value};
 
 use super::error::{one_of, ApiError, ExploreError};
@@ -31,6 +32,12 @@ pub struct Explorer {
     /// The sweep's spec as written (`attrs["spec"]` of the sweep group):
     /// its scalar entries are the parameters every cell shares.
     pub spec: Map<String, Value>,
+    /// The sweep's `arithmetic` attribute (`cpu_f64`, `cpu_f32x8_fma`,
+    /// `gpu_f32`, …): what a cell's `simulate` line must run to reproduce it.
+    pub arithmetic: Option<String>,
+    /// A refined sweep's simulated cells, per group ([`super::samples`]);
+    /// `None` for a uniform sweep.
+    pub simulated: Option<Vec<ArrayD<bool>>>,
 }
 
 /// The pseudo-field that every group has: its status codes.
@@ -113,18 +120,24 @@ impl Explorer {
                 return Err(ExploreError::DuplicateGroup(g.name.clone()));
             }
         }
-        let spec = groups
+        let main = groups
             .iter()
             .find(|g| g.name.is_empty())
-            .or(groups.first())
-            .and_then(|g| g.data.attrs.get("spec"))
+            .or(groups.first());
+        let attr = |k: &str| main.and_then(|g| g.data.attrs.get(k));
+        let spec = attr("spec")
             .and_then(Value::as_object)
             .cloned()
             .unwrap_or_default();
+        let arithmetic = attr("arithmetic")
+            .and_then(Value::as_str)
+            .map(String::from);
         Ok(Explorer {
+            simulated: super::samples::simulated(&groups),
             groups,
             title: title.to_string(),
             spec,
+            arithmetic,
         })
     }
 
@@ -206,7 +219,7 @@ impl Explorer {
     pub fn base_params(&self) -> Map<String, Value> {
         self.spec
             .iter()
-            .filter(|(k, v)| is_simulate_key(k) && (v.is_number() || v.is_string()))
+            .filter(|(k, v)| is_simulate_key(k) && (v.is_number() || v.is_string() || v.is_boolean()))
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect()
     }
@@ -268,6 +281,7 @@ impl Explorer {
             "fields": groups.iter().flat_map(|g| g["fields"].as_array().cloned().unwrap_or_default()).collect::<Vec<_>>(),
             "default_field": self.default_field(),
             "groups": groups,
+            "refine": main.data.attrs.get("refine").cloned().unwrap_or(Value::Null),
             "simulate": {
                 "enabled": simulate,
                 "base": self.base_params(),
@@ -299,6 +313,7 @@ impl Explorer {
             None => (String::new(), "status".to_string()),
         };
         let (signed, zero) = var.map_or((false, false), signed_field);
+        let simulated = self.simulated_rows(g, &fixed, (xi, yi));
         let at_json: Map<String, Value> = (0..ds.dims.len())
             .filter(|&k| Some(k) != xi && Some(k) != yi)
             .map(|k| {
@@ -322,6 +337,7 @@ impl Explorer {
             "at": at_json,
             "values": cut.values,
             "status": cut.codes,
+            "simulated": simulated,
             "range": if cut.lo <= cut.hi { json!({"min": cut.lo, "max": cut.hi}) } else { Value::Null },
             "limit": percentile95(&mut cut.abs_ok).map_or(Value::Null, Value::from),
         }))
@@ -384,7 +400,52 @@ impl Explorer {
             "status": status_name(code),
             "status_code": code,
             "simulate": self.simulate_query(g, index),
+            "command": self.command(g, index),
         }))
+    }
+
+    /// The `flapscape simulate …` line of a cell ([`super::command`]).
+    pub fn command(&self, g: &Group, index: &[usize]) -> Value {
+        let arithmetic = self.arithmetic.as_deref();
+        let args = super::command::simulate_args(
+            &self.simulate_query(g, index),
+            &g.data.dim_names(),
+            arithmetic,
+        );
+        super::command::command_json(&args, arithmetic)
+    }
+
+    /// A refined sweep's simulated cells of `g`'s x–y slice, rows y (null
+    /// for a uniform sweep).
+    fn simulated_rows(
+        &self,
+        g: &Group,
+        fixed: &[usize],
+        (xi, yi): (Option<usize>, Option<usize>),
+    ) -> Value {
+        let Some(all) = &self.simulated else {
+            return Value::Null;
+        };
+        let k = self.groups.iter().position(|h| h.name == g.name);
+        let mask = &all[k.expect("g is one of the groups")];
+        let shape = g.data.shape();
+        let (nx, ny) = (xi.map_or(1, |k| shape[k]), yi.map_or(1, |k| shape[k]));
+        let mut idx = fixed.to_vec();
+        let mut rows = Vec::with_capacity(ny);
+        for j in 0..ny {
+            let mut row = Vec::with_capacity(nx);
+            for i in 0..nx {
+                if let Some(k) = xi {
+                    idx[k] = i;
+                }
+                if let Some(k) = yi {
+                    idx[k] = j;
+                }
+                row.push(Value::from(mask[idx.as_slice()]));
+            }
+            rows.push(Value::Array(row));
+        }
+        Value::Array(rows)
     }
 
     /// The `/api/simulate` parameters of a cell: the spec's scalars, then the
@@ -431,9 +492,13 @@ impl Explorer {
                         (n.clone(), Value::Array(flat))
                     })
                     .collect();
+                let simulated = self.simulated.as_ref().map(|all| {
+                    let k = self.groups.iter().position(|h| h.name == g.name).expect("a group");
+                    all[k].iter().map(|&b| u8::from(b)).collect::<Vec<u8>>()
+                });
                 (
                     g.name.clone(),
-                    json!({"status": g.data.status.iter().copied().collect::<Vec<u8>>(), "vars": vars}),
+                    json!({"status": g.data.status.iter().copied().collect::<Vec<u8>>(), "vars": vars, "simulated": simulated}),
                 )
             })
             .collect();

@@ -67,7 +67,7 @@ impl ApiError {
             value: None,
             allowed: None,
             message: format!(
-                "no such path: {path} (the page is /, the API /api/sweep, /api/field, /api/cell, /api/simulate)"
+                "no such path: {path} (the page is /, the API /api/sweep, /api/field, /api/cell, /api/simulate, /api/trace.csv)"
             ),
         }
     }

@@ -8,6 +8,8 @@ use super::data::Explorer;
 const HTML: &str = include_str!("../../assets/explore/index.html");
 const CSS: &str = include_str!("../../assets/explore/explore.css");
 const JS: &str = include_str!("../../assets/explore/explore.js");
+/// The view in the URL's hash (parse and format, no state).
+const URL_JS: &str = include_str!("../../assets/explore/explore-url.js");
 
 /// Text safe inside an HTML element (title).
 fn escape_html(s: &str) -> String {
@@ -20,6 +22,7 @@ fn escape_html(s: &str) -> String {
 fn assemble(title: &str, data_js: &str) -> String {
     HTML.replace("{{TITLE}}", &escape_html(title))
         .replace("/*{{CSS}}*/", CSS)
+        .replace("/*{{URLJS}}*/", URL_JS)
         .replace("/*{{DATA}}*/null", data_js)
         .replace("/*{{JS}}*/", JS)
 }

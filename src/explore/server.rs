@@ -1,7 +1,7 @@
 //! The HTTP server: axum on its own tokio runtime in a background thread.
 //!
 //! Routes: `/` (the page), `/api/sweep`, `/api/field`, `/api/cell`,
-//! `/api/simulate`; everything else is a JSON 404. No route reads a file,
+//! `/api/simulate`, `/api/trace.csv`; everything else is a JSON 404. No route reads a file,
 //! so no path can reach one. Queries longer than [`MAX_QUERY`] bytes are
 //! refused; simulations run on blocking threads, at most
 //! [`Options::max_simulations`] at once, each bounded by
@@ -32,7 +32,7 @@ use tokio::sync::{watch, Semaphore};
 
 use super::data::Explorer;
 use super::error::{one_of, ApiError, ExploreError};
-use super::simulate::{parse_query, simulate_json, Limits};
+use super::simulate::{parse_query, simulate_json, trace_csv, Limits};
 
 /// Longest query string accepted (bytes).
 pub const MAX_QUERY: usize = 4096;
@@ -318,6 +318,7 @@ fn router(app: Arc<App>) -> Router {
         .route("/api/field", get(field))
         .route("/api/cell", get(cell))
         .route("/api/simulate", get(simulate))
+        .route("/api/trace.csv", get(trace_download))
         .fallback(not_found)
         .layer(axum::middleware::from_fn_with_state(
             app.clone(),
@@ -439,8 +440,13 @@ async fn cell(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
     })())
 }
 
-async fn simulate(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
-    let parsed = pairs(&q, None).and_then(|v| parse_query(&v, &app.opts.limits));
+/// Parse a simulation query, wait for a free slot, run `work` on a
+/// blocking thread and answer with what it returns.
+async fn run_simulation<F>(app: &App, q: &Option<String>, work: F) -> Response
+where
+    F: FnOnce(&crate::params::Params, &crate::params::Numerics) -> Response + Send + 'static,
+{
+    let parsed = pairs(q, None).and_then(|v| parse_query(&v, &app.opts.limits));
     let (p, num) = match parsed {
         Ok(x) => x,
         Err(e) => return error(e),
@@ -453,18 +459,40 @@ async fn simulate(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Respons
             ))
         }
     };
-    let r = tokio::task::spawn_blocking(move || simulate_json(&p, &num)).await;
+    let r = tokio::task::spawn_blocking(move || work(&p, &num)).await;
     drop(permit);
-    match r {
-        Ok(v) => answer(Ok(v)),
-        Err(e) => error(ApiError {
+    r.unwrap_or_else(|e| {
+        error(ApiError {
             status: 500,
             field: None,
             value: None,
             allowed: None,
             message: format!("simulation failed: {e}"),
-        }),
-    }
+        })
+    })
+}
+
+async fn simulate(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
+    run_simulation(&app, &q, |p, num| answer(Ok(simulate_json(p, num)))).await
+}
+
+/// `GET /api/trace.csv`: the design's trace as a CSV download.
+async fn trace_download(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> Response {
+    run_simulation(&app, &q, |p, num| {
+        let mut resp = trace_csv(p, num).into_response();
+        let h = resp.headers_mut();
+        h.insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("text/csv; charset=utf-8"),
+        );
+        h.insert(
+            header::CONTENT_DISPOSITION,
+            HeaderValue::from_static("attachment; filename=\"flapscape-trace.csv\""),
+        );
+        h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+        resp
+    })
+    .await
 }
 
 async fn not_found(uri: Uri) -> Response {

@@ -260,6 +260,21 @@ fn scan_symmetry_broken(scan: &[Summary]) -> bool {
     broken.iter().any(|&b| b)
 }
 
+/// The trace as `flapscape simulate --trace` writes it (CPU f64): the
+/// header names each column with its unit (`t_ms`, `phi_rad`, …), one row
+/// per RK4 step start of the averaged cycles, numbers as Rust prints them.
+pub fn trace_csv(p: &Params, num: &Numerics) -> String {
+    use crate::simulate::{row, TRACE_COLUMNS};
+    let header: Vec<&str> = TRACE_COLUMNS.iter().map(|c| c.csv).collect();
+    let mut out = header.join(",") + "\n";
+    trace(p, num, false, |s| {
+        let cells: Vec<String> = row(s).iter().map(|v| v.to_string()).collect();
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    });
+    out
+}
+
 fn nums(v: &[f64]) -> Value {
     Value::Array(
         v.iter()
