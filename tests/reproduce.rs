@@ -342,3 +342,174 @@ fn reduce_operating_point_from_the_command_line() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("max-lift-to-drag"));
 }
+
+/// A CSV written by `reproduce`: its header and rows of numbers.
+fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+/// Issue 23's robustness part against direct runs of hand-built wings
+/// (`Params` with the options set field by field, run one batch on the f64
+/// reference): each model's operating point is the argmax of the linear
+/// hinge's L/D over the scan, and every authority and ratio of the table,
+/// one cell of each island map and one point of each Fig. 5 panel equal
+/// central differences of those runs.
+#[test]
+fn robustness_quick_matches_direct_runs() {
+    use flapscape::engine::Backend;
+    use flapscape::params::{HingeKind, Params};
+    use flapscape::reproduce::robustness::{self, island, table, ALL, DEFAULT, VARIANTS};
+    use flapscape::reproduce::wing3d::H;
+    let d = tempfile::tempdir().unwrap();
+    let mut cpu = CpuBackend {
+        precision: Precision::F64,
+    };
+    let numerics = flapscape::reproduce::numerics(true);
+    let mut written = Vec::new();
+    let s = robustness::robustness(d.path(), true, &numerics, &mut cpu, &mut written).unwrap();
+    fn wing(v: &robustness::Variant, hinge: HingeKind, f: f64, k0: f64, kappa: f64) -> Params {
+        v.apply(Params {
+            freq: f * 1e-3,
+            kappa,
+            hinge,
+            k0,
+            stop: 40f64.to_radians(),
+            ..Params::default()
+        })
+    }
+    // ∂τ/∂κ at κ = 0.5 of each (hinge, f, k0), by central difference.
+    fn authority(
+        cpu: &mut CpuBackend,
+        numerics: &flapscape::params::Numerics,
+        v: &robustness::Variant,
+        wings: &[(HingeKind, f64, f64)],
+    ) -> Vec<f64> {
+        let mut p = Vec::new();
+        for &(h, f, k0) in wings {
+            p.extend([0.5 - H, 0.5 + H].map(|k| wing(v, h, f, k0, k)));
+        }
+        let y = cpu.run(&p, numerics, &mut |_| {}).unwrap();
+        assert!(y.iter().all(|x| x.status == flapscape::summary::Status::Ok));
+        (0..wings.len())
+            .map(|i| (y[2 * i + 1].yaw - y[2 * i].yaw) / (2.0 * H))
+            .collect()
+    }
+    let close = |a: f64, b: f64, what: &str| {
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{what}: table {a} vs direct {b}"
+        )
+    };
+    let (lo, hi, n) = table::scan(true);
+    let freqs: Vec<f64> = (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect();
+    let mut linear_ratio = Vec::new();
+    for v in &VARIANTS {
+        let row = &s["operating_points"]["variants"][v.key];
+        let ld: Vec<f64> = cpu
+            .run(
+                &freqs
+                    .iter()
+                    .map(|&f| wing(v, HingeKind::Linear, f, 1.5, 0.5))
+                    .collect::<Vec<_>>(),
+                &numerics,
+                &mut |_| {},
+            )
+            .unwrap()
+            .iter()
+            .map(|x| x.lift_to_drag)
+            .collect();
+        let best = (0..n).max_by(|&a, &b| ld[a].total_cmp(&ld[b])).unwrap();
+        assert!(best > 0 && best + 1 < n, "{}: L/D peaks on the edge", v.key);
+        let f = freqs[best];
+        assert_eq!(num(row, "/freq_hz"), f, "{}", v.key);
+        assert_eq!(num(row, "/status"), 0.0);
+        close(num(row, "/lift_to_drag_linear"), ld[best], "L/D");
+        let a = authority(
+            &mut cpu,
+            &numerics,
+            v,
+            &[
+                (HingeKind::Rigid, f, 1.5),
+                (HingeKind::Stop, f, 1.5),
+                (HingeKind::Linear, f, 1.5),
+            ],
+        );
+        let at = |p: &str| num(row, p);
+        close(at("/authority_uNm/rigid"), a[0], "rigid");
+        close(at("/authority_uNm/stop40"), a[1], "stop");
+        close(at("/authority_uNm/linear"), a[2], "linear");
+        close(at("/authority_ratio/stop40"), a[1] / a[0], "stop ratio");
+        close(at("/authority_ratio/linear"), a[2] / a[0], "linear ratio");
+        linear_ratio.push(a[2] / a[0]);
+        // The rigid wing and the 40° stop keep normal yaw in every model.
+        assert!(a[0] > 0.0 && a[1] > 0.0, "{}: {a:?}", v.key);
+    }
+    // MODEL.md's model: the paper's reversal at the operating point.
+    assert!(linear_ratio[0] < 0.0, "{linear_ratio:?}");
+    // The CSV carries the same rows, the option flags first.
+    let (header, rows) = read_csv(&d.path().join("fig_robustness.csv"));
+    assert_eq!(header, table::HEADER);
+    assert_eq!(rows.len(), VARIANTS.len());
+    assert_eq!(&rows[4][..3], &[1.0, 1.0, 1.0]);
+    assert_eq!(&rows[0][..3], &[0.0, 0.0, 0.0]);
+    for (r, &ratio) in rows.iter().zip(&linear_ratio) {
+        close(r[11], ratio, "CSV linear ratio");
+        assert_eq!(r[9], 1.0, "the rigid wing against itself");
+    }
+    // One cell of each island map, against direct runs.
+    let (ih, irows) = read_csv(&d.path().join("fig_robustness_island.csv"));
+    let col = |name: &str| ih.iter().position(|h| h == name).unwrap();
+    let g = &island::QUICK;
+    assert_eq!(irows.len(), g.freq.2 * g.k0.2);
+    let cell = irows
+        .iter()
+        .find(|r| r[0] == 120.0 && (r[1] - 1.2198).abs() < 1e-3)
+        .expect("the cell at 120 Hz, k0 ≈ 1.22");
+    for (v, tag) in [(DEFAULT, "default"), (ALL, "all_options")] {
+        let a = authority(
+            &mut cpu,
+            &numerics,
+            &v,
+            &[(HingeKind::Linear, cell[0], cell[1]), (HingeKind::Rigid, cell[0], cell[1])],
+        );
+        close(cell[col(&format!("authority_ratio_{tag}"))], a[0] / a[1], tag);
+        close(cell[col(&format!("rigid_authority_{tag}_uNm"))], a[1], tag);
+    }
+    // The island's count is the CSV's anomalous cells.
+    let anomalous = irows
+        .iter()
+        .filter(|r| r[col("not_ok_default")] == 0.0)
+        .filter(|r| r[col("authority_ratio_default")] < 0.0)
+        .filter(|r| r[col("rigid_authority_default_uNm")] > 0.0)
+        .count();
+    assert_eq!(num(&s, "/island/default/reversed"), anomalous as f64);
+    assert!(anomalous > 0, "the default map has its island");
+    // Fig. 5 with every option: the linear hinge at 140 Hz.
+    let (fh, frows) = read_csv(&d.path().join("fig5_robustness.csv"));
+    let r140 = frows.iter().find(|r| r[0] == 140.0).unwrap();
+    let fcol = |name: &str| fh.iter().position(|h| h == name).unwrap();
+    let a = authority(&mut cpu, &numerics, &ALL, &[(HingeKind::Linear, 140.0, 1.5)]);
+    close(r140[fcol("linear_all_options_uNm")], a[0], "fig5 all");
+    let a = authority(&mut cpu, &numerics, &DEFAULT, &[(HingeKind::Linear, 140.0, 1.5)]);
+    close(r140[fcol("linear_default_uNm")], a[0], "fig5 default");
+    // Every figure says it is quick on itself.
+    for f in ["fig_robustness", "fig5_robustness", "fig_robustness_island"] {
+        let svg = fs::read_to_string(d.path().join(format!("{f}.svg"))).unwrap();
+        assert!(svg.contains("QUICK, LOW RESOLUTION"), "{f}.svg not stamped");
+        assert!(d.path().join(format!("{f}.png")).is_file(), "{f}.png");
+    }
+    assert!(written.iter().any(|p| p.ends_with("robustness.json")));
+}

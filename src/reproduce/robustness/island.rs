@@ -71,20 +71,46 @@ pub fn map(
     })
 }
 
-/// A map's cells: (freq, k0, ratio, ok), freq fastest (the heatmap's
-/// z[iy * nx + ix] with x = freq, y = k0).
-fn cells(m: &Map) -> Vec<(f64, f64, f64, bool)> {
+/// One cell of a map.
+#[derive(Clone, Copy, Debug)]
+pub struct Cell {
+    pub freq: f64,
+    pub k0: f64,
+    pub ratio: f64,
+    /// The rigid twin's authority (µN·m): where it is < 0 the rigid wing
+    /// itself yaws the other way, and the ratio's sign with it.
+    pub rigid: f64,
+    pub ok: bool,
+}
+
+impl Cell {
+    /// Anomalous yaw: the hinge yaws against a rigid wing that yaws normally.
+    fn anomalous(&self) -> bool {
+        self.ok && self.ratio < 0.0 && self.rigid > 0.0
+    }
+}
+
+/// A map's cells, freq fastest (the heatmap's z[iy * nx + ix] with
+/// x = freq, y = k0).
+pub fn cells(m: &Map) -> Vec<Cell> {
     let r = &m.reduced;
     let (fx, ky) = (axis(m, "freq"), axis(m, "k0"));
     let fa = r.dim_index("freq").expect("a freq axis");
     let ratio = &r.vars["authority_ratio"].data;
+    let rigid = &r.vars["rigid_authority"].data;
     let at = |i: usize, j: usize| if fa == 0 { [i, j] } else { [j, i] };
     ky.iter()
         .enumerate()
-        .flat_map(|(j, &k)| {
-            fx.iter().enumerate().map(move |(i, &f)| {
+        .flat_map(|(j, &k0)| {
+            fx.iter().enumerate().map(move |(i, &freq)| {
                 let c = IxDyn(&at(i, j));
-                (f, k, ratio[&c], r.status[&c] == 0)
+                Cell {
+                    freq,
+                    k0,
+                    ratio: ratio[&c],
+                    rigid: rigid[&c],
+                    ok: r.status[&c] == 0,
+                }
             })
         })
         .collect()
@@ -108,15 +134,17 @@ fn range(v: impl Iterator<Item = f64>) -> Value {
     ])
 }
 
-/// Where the island (ok cells with ratio < 0) lies: its share of the ok
-/// cells, its frequency and k₀ extent, and its frequencies at the k₀
-/// nearest the paper's.
-fn island_numbers(c: &[(f64, f64, f64, bool)]) -> Value {
-    let ok: Vec<_> = c.iter().filter(|x| x.3).collect();
-    let rev: Vec<_> = ok.iter().filter(|x| x.2 < 0.0).collect();
+/// Where the island lies (ok cells with ratio < 0 whose rigid twin yaws
+/// normally): its share of the ok cells, its frequency and k₀ extent, its
+/// frequencies at the k₀ nearest the paper's; and the cells where the
+/// rigid wing's own authority is < 0.
+fn island_numbers(c: &[Cell]) -> Value {
+    let ok: Vec<&Cell> = c.iter().filter(|x| x.ok).collect();
+    let rev: Vec<&Cell> = c.iter().filter(|x| x.anomalous()).collect();
+    let rigid_rev: Vec<&Cell> = ok.iter().copied().filter(|x| x.rigid <= 0.0).collect();
     let k_near = c
         .iter()
-        .map(|x| x.1)
+        .map(|x| x.k0)
         .min_by(|a, b| (a.ln() - K0.ln()).abs().total_cmp(&(b.ln() - K0.ln()).abs()))
         .unwrap_or(f64::NAN);
     json!({
@@ -124,11 +152,13 @@ fn island_numbers(c: &[(f64, f64, f64, bool)]) -> Value {
         "ok": ok.len(),
         "reversed": rev.len(),
         "reversed_fraction_of_ok": rev.len() as f64 / ok.len().max(1) as f64,
-        "reversed_freq_range_hz": range(rev.iter().map(|x| x.0)),
-        "reversed_k0_range_uNm_per_rad": range(rev.iter().map(|x| x.1)),
+        "reversed_freq_range_hz": range(rev.iter().map(|x| x.freq)),
+        "reversed_k0_range_uNm_per_rad": range(rev.iter().map(|x| x.k0)),
         "k0_nearest_paper": k_near,
-        "reversed_freq_range_at_that_k0_hz": range(rev.iter().filter(|x| x.1 == k_near).map(|x| x.0)),
-        "most_reversed_ratio": rev.iter().map(|x| x.2).reduce(f64::min),
+        "reversed_freq_range_at_that_k0_hz": range(rev.iter().filter(|x| x.k0 == k_near).map(|x| x.freq)),
+        "most_reversed_ratio": rev.iter().map(|x| x.ratio).reduce(f64::min),
+        "rigid_reversed_cells": rigid_rev.len(),
+        "rigid_reversed_freq_range_hz": range(rigid_rev.iter().map(|x| x.freq)),
     })
 }
 
@@ -147,8 +177,10 @@ fn heatmap(g: &Grid, quick: bool, v: &Variant, tag: &str, m: &Map, op: f64) -> H
             values: axis(m, "k0"),
             log: true,
         },
-        z: c.iter().map(|x| x.2).collect(),
-        masked: c.iter().map(|x| !x.3).collect(),
+        z: c.iter().map(|x| x.ratio).collect(),
+        masked: c.iter().map(|x| !x.ok).collect(),
+        hatched: c.iter().map(|x| x.ok && x.rigid <= 0.0).collect(),
+        hatch_label: "the rigid wing's own authority ≤ 0 here: the ratio's sign flips with it".into(),
         bar_label: "authority ratio (1 = rigid-like, < 0 = reversed)".into(),
         diverging: true,
         zero_contour: true,
@@ -190,7 +222,7 @@ pub fn reversed_island(
         .zip(&ca)
         .map(|(d, a)| {
             let st = |ok: bool| if ok { 0.0 } else { 1.0 };
-            vec![d.0, d.1, d.2, st(d.3), a.2, st(a.3)]
+            vec![d.freq, d.k0, d.ratio, d.rigid, st(d.ok), a.ratio, a.rigid, st(a.ok)]
         })
         .collect();
     w.push(csv(
@@ -200,8 +232,10 @@ pub fn reversed_island(
             "freq_hz",
             "k0_uNm_per_rad",
             "authority_ratio_default",
+            "rigid_authority_default_uNm",
             "not_ok_default",
             "authority_ratio_all_options",
+            "rigid_authority_all_options_uNm",
             "not_ok_all_options",
         ],
         &rows,
