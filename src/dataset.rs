@@ -256,6 +256,18 @@ impl Dataset {
     }
 }
 
+/// The first words of a parameter's doc line, up to a `:`, `,` or ` (`:
+/// an axis label ("Split-cycle parameter"); the whole line is the
+/// coordinate's `description`.
+fn short_doc(doc: &str) -> &str {
+    let end = [": ", ", ", " ("]
+        .iter()
+        .filter_map(|p| doc.find(p))
+        .min()
+        .unwrap_or(doc.len());
+    &doc[..end]
+}
+
 /// The dimension of a sweep-spec axis: its key, the parameter table's
 /// UDUNITS unit and doc (the hinge axis: its labels), spacing and values.
 pub fn axis_dim(a: &Axis) -> Dim {
@@ -266,7 +278,7 @@ pub fn axis_dim(a: &Axis) -> Dim {
             "aero" => "coefficient fit",
             "cop" => "centre of pressure",
             "added_mass" => "thin-plate added mass",
-            _ => a.def().map_or("hinge model", |d| d.doc),
+            _ => a.def().map_or("hinge model", |d| short_doc(d.doc)),
         }
         .to_string(),
         spacing: a.spacing,
@@ -336,12 +348,7 @@ pub fn fixed_attrs(spec: &Spec) -> serde_json::Map<String, serde_json::Value> {
             Some(v) => json!(v),
             None => json!("auto"),
         };
-        put(
-            d.name,
-            v,
-            Some("1"),
-            format!("{} ({})", d.doc, d.symbol),
-        );
+        put(d.name, v, Some("1"), format!("{} ({})", d.doc, d.symbol));
     }
     m
 }

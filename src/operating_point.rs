@@ -534,7 +534,10 @@ fn write(
         "Where the criterion peaks: low_edge (-1) / high_edge (1) on the lowest / highest usable frequency sample (no operating point inside the scan), inside (0).",
         edge,
     );
-    edge.flags = EDGE_FLAGS.iter().map(|&(c, n)| (c, n.to_string())).collect();
+    edge.flags = EDGE_FLAGS
+        .iter()
+        .map(|&(c, n)| (c, n.to_string()))
+        .collect();
     out.insert("edge", edge)?;
     out.set_status(status)?;
     out.attrs
@@ -669,11 +672,8 @@ mod tests {
         });
         let yaw_err = ArrayD::from_elem(IxDyn(&[11, 3]), 0.5);
         for (name, data) in [("yaw", yaw), ("yaw_err", yaw_err)] {
-            ds.insert(
-                name,
-                Variable::new("uN m", "", "", data),
-            )
-            .unwrap();
+            ds.insert(name, Variable::new("uN m", "", "", data))
+                .unwrap();
         }
         ds.set_status(ArrayD::zeros(IxDyn(&[11, 3]))).unwrap();
         ds
@@ -801,10 +801,7 @@ mod tests {
         for n in ["lift_to_drag", "phi_pp", "psi_abs_mean", "yaw"] {
             let data = ArrayD::zeros(IxDyn(&[11, 4]));
             no_centre
-                .insert(
-                    n,
-                    Variable::new("1", n, "", data),
-                )
+                .insert(n, Variable::new("1", n, "", data))
                 .unwrap();
         }
         assert!(matches!(

@@ -377,17 +377,13 @@ pub fn reduce(sweep: &Dataset, rigid: Option<&Dataset>) -> Result<Reduced, Reduc
     let authority = contract(&sweep.var("yaw")?.data, k, &rule.weights);
     let authority_err = err_through(sweep, k, "yaw_err", &rule);
     let mut parts = Parts {
-        vars: vec![(
-            "authority",
-            var("authority", authority.clone()),
-        )],
+        vars: vec![("authority", var("authority", authority.clone()))],
         status: worst(&sweep.status, k, &used),
     };
     if let Some(e) = &authority_err {
-        parts.vars.push((
-            "authority_err",
-            var("authority_err", e.clone()),
-        ));
+        parts
+            .vars
+            .push(("authority_err", var("authority_err", e.clone())));
     }
     if let Some(c) = rule.center {
         lift_to_drag_at_center(sweep, k, c, &mut parts)?;
@@ -417,10 +413,7 @@ fn lift_to_drag_at_center(
     let mut at_c = vec![false; sweep.dims[k].len()];
     at_c[c] = true;
     parts.uses(&worst(&sweep.status, k, &at_c));
-    parts.vars.push((
-        "lift_to_drag",
-        var("lift_to_drag", ld),
-    ));
+    parts.vars.push(("lift_to_drag", var("lift_to_drag", ld)));
     if let Some(v) = sweep.vars.get("lift_to_drag_err") {
         parts.vars.push((
             "lift_to_drag_err",
@@ -475,10 +468,9 @@ fn rigid_ratio(
         "authority_ratio",
         var("authority_ratio", authority / &r_auth),
     ));
-    parts.vars.push((
-        "rigid_authority",
-        var("rigid_authority", r_auth),
-    ));
+    parts
+        .vars
+        .push(("rigid_authority", var("rigid_authority", r_auth)));
     parts.uses(&r_stat);
     Ok(())
 }
@@ -513,10 +505,7 @@ fn mirror_branches(
                 *t = f64::NAN
             }
         });
-    parts.vars.push((
-        "trim_yaw",
-        var("trim_yaw", trim),
-    ));
+    parts.vars.push(("trim_yaw", var("trim_yaw", trim)));
     Ok(())
 }
 

@@ -781,3 +781,170 @@ fn status_maps_get_a_categorical_legend() {
         "{texts:?}"
     );
 }
+
+// ---- The validated path is the default path (issue 22 item 4) ---------------
+
+/// `validate` runs the SIMD lanes at the run-time level (the level
+/// `FLAPSCAPE_SIMD` forces here) and holds them to the GPU's tolerances:
+/// against the f32 twin and against f64.
+#[test]
+fn validate_checks_the_simd_lanes_auto_runs() {
+    let o = Command::new(env!("CARGO_BIN_EXE_flapscape"))
+        .args(["validate", "--n", "24", "--json"])
+        .env("FLAPSCAPE_SIMD", "sse")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(
+        (r["simd_level"].as_str(), r["simd_lanes"].as_u64()),
+        (Some("sse"), Some(4))
+    );
+    let pairs = r["pairs"].as_array().unwrap();
+    for label in ["simd~f32", "simd~f64"] {
+        let p = pairs
+            .iter()
+            .find(|p| p["label"] == label)
+            .unwrap_or_else(|| panic!("{label}"));
+        assert_eq!(p["checked"], true, "{label}");
+        assert_eq!(p["twin"], label == "simd~f32", "{label}");
+        // Compared on real simulations, with errors of f32 size (not 0: a
+        // comparison of a side with itself would be).
+        assert!(p["comparison"]["both_ok"].as_u64().unwrap() > 12, "{p}");
+        let yaw = p["comparison"]["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["name"] == "lift")
+            .unwrap()["max"]
+            .as_f64()
+            .unwrap();
+        assert!(yaw > 0.0 && yaw < 1e-4, "{label}: lift error {yaw}");
+    }
+    // The table names the level and has a column per pair.
+    let o = Command::new(env!("CARGO_BIN_EXE_flapscape"))
+        .args(["validate", "--n", "8"])
+        .env("FLAPSCAPE_SIMD", "scalar")
+        .output()
+        .unwrap();
+    let out = stdout(&o);
+    assert!(out.contains("simd: scalar (1 lanes)"), "{out}");
+    let head = out.lines().find(|l| l.starts_with("field")).unwrap();
+    assert!(
+        head.contains("simd~f32") && head.contains("simd~f64"),
+        "{head}"
+    );
+}
+
+/// `simulate` says which path ran in its header on stdout, and `--help`
+/// says what `auto` picks.
+#[test]
+fn simulate_prints_its_path_and_help_says_what_auto_picks() {
+    let o = flapscape(&[
+        "simulate",
+        "--backend",
+        "cpu",
+        "--precision",
+        "f32-simd",
+        "--steps",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let path = stdout(&o)
+        .lines()
+        .find(|l| l.trim_start().starts_with("path"))
+        .unwrap_or_else(|| panic!("{}", stdout(&o)))
+        .to_string();
+    assert!(
+        path.contains("cpu") && path.contains("f32-simd") && path.contains("lanes"),
+        "{path}"
+    );
+    assert!(path.contains("--backend cpu"), "{path}");
+    let o = flapscape(&["simulate", "--backend", "cpu", "--steps", "64"]);
+    assert!(stdout(&o).contains("f64 (--backend cpu)"), "{}", stdout(&o));
+    let help = stdout(&flapscape(&["simulate", "--help"]));
+    let precision = help.split("--precision").nth(1).unwrap();
+    assert!(
+        precision.contains("auto") && precision.contains("SIMD lanes"),
+        "{precision}"
+    );
+    let help = stdout(&flapscape(&["sweep", "--help"]));
+    assert!(
+        help.contains("else the CPU's f32\n") || help.contains("SIMD lanes at the run-time level"),
+        "{help}"
+    );
+}
+
+// ---- Numbers people read (issue 22 item 7) -----------------------------------
+
+/// No number printed outside `--json` by simulate, sweep, reduce, plot or
+/// validate has more than 7 significant digits (f32 lanes hold about 7).
+#[test]
+fn printed_numbers_have_at_most_seven_significant_digits() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = demo_store(dir.path());
+    let s = store.to_str().unwrap();
+    let plot_out = dir.path().join("figs");
+    let runs: Vec<Vec<&str>> = vec![
+        vec!["simulate"],
+        vec![
+            "simulate",
+            "--backend",
+            "cpu",
+            "--mmax",
+            "123.456",
+            "--freq",
+            "87.3",
+            "--steps",
+            "64",
+        ],
+        vec![
+            "simulate",
+            "--stop",
+            "40",
+            "--stop-ratio",
+            "3.3",
+            "--k0",
+            "0.7",
+            "--steps",
+            "64",
+        ],
+        vec!["reduce", s],
+        vec![
+            "plot",
+            s,
+            "--field",
+            "yaw",
+            "--out",
+            plot_out.to_str().unwrap(),
+        ],
+        vec!["validate", "--n", "8"],
+    ];
+    for args in &runs {
+        let o = flapscape(args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        for line in stdout(&o).lines().chain(stderr(&o).lines()) {
+            assert!(
+                max_significant_digits(line) <= 7,
+                "{args:?} printed more than 7 significant digits: {line}"
+            );
+        }
+    }
+    // The sweep's own lines (demo_store ran one; run another here).
+    let spec = dir.path().join("s.json");
+    std::fs::write(
+        &spec,
+        r#"{"freq": [97.3, 131.7], "k0": [1.234, 2.5], "steps": 48, "transient": 4, "average": 2}"#,
+    )
+    .unwrap();
+    let o = flapscape(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        dir.path().join("s2").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for line in stdout(&o).lines().chain(stderr(&o).lines()) {
+        assert!(max_significant_digits(line) <= 7, "sweep printed: {line}");
+    }
+}

@@ -665,3 +665,268 @@ fn a_huge_grid_prints_its_plan_and_starts_at_once_in_bounded_memory() {
         .unwrap_or_else(|| panic!("{e}"));
     assert!(done >= 1, "{e}");
 }
+
+// ---- Metadata a reader can trust (issue 22 item 3) -------------------------
+
+/// Words that mark a placeholder `long_name`.
+const PLACEHOLDERS: [&str; 3] = ["summary field", "variable", "todo"];
+
+/// A sweep with an operating point to find: every group a store can hold.
+const SPEC_OP: &str = r#"{
+  "freq": [80, 120, 160],
+  "kappa": [0.45, 0.5, 0.55],
+  "k0": [1, 2],
+  "steps": 48, "transient": 4, "average": 2,
+  "authority_ratio": true
+}"#;
+
+/// `dir/st`, swept in `precision` on the CPU, reduced with the operating
+/// point (max L/D).
+fn full_store(dir: &Path, precision: &str) -> PathBuf {
+    let spec = spec_file(dir, "op.json", SPEC_OP);
+    let out = dir.join("st");
+    assert_ok(&run(&spec, &out, &["--precision", precision]));
+    assert_ok(
+        &bin()
+            .args(["reduce", out.to_str().unwrap()])
+            .args(["--operating-point", "max-lift-to-drag"])
+            .output()
+            .unwrap(),
+    );
+    out
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&fs::read(p).unwrap()).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Every array's `zarr.json` under `dir` (the hidden records left out).
+fn array_metas(dir: &Path) -> Vec<(PathBuf, serde_json::Value)> {
+    let mut out = Vec::new();
+    for e in fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        if !p.is_dir() || name.starts_with('.') {
+            continue;
+        }
+        let meta = p.join("zarr.json");
+        if meta.is_file() {
+            let m = json(&meta);
+            if m["node_type"] == "array" {
+                out.push((p.clone(), m));
+                continue;
+            }
+        }
+        out.extend(array_metas(&p));
+    }
+    out
+}
+
+/// Every stored variable and coordinate: a units attribute (coordinates of
+/// labels: flags instead), a short long_name that is no placeholder, a
+/// description; a status array whose flags name every code it holds; the
+/// operating point's `edge` an int8 with flags; the fixed parameters as
+/// scalar attributes on every group.
+#[test]
+fn every_stored_variable_has_a_true_short_name_units_and_a_description() {
+    let d = tempfile::tempdir().unwrap();
+    let out = full_store(d.path(), "f64");
+    let metas = array_metas(&out);
+    assert!(metas.len() > 40, "{} arrays", metas.len());
+    for (p, m) in &metas {
+        let a = &m["attributes"];
+        let text = |k: &str| {
+            a[k].as_str()
+                .unwrap_or_else(|| panic!("{}: no {k}", p.display()))
+        };
+        let long = text("long_name");
+        // A variable's fits a colourbar; a coordinate's an axis.
+        let most = if a.get("spacing").is_some() { 52 } else { 32 };
+        assert!(
+            !long.is_empty() && long.chars().count() <= most,
+            "{}: {long:?}",
+            p.display()
+        );
+        for w in PLACEHOLDERS {
+            assert!(
+                !long.to_lowercase().contains(w),
+                "{}: placeholder {long:?}",
+                p.display()
+            );
+        }
+        assert!(text("description").len() > long.len(), "{}", p.display());
+        if a.get("flag_values").is_none() {
+            text("units");
+        }
+    }
+    // The operating point: edge is int8 with its flags, status lists 3.
+    let op = out.join("reduced/operating_point");
+    let edge = json(&op.join("edge/zarr.json"));
+    assert_eq!(edge["data_type"], "int8");
+    assert_eq!(
+        edge["attributes"]["flag_values"],
+        serde_json::json!([-1, 0, 1])
+    );
+    assert_eq!(
+        edge["attributes"]["flag_meanings"],
+        "low_edge inside high_edge"
+    );
+    let ds = store::read(&out, "reduced/operating_point").unwrap();
+    let e = ds.var("edge").unwrap();
+    assert!(
+        e.data.iter().all(|&x| [-1.0, 0.0, 1.0].contains(&x)),
+        "{:?}",
+        e.data
+    );
+    assert_eq!(e.flags.len(), 3);
+    for group in ["", "rigid", "reduced", "reduced/operating_point"] {
+        let ds = store::read(&out, group).unwrap();
+        let codes: Vec<u8> = store::STATUS_FLAGS.iter().map(|f| f.0).collect();
+        for s in ds.status.iter() {
+            assert!(codes.contains(s), "group {group:?}: status {s} has no flag");
+        }
+        assert_eq!(ds.attrs["fixed_mmax"], 18.0, "group {group:?}");
+        assert_eq!(ds.attrs["fixed_mmax_units"], "uN m", "group {group:?}");
+        assert_eq!(ds.attrs["fixed_steps"], 48.0, "group {group:?}");
+        // An axis is not a fixed parameter.
+        assert!(!ds.attrs.contains_key("fixed_k0"), "group {group:?}");
+        for (name, v) in &ds.vars {
+            assert!(!v.description.is_empty(), "{group}/{name}");
+        }
+    }
+    let st = json(&op.join("status/zarr.json"));
+    let values = st["attributes"]["flag_values"].as_array().unwrap().clone();
+    let meanings: Vec<&str> = st["attributes"]["flag_meanings"]
+        .as_str()
+        .unwrap()
+        .split(' ')
+        .collect();
+    assert_eq!(values.len(), meanings.len());
+    let edge_at = meanings.iter().position(|m| *m == "edge").unwrap();
+    assert_eq!(values[edge_at], 3);
+    assert!(meanings.contains(&"symmetry_broken") && meanings.contains(&"inferred"));
+
+    // The NetCDF export: the same names, units, descriptions, flags, and
+    // the fixed parameters as numbers; the dimension order for MATLAB.
+    let nc = d.path().join("op.nc");
+    assert_ok(
+        &bin()
+            .args([
+                "export",
+                out.to_str().unwrap(),
+                "--group",
+                "reduced/operating_point",
+                "--netcdf",
+            ])
+            .arg(&nc)
+            .output()
+            .unwrap(),
+    );
+    let mut r = netcdf3::FileReader::open(&nc).unwrap();
+    let edge_codes = r.read_var_i32("edge").unwrap();
+    let dsn = r.data_set();
+    assert_eq!(
+        dsn.get_var_attr_i32("edge", "flag_values").unwrap(),
+        &[-1, 0, 1]
+    );
+    assert_eq!(edge_codes.len(), 2);
+    for name in dsn.get_var_names() {
+        let long = dsn
+            .get_var_attr_as_string(&name, "long_name")
+            .unwrap_or_default();
+        let most = if dsn.get_var_attr(&name, "spacing").is_some() {
+            52
+        } else {
+            32
+        };
+        assert!(
+            !long.is_empty() && long.chars().count() <= most,
+            "{name}: {long:?}"
+        );
+        for w in PLACEHOLDERS {
+            assert!(!long.to_lowercase().contains(w), "{name}: {long:?}");
+        }
+        assert!(
+            dsn.get_var_attr_as_string(&name, "description").is_some(),
+            "{name}"
+        );
+        let flagged = dsn.get_var_attr_i32(&name, "flag_values").is_some();
+        assert!(
+            flagged || dsn.get_var_attr_as_string(&name, "units").is_some(),
+            "{name}"
+        );
+    }
+    assert_eq!(dsn.get_global_attr_f64("fixed_mmax").unwrap(), &[18.0]);
+    assert_eq!(
+        dsn.get_global_attr_as_string("fixed_mmax_units").unwrap(),
+        "uN m"
+    );
+    let order = dsn.get_global_attr_as_string("dimension_order").unwrap();
+    assert!(
+        order.contains("MATLAB") && order.contains("reversed"),
+        "{order}"
+    );
+    let sflags = dsn.get_var_attr_i32("status", "flag_values").unwrap();
+    assert!(sflags.contains(&3) && sflags.contains(&4) && sflags.contains(&255));
+}
+
+/// A sweep in f32 (the SIMD lanes, what `auto` runs without a GPU) stores
+/// float32 through gzip, and the values are the lanes' values bit for bit
+/// (the in-memory run of the same spec on the same backend); an f64 sweep
+/// stays float64, uncompressed. The identity records the layout, so an f32
+/// store cannot be resumed in f64.
+#[test]
+fn f32_sweeps_store_gzip_float32_with_the_lanes_values_bit_for_bit() {
+    let d = tempfile::tempdir().unwrap();
+    let spec_path = spec_file(d.path(), "s.json", SPEC);
+    let out = d.path().join("f32");
+    assert_ok(&run(&spec_path, &out, &["--precision", "f32-simd"]));
+    for name in ["yaw", "cycles", "rigid/lift", "settle_distance"] {
+        let m = json(&out.join(name).join("zarr.json"));
+        assert_eq!(m["data_type"], "float32", "{name}");
+        let codecs: Vec<&str> = m["codecs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(codecs, ["bytes", "gzip", "crc32c"], "{name}");
+    }
+    assert_eq!(json(&out.join("status/zarr.json"))["data_type"], "uint8");
+    let spec = flapscape::sweep::spec::parse(SPEC).unwrap();
+    let mut backend = flapscape::engine::open_backend(
+        flapscape::engine::BackendChoice::Cpu,
+        flapscape::reference::Precision::F32Simd,
+    )
+    .unwrap();
+    let mem =
+        flapscape::sweep::memory::run(&spec, backend.as_mut(), 1 << 15, &mut |_, _| {}).unwrap();
+    for (group, want) in [("", &mem.sweep), ("rigid", mem.rigid.as_ref().unwrap())] {
+        let got = store::read(&out, group).unwrap();
+        assert_eq!(got.status, want.status, "{group}");
+        for (name, v) in &want.vars {
+            let g = &got.var(name).unwrap().data;
+            for (a, b) in g.iter().zip(v.data.iter()) {
+                assert_eq!(
+                    (*b as f32) as f64,
+                    *b,
+                    "{group}/{name}: {b} is not an f32 value"
+                );
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "{group}/{name}: stored {a}, computed {b}"
+                );
+            }
+        }
+    }
+    // f64: float64, no gzip.
+    let out64 = d.path().join("f64");
+    assert_ok(&run(&spec_path, &out64, &["--precision", "f64"]));
+    let m = json(&out64.join("yaw/zarr.json"));
+    assert_eq!(m["data_type"], "float64");
+    assert!(!m["codecs"].to_string().contains("gzip"));
+    // The f32 store refuses an f64 resume, naming what differs.
+    let o = run(&spec_path, &out, &["--precision", "f64", "--resume"]);
+    assert_refused(&o, "storage");
+}

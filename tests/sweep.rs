@@ -115,11 +115,8 @@ fn synthetic_sweep(
     // Error bars: 0.01 µN·m at κ index 0, 0.02 at index 1, …
     let yaw_err = ArrayD::from_shape_fn(IxDyn(&shape), |i| 0.01 * (1 + i[1]) as f64);
     for (name, data) in [("yaw", yaw), ("lift_to_drag", ld), ("yaw_err", yaw_err)] {
-        ds.insert(
-            name,
-            Variable::new("1", name, "a test variable", data),
-        )
-        .unwrap();
+        ds.insert(name, Variable::new("1", name, "a test variable", data))
+            .unwrap();
     }
     ds.set_status(status).unwrap();
     store::write_group(dir, "", &ds).unwrap();

@@ -163,23 +163,30 @@ fn write_header(
         HingeKind::Stop => format!(
             "stop hinge at {:.1}° (k₂/k₀ = {}, width {:.2}°)",
             p.stop.to_degrees(),
-            p.stop_ratio,
+            crate::params::fmt_sig(p.stop_ratio, 7),
             p.stop_width.to_degrees()
         ),
         HingeKind::Linear => "linear hinge".to_string(),
         HingeKind::Rigid => "rigid wing (ψ ≡ 0)".to_string(),
     };
+    // Seven significant digits at most: f comes back from kHz as
+    // 120.00000000000001.
+    let g = |x: f64| crate::params::fmt_sig(x, 7);
     match p.hinge {
         HingeKind::Rigid => writeln!(out, "flapscape simulate — {hinge}")?,
-        _ => writeln!(out, "flapscape simulate — {hinge}, k₀ = {} µN·m/rad", p.k0)?,
+        _ => writeln!(
+            out,
+            "flapscape simulate — {hinge}, k₀ = {} µN·m/rad",
+            g(p.k0)
+        )?,
     }
     writeln!(
         out,
         "  drive     f = {} Hz, κ = {}, M_max = {} µN·m, k_t = {} µN·m/rad",
-        p.freq * 1e3,
-        p.kappa,
-        p.mmax,
-        p.kt
+        g(p.freq * 1e3),
+        g(p.kappa),
+        g(p.mmax),
+        g(p.kt)
     )?;
     let transient = match num.transient.fixed() {
         Some(n) => format!("{n} transient cycles"),
@@ -204,28 +211,47 @@ fn write_header(
     writeln!(out)
 }
 
+/// Decimals that show `x` with at most 7 significant digits (6 below 10,
+/// one fewer per decade above): the report's columns stay aligned and no
+/// value claims more digits than f32 lanes hold.
+fn decimals7(x: f64) -> usize {
+    if x.is_finite() && x.abs() >= 10.0 {
+        (6 - x.abs().log10().floor() as i64).max(0) as usize
+    } else {
+        6
+    }
+}
+
 /// The summary's values with their error bars and units.
 fn write_fields(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     let deg = |x: f64| x.to_degrees();
     writeln!(
         out,
-        "  yaw torque (wing pair)   τ_yaw   = {:>+12.6} ± {:.1e} µN·m",
-        s.yaw, s.yaw_err
+        "  yaw torque (wing pair)   τ_yaw   = {:>+12.p$} ± {:.1e} µN·m",
+        s.yaw,
+        s.yaw_err,
+        p = decimals7(s.yaw),
     )?;
     writeln!(
         out,
-        "  lift (one wing)          L       = {:>12.6} ± {:.1e} mN",
-        s.lift, s.lift_err
+        "  lift (one wing)          L       = {:>12.p$} ± {:.1e} mN",
+        s.lift,
+        s.lift_err,
+        p = decimals7(s.lift),
     )?;
     writeln!(
         out,
-        "  drag (one wing, |D|)     D̄       = {:>12.6} ± {:.1e} mN",
-        s.drag_abs, s.drag_abs_err
+        "  drag (one wing, |D|)     D̄       = {:>12.p$} ± {:.1e} mN",
+        s.drag_abs,
+        s.drag_abs_err,
+        p = decimals7(s.drag_abs),
     )?;
     writeln!(
         out,
-        "  lift-to-drag             L/D     = {:>12.6} ± {:.1e}",
-        s.lift_to_drag, s.lift_to_drag_err
+        "  lift-to-drag             L/D     = {:>12.p$} ± {:.1e}",
+        s.lift_to_drag,
+        s.lift_to_drag_err,
+        p = decimals7(s.lift_to_drag),
     )?;
     writeln!(
         out,
@@ -250,13 +276,15 @@ fn write_fields(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     )?;
     writeln!(
         out,
-        "  actuator power           P̄       = {:>12.6} mW",
-        s.power
+        "  actuator power           P̄       = {:>12.p$} mW",
+        s.power,
+        p = decimals7(s.power),
     )?;
     writeln!(
         out,
-        "  aero + damping power     P̄_aero  = {:>12.6} mW",
-        s.power_aero
+        "  aero + damping power     P̄_aero  = {:>12.p$} mW",
+        s.power_aero,
+        p = decimals7(s.power_aero),
     )
 }
 

@@ -105,7 +105,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             return Err(anyhow::Error::new(e).context("validate: the adapter --adapter names"))
         }
         Err(e) => {
-            super::note(&format!("validate: no GPU adapter ({e}): the GPU rows are left out"));
+            super::note(&format!(
+                "validate: no GPU adapter ({e}): the GPU rows are left out"
+            ));
             None
         }
     };
@@ -162,7 +164,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        print_table(&args, &num, level, adapter.as_deref(), &pairs, &tol, &seconds);
+        print_table(
+            &args,
+            &num,
+            level,
+            adapter.as_deref(),
+            &pairs,
+            &tol,
+            &seconds,
+        );
         if failures.is_empty() {
             println!("ok: every tolerance holds");
         }
@@ -194,7 +204,11 @@ fn print_table(
         "simd: {} ({} lanes{}), the level --backend auto runs on the CPU",
         level.name(),
         level.lanes(),
-        if level.fused() { ", fused multiply-adds" } else { "" }
+        if level.fused() {
+            ", fused multiply-adds"
+        } else {
+            ""
+        }
     );
     let times: Vec<String> = seconds
         .iter()

@@ -64,7 +64,10 @@ impl ChunkedGroup {
         vars: &[VarDef],
         elem: Elem,
     ) -> Result<ChunkedGroup, StoreError> {
-        assert!(matches!(elem, Elem::F64 | Elem::F32), "summary arrays are floats");
+        assert!(
+            matches!(elem, Elem::F64 | Elem::F32),
+            "summary arrays are floats"
+        );
         let node = node_path(group)?;
         let mut arrays = Vec::new();
         for v in vars {

@@ -112,8 +112,12 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
             d.add_var_f64(name, &dims).map_err(nc)?;
         } else {
             d.add_var_i32(name, &dims).map_err(nc)?;
-            d.add_var_attr_i32(name, "flag_values", v.flags.iter().map(|f| f.0 as i32).collect())
-                .map_err(nc)?;
+            d.add_var_attr_i32(
+                name,
+                "flag_values",
+                v.flags.iter().map(|f| f.0 as i32).collect(),
+            )
+            .map_err(nc)?;
             let meanings: Vec<&str> = v.flags.iter().map(|f| f.1.as_str()).collect();
             d.add_var_attr_string(name, "flag_meanings", meanings.join(" "))
                 .map_err(nc)?;
@@ -185,7 +189,13 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
                 // NaN (no code) as the int fill value NetCDF defines.
                 let codes: Vec<i32> = data
                     .iter()
-                    .map(|&x| if x.is_finite() { x as i32 } else { i32::MIN + 1 })
+                    .map(|&x| {
+                        if x.is_finite() {
+                            x as i32
+                        } else {
+                            i32::MIN + 1
+                        }
+                    })
                     .collect();
                 w.write_var_i32(name, &codes).map_err(nc_at(path))?;
             }

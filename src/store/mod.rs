@@ -82,7 +82,12 @@ pub const CODE_FILL: i8 = i8::MIN;
 /// arithmetic in f32 (`gpu_f32`, `cpu_f32`, the SIMD lanes' `cpu_f32x8*`),
 /// whose values every f32 holds exactly, else `float64`.
 pub fn summary_elem(arithmetic: &str) -> Elem {
-    if arithmetic == crate::arith::arithmetic(crate::arith::Precision::F64, crate::arith::SimdLevel::Scalar) {
+    if arithmetic
+        == crate::arith::arithmetic(
+            crate::arith::Precision::F64,
+            crate::arith::SimdLevel::Scalar,
+        )
+    {
         Elem::F64
     } else {
         Elem::F32
@@ -335,7 +340,9 @@ pub fn build_array(
     };
     let mut codecs: Vec<Arc<dyn zarrs::array::codec::api::BytesToBytesCodecTraits>> = Vec::new();
     if elem == Elem::F32 {
-        codecs.push(Arc::new(GzipCodec::new(GZIP_LEVEL).expect("a valid gzip level")));
+        codecs.push(Arc::new(
+            GzipCodec::new(GZIP_LEVEL).expect("a valid gzip level"),
+        ));
     }
     codecs.push(Arc::new(Crc32cCodec::new()));
     b.bytes_to_bytes_codecs(codecs)
@@ -421,8 +428,13 @@ pub fn read_as_f64(
 ) -> Result<ArrayD<f64>, StoreError> {
     Ok(match elem {
         Elem::F32 => read_elems::<f32>(a, dir, node)?.mapv(f64::from),
-        Elem::I8 => read_elems::<i8>(a, dir, node)?
-            .mapv(|c| if c == CODE_FILL { f64::NAN } else { f64::from(c) }),
+        Elem::I8 => read_elems::<i8>(a, dir, node)?.mapv(|c| {
+            if c == CODE_FILL {
+                f64::NAN
+            } else {
+                f64::from(c)
+            }
+        }),
         Elem::U8 => read_elems::<u8>(a, dir, node)?.mapv(f64::from),
         Elem::F64 => read_elems(a, dir, node)?,
     })
@@ -474,7 +486,12 @@ pub fn var_attrs(v: &Variable) -> Map<String, Value> {
         );
         m.insert(
             "flag_meanings".into(),
-            json!(v.flags.iter().map(|f| f.1.as_str()).collect::<Vec<_>>().join(" ")),
+            json!(v
+                .flags
+                .iter()
+                .map(|f| f.1.as_str())
+                .collect::<Vec<_>>()
+                .join(" ")),
         );
     }
     m
@@ -498,7 +515,12 @@ fn flags_of(attrs: &Map<String, Value>) -> Vec<(i8, String)> {
 /// doc and symbol, or the label axis's choices.
 pub fn coord_description(d: &Dim) -> String {
     match (crate::params::param_def(&d.name), &d.coord) {
-        (Some(p), _) => format!("{} ({}), in {}", p.doc, p.symbol, crate::units::pretty(p.unit)),
+        (Some(p), _) => format!(
+            "{} ({}), in {}",
+            p.doc,
+            p.symbol,
+            crate::units::pretty(p.unit)
+        ),
         (None, Coord::Label(names)) => format!("{}: one of {}", d.long_name, names.join(", ")),
         (None, Coord::Number(_)) => d.long_name.clone(),
     }
@@ -918,12 +940,9 @@ pub fn write_group(dir: &Path, group: &str, ds: &Dataset) -> Result<(), StoreErr
     }
     let st = ds.status.as_standard_layout();
     let st = st.as_slice().expect("standard layout");
-    write(
-        STATUS,
-        Elem::U8,
-        status_attrs(STATUS_LONG_NAME),
-        &|s, n| Chunk::U8(st[s as usize..(s + n) as usize].to_vec()),
-    )?;
+    write(STATUS, Elem::U8, status_attrs(STATUS_LONG_NAME), &|s, n| {
+        Chunk::U8(st[s as usize..(s + n) as usize].to_vec())
+    })?;
     let mut sums = Manifest {
         group: group.to_string(),
         ..Manifest::default()
@@ -1016,8 +1035,11 @@ mod tests {
         ];
         let mut ds = Dataset::new(dims);
         let data = ArrayD::from_shape_fn(IxDyn(&[3, 2]), |i| i[0] as f64 * 10.0 + i[1] as f64);
-        ds.insert("yaw", Variable::new("uN m", "yaw torque", "a test yaw", data))
-            .unwrap();
+        ds.insert(
+            "yaw",
+            Variable::new("uN m", "yaw torque", "a test yaw", data),
+        )
+        .unwrap();
         let mut st = ArrayD::zeros(IxDyn(&[3, 2]));
         st[[2, 1]] = 2u8;
         ds.set_status(st).unwrap();

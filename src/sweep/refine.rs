@@ -126,11 +126,8 @@ impl Cells {
                 v[fl as usize] = self.cols[k][i];
             }
             let data = ArrayD::from_shape_vec(IxDyn(&shape), v).expect("shape");
-            ds.insert(
-                f.name,
-                Variable::of_field(f, data),
-            )
-            .map_err(refine_err)?;
+            ds.insert(f.name, Variable::of_field(f, data))
+                .map_err(refine_err)?;
         }
         let mut st = vec![STATUS_NOT_RUN; n];
         for (i, &fl) in self.flat.iter().enumerate() {
