@@ -683,7 +683,12 @@ fn sweep_store(dir: &std::path::Path, spec: &str, flags: &[&str]) -> std::path::
     let path = dir.join("spec.json");
     std::fs::write(&path, spec).unwrap();
     let out = dir.join("store");
-    let mut args = vec!["sweep", path.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let mut args = vec![
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
     args.extend_from_slice(flags);
     let s = cli(&args);
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
@@ -730,7 +735,9 @@ fn a_cell_s_simulate_line_reproduces_the_stored_cell() {
     for g in &e.groups {
         let yaw = &g.data.vars["yaw"].data;
         for (idx, &want) in yaw.indexed_iter() {
-            let cell = e.cell_json(&g.name, ndarray::Dimension::slice(&idx)).unwrap();
+            let cell = e
+                .cell_json(&g.name, ndarray::Dimension::slice(&idx))
+                .unwrap();
             let c = &cell["command"];
             let args: Vec<String> = c["args"]
                 .as_array()
@@ -740,9 +747,15 @@ fn a_cell_s_simulate_line_reproduces_the_stored_cell() {
                 .collect();
             let text = c["text"].as_str().unwrap();
             assert_eq!(text, format!("flapscape {}", args.join(" ")));
-            assert!(text.contains("--backend cpu --precision f32-simd"), "{text}");
+            assert!(
+                text.contains("--backend cpu --precision f32-simd"),
+                "{text}"
+            );
             assert!(text.contains("--k0 1.2") == (g.name.is_empty()), "{text}");
-            assert!(text.contains("--steps 64 --transient 6 --average 3"), "{text}");
+            assert!(
+                text.contains("--steps 64 --transient 6 --average 3"),
+                "{text}"
+            );
             let hinge = cell["simulate"]["hinge"].as_str().unwrap();
             assert!(text.contains(&format!("--hinge {hinge}")), "{text}");
             assert_eq!(text.contains("--stop 30"), hinge == "stop", "{text}");
@@ -783,7 +796,11 @@ fn trace_csv_is_what_simulate_trace_writes() {
     assert!(args.join(" ").ends_with("--backend cpu --precision f64"));
     args.extend(["--trace".to_string(), csv.to_str().unwrap().to_string()]);
     let out = cli(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_eq!(r.body, std::fs::read_to_string(&csv).unwrap());
     let rows = r.body.lines().count() - 1;
     assert_eq!(rows, 256 * 4, "steps × average samples");

@@ -655,12 +655,9 @@ fn a_newcomer_explores_the_readme_demo() {
     let text = b.eval("document.getElementById('commandText').textContent");
     let words: Vec<&str> = text.as_str().unwrap().split_whitespace().collect();
     assert_eq!(words[..2], ["flapscape", "simulate"], "{text}");
-    let out = explore_support::bin()
-        .args(&words[1..])
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{text}: {}", String::from_utf8_lossy(&out.stderr));
+    let mut json_args = words[1..].to_vec();
+    json_args.push("--json");
+    let out = explore_support::run_ok(&json_args);
     let printed: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(printed["yaw"], stored["values"]["yaw"], "{text}");
     for want in [
@@ -669,7 +666,10 @@ fn a_newcomer_explores_the_readme_demo() {
         format!("--k0 {k0}"),
         "--backend cpu --precision f64".to_string(),
     ] {
-        assert!(text.as_str().unwrap().contains(&want), "{want} not in {text}");
+        assert!(
+            text.as_str().unwrap().contains(&want),
+            "{want} not in {text}"
+        );
     }
     // The CSV download is the trace that line's --trace writes.
     let downloads = tempfile::tempdir().unwrap();
@@ -679,22 +679,34 @@ fn a_newcomer_explores_the_readme_demo() {
     );
     let name = b.eval("document.getElementById('traceCsv').download");
     b.eval("document.getElementById('traceCsv').click()");
-    let file = downloads.path().join(name.as_str().unwrap());
+    // The finished file (Chromium writes a .crdownload first, then renames).
     let deadline = Instant::now() + Duration::from_secs(60);
-    while !file.is_file() {
-        assert!(Instant::now() < deadline, "no download {}", file.display());
+    let file = loop {
+        let done: Vec<PathBuf> = std::fs::read_dir(downloads.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+            .collect();
+        if let [one] = done.as_slice() {
+            break one.clone();
+        }
+        assert!(Instant::now() < deadline, "no download in 60 s: {done:?}");
         std::thread::sleep(Duration::from_millis(100));
-    }
+    };
+    assert_eq!(
+        file.file_name().unwrap().to_str(),
+        name.as_str(),
+        "named by the page"
+    );
     let csv = tmp.path().join("cli-trace.csv");
-    let out = explore_support::bin()
-        .args(&words[1..])
-        .arg("--trace")
-        .arg(&csv)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut trace_args = words[1..].to_vec();
+    trace_args.extend(["--trace", csv.to_str().unwrap()]);
+    explore_support::run_ok(&trace_args);
     let want = std::fs::read_to_string(&csv).unwrap();
-    assert!(want.starts_with("t_ms,phi_rad,psi_rad,"), "header with units");
+    assert!(
+        want.starts_with("t_ms,phi_rad,psi_rad,"),
+        "header with units"
+    );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), want);
 
     // For the screenshot: leave the clicked cell and come back (the tooltip
@@ -751,15 +763,22 @@ fn the_view_round_trips_through_the_url() {
     assert_eq!(b.eval("flapscape.state.slice.x.name"), json!("k0"));
     assert_eq!(b.eval("flapscape.state.slice.y.name"), json!("freq"));
     assert_eq!(b.eval("flapscape.state.slice.at.kappa.index"), json!(0));
-    assert_eq!(b.eval("document.getElementById('notice').hidden"), json!(true));
+    assert_eq!(
+        b.eval("document.getElementById('notice').hidden"),
+        json!(true)
+    );
     let d = b.eval("flapscape.state.drawnSummary");
     assert_eq!(d["lo"].as_f64(), Some(lo));
     assert_eq!(d["hi"].as_f64(), Some(hi));
     assert_eq!(d["autoLimits"], json!(false));
     assert_eq!(d["samples"], json!(0), "a uniform store has no overlay");
-    assert_eq!(b.eval("document.getElementById('samplesBox').hidden"), json!(true));
     assert_eq!(
-        b.eval("Number(document.getElementById('cmin').value)").as_f64(),
+        b.eval("document.getElementById('samplesBox').hidden"),
+        json!(true)
+    );
+    assert_eq!(
+        b.eval("Number(document.getElementById('cmin').value)")
+            .as_f64(),
         Some(lo)
     );
     // Cells beyond the limits take the colour map's end colours.
@@ -774,7 +793,11 @@ fn the_view_round_trips_through_the_url() {
             if px.0 < 60 && px.1 < 60 && px.2 < 60 {
                 continue; // under the zero contour
             }
-            let want = if z > 0.0 { (178, 24, 43) } else { (33, 102, 172) };
+            let want = if z > 0.0 {
+                (178, 24, 43)
+            } else {
+                (33, 102, 172)
+            };
             assert_eq!(px, want, "cell k0 {i}, freq {j}: yaw {z}");
             saturated += 1;
         }
@@ -783,7 +806,9 @@ fn the_view_round_trips_through_the_url() {
 
     // The page's own changes go into the URL, and a reload restores them.
     b.eval("(() => { const s = document.getElementById('slider-kappa'); s.value = 2; s.dispatchEvent(new Event('input')); })()");
-    b.wait_for("flapscape.state.slice.at.kappa.index === 2 && location.hash.includes('at.kappa=0.55')");
+    b.wait_for(
+        "flapscape.state.slice.at.kappa.index === 2 && location.hash.includes('at.kappa=0.55')",
+    );
     let hash = b.eval("location.hash").as_str().unwrap().to_string();
     for want in ["field=yaw", "x=k0", "y=freq", "cmin=", "cmax="] {
         assert!(hash.contains(want), "{want} not in {hash}");
@@ -791,9 +816,16 @@ fn the_view_round_trips_through_the_url() {
     let view = "JSON.stringify([flapscape.state.field, flapscape.state.x, flapscape.state.y, flapscape.state.slice.at, flapscape.state.clim, flapscape.state.drawnSummary])";
     let before = b.eval(view);
     b.load(&format!("{}{hash}", srv.url()));
-    assert_eq!(b.eval(view), before, "the reloaded link shows the same view");
+    assert_eq!(
+        b.eval(view),
+        before,
+        "the reloaded link shows the same view"
+    );
     let z = b.eval("flapscape.state.slice.values[3][5]");
-    assert_eq!(z.as_f64().unwrap_or(f64::NAN).to_bits(), yaw[[3, 5, 2]].to_bits());
+    assert_eq!(
+        z.as_f64().unwrap_or(f64::NAN).to_bits(),
+        yaw[[3, 5, 2]].to_bits()
+    );
     // Editing the hash by hand changes the view.
     b.eval("location.hash = '#field=lift&x=freq&y=k0'");
     b.wait_for("flapscape.state.slice.name === 'lift' && flapscape.state.drawnSummary.autoLimits");
@@ -808,15 +840,25 @@ fn the_view_round_trips_through_the_url() {
     set(&mut b, "0.1", "0.3");
     b.wait_for("flapscape.state.drawnSummary.lo === 0.1 && flapscape.state.drawnSummary.hi === 0.3 && location.hash.includes('cmin=0.1')");
     set(&mut b, "0.5", "0.2");
-    assert_eq!(b.eval("document.getElementById('cmax').classList.contains('bad')"), json!(true));
-    assert_eq!(b.eval("flapscape.state.drawnSummary.hi"), json!(0.3), "a bad pair is not drawn");
+    assert_eq!(
+        b.eval("document.getElementById('cmax').classList.contains('bad')"),
+        json!(true)
+    );
+    assert_eq!(
+        b.eval("flapscape.state.drawnSummary.hi"),
+        json!(0.3),
+        "a bad pair is not drawn"
+    );
     b.eval("document.getElementById('cauto').click()");
     b.wait_for("flapscape.state.drawnSummary.autoLimits && !location.hash.includes('cmin')");
     assert_eq!(b.eval("document.getElementById('cmin').value"), json!(""));
 
     // Values the store cannot show fall back, with a visible notice.
     b.load(&format!("{}#field=nope", srv.url()));
-    assert_eq!(b.eval("flapscape.state.slice.name"), json!("reduced/authority"));
+    assert_eq!(
+        b.eval("flapscape.state.slice.name"),
+        json!("reduced/authority")
+    );
     let notice = b.eval("document.getElementById('notice').hidden ? '' : document.getElementById('notice').innerText");
     assert!(notice.as_str().unwrap().contains("\"nope\""), "{notice}");
     b.load(&format!(
@@ -825,7 +867,10 @@ fn the_view_round_trips_through_the_url() {
     ));
     assert_eq!(b.eval("flapscape.state.slice.x.name"), json!("freq"));
     assert_eq!(b.eval("flapscape.state.slice.at.kappa.index"), json!(0));
-    assert_eq!(b.eval("flapscape.state.drawnSummary.autoLimits"), json!(true));
+    assert_eq!(
+        b.eval("flapscape.state.drawnSummary.autoLimits"),
+        json!(true)
+    );
     let notice = b.eval("document.getElementById('notice').innerText");
     let notice = notice.as_str().unwrap();
     for want in ["\"zz\"", "0.47", "nearest, 0.45", "\"abc\"", "\"bogus\""] {
@@ -853,7 +898,10 @@ fn the_tooltip_hides_after_a_click() {
     // Moving inside the clicked cell does not bring it back…
     b.mouse("mouseMoved", x + 1.0, y + 1.0);
     std::thread::sleep(Duration::from_millis(300));
-    assert!(b.tip_hidden(), "hidden while the pointer stays in the clicked cell");
+    assert!(
+        b.tip_hidden(),
+        "hidden while the pointer stays in the clicked cell"
+    );
     // …another cell does.
     let (x2, y2) = b.cell_centre(6, 3);
     b.mouse("mouseMoved", x2, y2);
@@ -891,8 +939,14 @@ fn a_refined_store_shows_where_it_simulated() {
     let (server, addr) = spawn_explore(&dir);
     let mut b = Browser::launch(&exe);
     b.navigate(&format!("http://{addr}/"));
-    assert_eq!(b.eval("document.getElementById('samplesBox').hidden"), json!(false));
-    assert_eq!(b.eval("document.getElementById('samples').checked"), json!(true));
+    assert_eq!(
+        b.eval("document.getElementById('samplesBox').hidden"),
+        json!(false)
+    );
+    assert_eq!(
+        b.eval("document.getElementById('samples').checked"),
+        json!(true)
+    );
     let want = b.eval("flapscape.state.slice.simulated.flat().filter((s) => s).length");
     let d = b.eval("flapscape.state.drawnSummary");
     assert_eq!(d["samples"], want, "one dot per simulated cell");
@@ -906,13 +960,19 @@ fn a_refined_store_shows_where_it_simulated() {
         .find(|&(i, j)| f["simulated"][j][i] == json!(true))
         .unwrap();
     let px = centre_pixel(&mut b, i, j);
-    assert!(px.0 < 60 && px.1 < 60 && px.2 < 60, "a dark dot at {i},{j}: {px:?}");
+    assert!(
+        px.0 < 60 && px.1 < 60 && px.2 < 60,
+        "a dark dot at {i},{j}: {px:?}"
+    );
     // Switched off, in the URL, and so after a reload.
     b.eval("(() => { const c = document.getElementById('samples'); c.checked = false; c.dispatchEvent(new Event('change')); })()");
     b.wait_for("flapscape.state.drawnSummary.samples === 0 && location.hash.includes('samples=0')");
     let hash = b.eval("location.hash").as_str().unwrap().to_string();
     b.load(&format!("http://{addr}/{hash}"));
-    assert_eq!(b.eval("document.getElementById('samples').checked"), json!(false));
+    assert_eq!(
+        b.eval("document.getElementById('samples').checked"),
+        json!(false)
+    );
     assert_eq!(b.eval("flapscape.state.drawnSummary.samples"), json!(0));
     let errors = b.errors();
     assert!(errors.is_empty(), "console errors: {errors:#?}");

@@ -66,7 +66,11 @@ pub fn simulate_args(
     arithmetic: Option<&str>,
 ) -> Vec<String> {
     let hinge = hinge_of(query);
-    let mut args = vec!["simulate".to_string(), "--hinge".into(), hinge.name().into()];
+    let mut args = vec![
+        "simulate".to_string(),
+        "--hinge".into(),
+        hinge.name().into(),
+    ];
     for d in PARAMS.iter().filter(|d| hinge.uses(d)) {
         let Some(v) = query.get(d.name) else { continue };
         let keep = swept.contains(&d.name) || v.as_f64() != Some(d.default);
@@ -109,8 +113,9 @@ pub fn command_json(args: &[String], arithmetic: Option<&str>) -> Value {
         "text": text,
         "arithmetic": arithmetic,
         "note": match arithmetic {
-            Some(a) => format!("reproduces the stored cell ({a} arithmetic; the SIMD lanes give the same bits on a CPU of the same family)"),
-            None => "the store does not record its arithmetic: the CPU f64 reference".to_string(),
+            Some(a) if a.starts_with("cpu_f32x8") => format!("reproduces the stored cell ({a} arithmetic: the SIMD lanes give these bits on a CPU of the same family, {})", if a.ends_with("_fma") { "AVX2 or AVX-512" } else { "SSE or scalar" }),
+            Some(a) => format!("reproduces the stored cell ({a} arithmetic)"),
+            None => "the store does not record its arithmetic: this runs the CPU f64 reference".to_string(),
         },
     })
 }
@@ -125,8 +130,10 @@ mod tests {
 
     #[test]
     fn flags_follow_the_table_and_the_hinge() {
-        let q = map(json!({"hinge": "linear", "stop": 30, "freq": 137.5, "k0": 1.4937589616544857,
-                           "kt": 36, "steps": 64, "transient": "auto", "added_mass": true}));
+        let q = map(
+            json!({"hinge": "linear", "stop": 30, "freq": 137.5, "k0": 1.4937589616544857,
+                           "kt": 36, "steps": 64, "transient": "auto", "added_mass": true}),
+        );
         let a = simulate_args(&q, &["freq", "k0"], Some("cpu_f32x8_fma"));
         let text = a.join(" ");
         assert_eq!(

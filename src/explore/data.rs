@@ -120,18 +120,13 @@ impl Explorer {
                 return Err(ExploreError::DuplicateGroup(g.name.clone()));
             }
         }
-        let main = groups
-            .iter()
-            .find(|g| g.name.is_empty())
-            .or(groups.first());
+        let main = groups.iter().find(|g| g.name.is_empty()).or(groups.first());
         let attr = |k: &str| main.and_then(|g| g.data.attrs.get(k));
         let spec = attr("spec")
             .and_then(Value::as_object)
             .cloned()
             .unwrap_or_default();
-        let arithmetic = attr("arithmetic")
-            .and_then(Value::as_str)
-            .map(String::from);
+        let arithmetic = attr("arithmetic").and_then(Value::as_str).map(String::from);
         Ok(Explorer {
             simulated: super::samples::simulated(&groups),
             groups,
@@ -219,7 +214,9 @@ impl Explorer {
     pub fn base_params(&self) -> Map<String, Value> {
         self.spec
             .iter()
-            .filter(|(k, v)| is_simulate_key(k) && (v.is_number() || v.is_string() || v.is_boolean()))
+            .filter(|(k, v)| {
+                is_simulate_key(k) && (v.is_number() || v.is_string() || v.is_boolean())
+            })
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect()
     }
@@ -421,31 +418,15 @@ impl Explorer {
         &self,
         g: &Group,
         fixed: &[usize],
-        (xi, yi): (Option<usize>, Option<usize>),
+        xy: (Option<usize>, Option<usize>),
     ) -> Value {
         let Some(all) = &self.simulated else {
             return Value::Null;
         };
         let k = self.groups.iter().position(|h| h.name == g.name);
         let mask = &all[k.expect("g is one of the groups")];
-        let shape = g.data.shape();
-        let (nx, ny) = (xi.map_or(1, |k| shape[k]), yi.map_or(1, |k| shape[k]));
-        let mut idx = fixed.to_vec();
-        let mut rows = Vec::with_capacity(ny);
-        for j in 0..ny {
-            let mut row = Vec::with_capacity(nx);
-            for i in 0..nx {
-                if let Some(k) = xi {
-                    idx[k] = i;
-                }
-                if let Some(k) = yi {
-                    idx[k] = j;
-                }
-                row.push(Value::from(mask[idx.as_slice()]));
-            }
-            rows.push(Value::Array(row));
-        }
-        Value::Array(rows)
+        let rows = slice_rows(&g.data.shape(), fixed, xy, |idx| Value::from(mask[idx]));
+        Value::from(rows)
     }
 
     /// The `/api/simulate` parameters of a cell: the spec's scalars, then the
@@ -585,54 +566,73 @@ fn slice_values(
     ds: &Dataset,
     data: Option<&crate::dataset::Variable>,
     fixed: &[usize],
-    (xi, yi): (Option<usize>, Option<usize>),
+    xy: (Option<usize>, Option<usize>),
 ) -> SliceValues {
     let shape = ds.shape();
-    let nx = xi.map_or(1, |k| shape[k]);
-    let ny = yi.map_or(1, |k| shape[k]);
     let slice = data.and_then(|d| d.data.as_slice());
     let status_slice = ds.status.as_slice();
-    let mut out = SliceValues {
-        values: Vec::with_capacity(ny),
-        codes: Vec::with_capacity(ny),
-        lo: f64::INFINITY,
-        hi: f64::NEG_INFINITY,
-        abs_ok: Vec::new(),
-    };
-    let mut idx = fixed.to_vec();
-    for j in 0..ny {
-        let mut row = Vec::with_capacity(nx);
-        let mut crow = Vec::with_capacity(nx);
-        for i in 0..nx {
-            if let Some(k) = xi {
-                idx[k] = i;
-            }
-            if let Some(k) = yi {
-                idx[k] = j;
-            }
-            let flat = idx
-                .iter()
-                .zip(&shape)
-                .fold(0usize, |acc, (&a, &n)| acc * n + a);
-            let s = status_slice.map_or_else(|| ds.status[idx.as_slice()], |st| st[flat]);
-            let z = match (data, slice) {
-                (None, _) => s as f64,
-                (Some(_), Some(sl)) => sl[flat],
-                (Some(d), None) => d.data[idx.as_slice()],
-            };
-            let drawn = s == Status::Ok as u8 || s == crate::dataset::STATUS_INFERRED;
-            if (data.is_none() || drawn) && z.is_finite() {
-                out.lo = out.lo.min(z);
-                out.hi = out.hi.max(z);
-                out.abs_ok.push(z.abs());
-            }
-            row.push(num(z));
-            crow.push(Value::from(s));
+    let (mut lo, mut hi, mut abs_ok) = (f64::INFINITY, f64::NEG_INFINITY, Vec::new());
+    let rows = slice_rows(&shape, fixed, xy, |idx| {
+        let flat = idx
+            .iter()
+            .zip(&shape)
+            .fold(0usize, |acc, (&a, &n)| acc * n + a);
+        let s = status_slice.map_or_else(|| ds.status[idx], |st| st[flat]);
+        let z = match (data, slice) {
+            (None, _) => s as f64,
+            (Some(_), Some(sl)) => sl[flat],
+            (Some(d), None) => d.data[idx],
+        };
+        let drawn = s == Status::Ok as u8 || s == crate::dataset::STATUS_INFERRED;
+        if (data.is_none() || drawn) && z.is_finite() {
+            lo = lo.min(z);
+            hi = hi.max(z);
+            abs_ok.push(z.abs());
         }
-        out.values.push(Value::Array(row));
-        out.codes.push(Value::Array(crow));
+        (num(z), Value::from(s))
+    });
+    let (values, codes) = rows
+        .into_iter()
+        .map(|row| {
+            let (v, c): (Vec<Value>, Vec<Value>) = row.into_iter().unzip();
+            (Value::Array(v), Value::Array(c))
+        })
+        .unzip();
+    SliceValues {
+        values,
+        codes,
+        lo,
+        hi,
+        abs_ok,
     }
-    out
+}
+
+/// `cell(index)` over the x–y slice through `fixed` (every other dimension
+/// held), as rows along y of cells along x.
+fn slice_rows<T>(
+    shape: &[usize],
+    fixed: &[usize],
+    (xi, yi): (Option<usize>, Option<usize>),
+    mut cell: impl FnMut(&[usize]) -> T,
+) -> Vec<Vec<T>> {
+    let nx = xi.map_or(1, |k| shape[k]);
+    let ny = yi.map_or(1, |k| shape[k]);
+    let mut idx = fixed.to_vec();
+    (0..ny)
+        .map(|j| {
+            (0..nx)
+                .map(|i| {
+                    if let Some(k) = xi {
+                        idx[k] = i;
+                    }
+                    if let Some(k) = yi {
+                        idx[k] = j;
+                    }
+                    cell(&idx)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 fn status_counts(ds: &Dataset) -> Map<String, Value> {

@@ -23,7 +23,11 @@ pub fn simulated(groups: &[Group]) -> Option<Vec<ArrayD<bool>>> {
 }
 
 fn of_group(g: &Group, sweep: &Dataset) -> ArrayD<bool> {
-    let own = || g.data.status.mapv(|s| s != STATUS_NOT_RUN && s != STATUS_INFERRED);
+    let own = || {
+        g.data
+            .status
+            .mapv(|s| s != STATUS_NOT_RUN && s != STATUS_INFERRED)
+    };
     if g.name.is_empty() || g.name == "rigid" {
         return own();
     }
@@ -53,24 +57,21 @@ fn of_group(g: &Group, sweep: &Dataset) -> ArrayD<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dataset::{Coord, Dim, Spacing};
+    use crate::dataset::{grid_dims, Dim};
+    use crate::sweep::{grid::Grid, spec};
 
-    fn dim(name: &str, n: usize) -> Dim {
-        Dim {
-            name: name.into(),
-            units: "1".into(),
-            long_name: name.into(),
-            spacing: Spacing::List,
-            coord: Coord::Number((0..n).map(|i| i as f64).collect()),
-        }
+    /// k0 (3 values) × kappa (2): a spec's own dimensions.
+    fn dims() -> Vec<Dim> {
+        let s = spec::parse(r#"{"k0": [1, 2, 3], "kappa": [0.45, 0.55]}"#).unwrap();
+        grid_dims(&Grid::new(&s))
     }
 
     #[test]
     fn a_reduction_is_simulated_where_any_sweep_cell_was() {
-        let mut sweep = Dataset::new(vec![dim("k0", 3), dim("kappa", 2)]);
+        let mut sweep = Dataset::new(dims());
         sweep.status[[0, 1]] = 0;
         sweep.status[[2, 0]] = 2; // diverged, but simulated
-        let mut red = Dataset::new(vec![dim("k0", 3)]);
+        let mut red = Dataset::new(dims()[..1].to_vec());
         red.status.fill(STATUS_INFERRED);
         red.status[[2]] = 2;
         let mut groups = vec![
@@ -83,13 +84,22 @@ mod tests {
                 data: red,
             },
         ];
-        assert!(simulated(&groups).is_none(), "a uniform sweep has no overlay");
-        groups[0].data.attrs.insert("refine".into(), serde_json::json!({}));
+        assert!(
+            simulated(&groups).is_none(),
+            "a uniform sweep has no overlay"
+        );
+        groups[0]
+            .data
+            .attrs
+            .insert("refine".into(), serde_json::json!({}));
         let s = simulated(&groups).unwrap();
         assert_eq!(
             s[0].iter().copied().collect::<Vec<_>>(),
             [false, true, false, false, true, false]
         );
-        assert_eq!(s[1].iter().copied().collect::<Vec<_>>(), [true, false, true]);
+        assert_eq!(
+            s[1].iter().copied().collect::<Vec<_>>(),
+            [true, false, true]
+        );
     }
 }

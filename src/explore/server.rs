@@ -487,7 +487,8 @@ async fn trace_download(State(app): State<Arc<App>>, RawQuery(q): RawQuery) -> R
         );
         h.insert(
             header::CONTENT_DISPOSITION,
-            HeaderValue::from_static("attachment; filename=\"flapscape-trace.csv\""),
+            // No filename here: it would override the page's `download` name.
+            HeaderValue::from_static("attachment"),
         );
         h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
         resp

@@ -223,6 +223,18 @@ pub fn bin() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_flapscape"))
 }
 
+/// `flapscape ARGS…`, which must succeed (else a panic with its stderr).
+pub fn run_ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
+    let out = bin().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        args.iter().map(|a| a.as_ref()).collect::<Vec<_>>(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// A `flapscape explore` process; killed when dropped, however the test ends.
 pub struct ServerProcess(pub std::process::Child);
 
