@@ -4,7 +4,15 @@
 //! ```text
 //! cargo run --release --example refine_bench            # both maps
 //! cargo run --release --example refine_bench -- a       # one
+//! cargo run --release --example refine_bench -- a --a-size 129 --margin
+//! cargo run --release --example refine_bench -- a --export DIR
 //! ```
+//!
+//! `--a-size N` sets map (a)'s points per axis (default 257; (N − 1) / 8 a
+//! power of two), `--margin` adds a third run with `"margin": true`,
+//! `--export DIR` writes `DIR/map_a_uniform.json` (the uniform map (a):
+//! axes, authority ratio and status per cell) for the python-adaptive
+//! peer (`benches/peers/adaptive_map_a.py`).
 //!
 //! (a) the linear hinge's freq × k₀ authority-ratio map (reduced over κ);
 //! (b) the stop hinge's k₀ × ψ₀ map of the authority ratio at each
@@ -26,18 +34,23 @@ use flapscape::reference::Precision;
 use flapscape::refine::infer::fill_refined;
 use flapscape::store;
 use flapscape::sweep::{self, spec, Options};
+use ndarray::IxDyn;
 use serde_json::{json, Value};
 
-const MAP_A: &str = r#"{"freq": {"linspace": [50, 300, 129]}, "k0": {"logspace": [0.3, 10, 129]},
-  "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "authority_ratio": true"#;
+fn map_a(n: usize) -> String {
+    format!(
+        r#"{{"freq": {{"linspace": [50, 300, {n}]}}, "k0": {{"logspace": [0.3, 10, {n}]}},
+  "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "authority_ratio": true"#
+    )
+}
 const REFINE_A: &str = r#""refine": {"field": "authority_ratio", "level": 0, "start": 9}"#;
 const MAP_B: &str = r#"{"freq": {"linspace": [60, 300, 61]}, "k0": {"logspace": [0.3, 10, 33]},
   "stop": {"linspace": [20, 120, 33]}, "kappa": [0.45, 0.5, 0.55], "hinge": "stop", "authority_ratio": true"#;
 const REFINE_B: &str = r#""refine": {"operating_point": "max-lift-to-drag", "field": "operating_point/authority_ratio", "level": 0, "start": 9}"#;
 
 /// Sweep `text` into `dir` and reduce it to the map (`op`: the operating
-/// point); returns the map, the seconds, the simulations.
-fn map(text: &str, dir: &Path, op: bool) -> (Dataset, f64, u64) {
+/// point); returns the map, the seconds, the simulations, the sweep.
+fn map(text: &str, dir: &Path, op: bool) -> (Dataset, f64, u64, Dataset) {
     let s = spec::parse(text).expect("spec");
     let mut b = CpuBackend {
         precision: Precision::F32Simd,
@@ -60,7 +73,7 @@ fn map(text: &str, dir: &Path, op: bool) -> (Dataset, f64, u64) {
     };
     fill_refined(&mut m, &ds.attrs).expect("fill");
     let secs = t0.elapsed().as_secs_f64();
-    (m, secs, rep.timings.simulated)
+    (m, secs, rep.timings.simulated, ds)
 }
 
 /// 0: F < 0, 1: F ≥ 0, 2: not ok.
@@ -105,57 +118,120 @@ fn compare(u: &Dataset, r: &Dataset) -> Value {
 }
 
 /// How the search's operating frequencies compare with the full scan's,
-/// over the designs the refinement simulated that are ok in both.
-fn freq_agreement(u: &Dataset, r: &Dataset) -> Value {
+/// over the designs the refinement simulated that are ok in both; each
+/// other one with the L/D (κ = 0.5) of both frequencies and their error
+/// bars from the uniform sweep `us` (`[freq, k0, stop, kappa]`).
+fn freq_agreement(u: &Dataset, r: &Dataset, us: &Dataset) -> Value {
     let (fu, fr) = (u.var("freq").unwrap(), r.var("freq").unwrap());
-    let (mut same, mut neighbour, mut other, mut status_differs) = (0, 0, 0, 0);
-    for (((a, b), &su), &sr) in fu
-        .data
-        .iter()
-        .zip(fr.data.iter())
-        .zip(u.status.iter())
-        .zip(r.status.iter())
-    {
+    let freqs = us.dims[0].coord.numbers().expect("freq").to_vec();
+    let ld = &us.var("lift_to_drag").unwrap().data;
+    let ld_err = &us.var("lift_to_drag_err").unwrap().data;
+    let ns = u.shape()[1];
+    let (mut same, mut neighbour, mut status_differs) = (0, 0, Vec::new());
+    let mut others = Vec::new();
+    let cells = fu.data.iter().zip(fr.data.iter());
+    for (d, ((a, b), (&su, &sr))) in cells.zip(u.status.iter().zip(r.status.iter())).enumerate() {
         if sr == STATUS_INFERRED {
             continue;
         }
         if su != sr {
-            status_differs += 1;
+            status_differs.push(json!({
+                "design": [d / ns, d % ns], "scan_status": su, "search_status": sr,
+                "scan_hz": a, "search_hz": b,
+            }));
             continue;
         }
-        if su != 0 {
+        if su != 0 || a == b {
+            same += usize::from(su == 0);
             continue;
         }
-        match (a - b).abs() {
-            d if d < 1e-9 => same += 1,
-            d if d < 4.0 + 1e-9 => neighbour += 1,
-            _ => other += 1,
+        let at = |f: f64| {
+            let fi = freqs
+                .iter()
+                .position(|&x| x == f)
+                .expect("a scanned frequency");
+            let ix = IxDyn(&[fi, d / ns, d % ns, 1]);
+            (ld[&ix], ld_err[&ix])
+        };
+        let ((lu, eu), (lr, er)) = (at(*a), at(*b));
+        let within = (lu - lr).abs() <= eu + er;
+        if within && (a - b).abs() <= freqs[1] - freqs[0] + 1e-9 {
+            neighbour += 1;
+            continue;
         }
+        others.push(json!({
+            "design": [d / ns, d % ns], "scan_hz": a, "search_hz": b,
+            "scan_ld": lu, "scan_ld_err": eu, "search_ld": lr, "search_ld_err": er,
+            "within_error_bars": within,
+        }));
     }
-    json!({"same": same, "neighbour": neighbour, "other": other, "status_differs": status_differs})
+    json!({"same": same, "neighbour_within_error_bar": neighbour, "other": others.len(),
+           "others": others, "status_differs": status_differs})
+}
+
+/// Map (a)'s uniform authority ratio and status, for the peer.
+fn export(dir: &Path, m: &Dataset) {
+    let axis = |k: usize| m.dims[k].coord.numbers().expect("numeric").to_vec();
+    let v = json!({
+        "dims": [m.dims[0].name, m.dims[1].name],
+        "freq": axis(0), "k0": axis(1),
+        "authority_ratio": m.var("authority_ratio").unwrap().data.iter().map(|x| if x.is_finite() { json!(x) } else { json!(null) }).collect::<Vec<_>>(),
+        "status": m.status.iter().copied().collect::<Vec<u8>>(),
+    });
+    std::fs::create_dir_all(dir).expect("export dir");
+    std::fs::write(dir.join("map_a_uniform.json"), v.to_string()).expect("export");
+}
+
+/// The value after flag `name`.
+fn flag(args: &[String], name: &str) -> Option<String> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .cloned()
 }
 
 fn main() {
-    let which: Vec<String> = std::env::args().skip(1).collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let which: Vec<&String> = args.iter().filter(|a| *a == "a" || *a == "b").collect();
+    let margin = args.iter().any(|a| a == "--margin");
+    let a_size: usize = flag(&args, "--a-size").map_or(257, |n| n.parse().expect("--a-size N"));
+    let export_dir = flag(&args, "--export");
     let tmp = tempfile::tempdir().expect("tmp");
     let mut out = serde_json::Map::new();
-    for (name, base, refine, op) in [("a", MAP_A, REFINE_A, false), ("b", MAP_B, REFINE_B, true)] {
-        if !which.is_empty() && !which.iter().any(|w| w == name) {
+    let map_a_text = map_a(a_size);
+    for (name, base, refine, op) in [
+        ("a", map_a_text.as_str(), REFINE_A, false),
+        ("b", MAP_B, REFINE_B, true),
+    ] {
+        if !which.is_empty() && !which.iter().any(|w| *w == name) {
             continue;
         }
         let uni = format!("{base}}}");
-        let refd = format!("{base}, {refine}}}");
-        let (u, tu, su) = map(&uni, &tmp.path().join(format!("{name}-uniform")), op);
-        let (r, tr, sr) = map(&refd, &tmp.path().join(format!("{name}-refined")), op);
-        let mut v = json!({
-            "uniform": {"simulations": su, "wall_s": tu},
-            "refined": {"simulations": sr, "wall_s": tr},
-            "simulation_ratio": su as f64 / sr as f64,
-            "wall_ratio": tu / tr,
-            "boundary": compare(&u, &r),
-        });
-        if op {
-            v["operating_freq"] = freq_agreement(&u, &r);
+        let (u, tu, su, us) = map(&uni, &tmp.path().join(format!("{name}-uniform")), op);
+        if let (Some(d), false) = (&export_dir, op) {
+            export(Path::new(d), &u);
+        }
+        let mut v = json!({"uniform": {"simulations": su, "wall_s": tu}});
+        let variants = [("refined", false), ("margin", true)];
+        for (label, with_margin) in variants.into_iter().filter(|x| !x.1 || margin) {
+            let refine = if with_margin {
+                refine.replace('}', r#", "margin": true}"#)
+            } else {
+                refine.to_string()
+            };
+            let refd = format!("{base}, {refine}}}");
+            let (r, tr, sr, _) = map(&refd, &tmp.path().join(format!("{name}-{label}")), op);
+            let mut w = json!({
+                "simulations": sr,
+                "wall_s": tr,
+                "simulation_ratio": su as f64 / sr as f64,
+                "wall_ratio": tu / tr,
+                "boundary": compare(&u, &r),
+            });
+            if op {
+                w["operating_freq"] = freq_agreement(&u, &r, &us);
+            }
+            v[label] = w;
         }
         out.insert(name.into(), v);
     }

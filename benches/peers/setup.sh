@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Create benches/peers/.venv with pinned numpy and jax (CPU) for peers.py.
 # Idempotent: does nothing when the venv already has the pinned versions.
+# `setup.sh adaptive`: also python-adaptive (for adaptive_map_a.py, the
+# Learner2D peer of BENCHMARKS.md section 8; numpy alone suffices there).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 venv="$here/.venv"
@@ -8,6 +10,13 @@ PY="${PYTHON:-python3}"
 # Versions checked with `pip index versions` on 2026-12-12 (Python 3.11).
 NUMPY_VERSION=2.4.6
 JAX_VERSION=0.10.2
+ADAPTIVE_VERSION=1.5.2
+if [[ "${1:-}" == "adaptive" ]]; then
+    [[ -x "$venv/bin/python" ]] || "$PY" -m venv "$venv"
+    "$venv/bin/python" -m pip install --quiet "numpy==$NUMPY_VERSION" "adaptive==$ADAPTIVE_VERSION"
+    "$venv/bin/python" -c 'import numpy, adaptive; print("setup.sh: numpy", numpy.__version__, "adaptive", adaptive.__version__)'
+    exit 0
+fi
 if [[ -x "$venv/bin/python" ]] && "$venv/bin/python" - <<PYEOF 2>/dev/null
 import numpy, jax, sys
 sys.exit(0 if (numpy.__version__ == "$NUMPY_VERSION" and jax.__version__ == "$JAX_VERSION") else 1)
