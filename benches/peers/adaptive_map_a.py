@@ -9,16 +9,23 @@ kappa = 0.5 by the central difference of kappa 0.45 / 0.55 (the rule of
 flapscape's reduce), the rigid twins' authority on the truth grid's
 frequencies (simulated once, interpolated in freq). Points are asked in
 batches (learner.ask(batch)) so each batch is one vectorised numpy call;
-not-ok simulations give the value 0 (the level, so the learner looks there).
+not-ok simulations give the value 0 (the level, so the learner looks there),
+and a grid point is not ok when its nearest sample is not.
 
 The truth is flapscape's uniform map (refine_bench --export DIR). After every
 batch the learner's linear interpolant is read on the truth grid and the
 sign classes (ratio < 0, >= 0, not ok) compared as refine_bench does. The
 run stops when the class disagreement is at or below --target and no cell
 that is ok in both differs more than one cell from the uniform zero contour,
-or when --budget-s seconds have passed. Prints one JSON object.
+or when --budget-s seconds have passed (scoring included). Prints one JSON
+object; each history row splits the time into learner_s (ask/tell) and
+model_s (numpy), the rest of wall_s is this script's scoring.
 
   adaptive_map_a.py TRUTH.json [--target 0.005] [--budget-s 180] [--batch 128]
+
+The numpy model has no symmetry_broken status (a reduction of flapscape's
+over kappa): those cells of the truth (status 4) stay a floor it cannot
+reach, counted in the output as symmetry_broken_floor.
 
 Numerics: 256 steps per cycle, 12 transient + 4 averaging cycles (MODEL.md
 section 6's fixed defaults; flapscape's default settles each simulation
@@ -38,6 +45,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import peers  # noqa: E402
 
 import adaptive  # noqa: E402
+from scipy.interpolate import NearestNDInterpolator  # noqa: E402
 
 KAPPA = (0.45, 0.55)
 STEPS, TRANSIENT, AVERAGE = 256, 12, 4
@@ -72,6 +80,16 @@ def compare(cu, cr):
     return differ, far
 
 
+def status_of(learner, not_ok, grid, scale):
+    """ok at each grid point: the nearest sample's (in the learner's scaled
+    coordinates), as a researcher would mask a map from scattered samples."""
+    pts = np.array(list(learner.data.keys())) / scale
+    bad = {tuple(p) for p in not_ok}
+    flags = np.array([tuple(p) not in bad for p in learner.data.keys()], dtype=float)
+    near = NearestNDInterpolator(pts, flags)
+    return near(grid / scale) > 0.5
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -85,7 +103,9 @@ def main():
     freq, k0 = np.array(t["freq"]), np.array(t["k0"])
     shape = (len(freq), len(k0))
     ratio_u = np.array([np.nan if x is None else x for x in t["authority_ratio"]]).reshape(shape)
-    cu = classes(ratio_u, np.array(t["status"]).reshape(shape) == 0)
+    status_u = np.array(t["status"]).reshape(shape)
+    cu = classes(ratio_u, status_u == 0)
+    floor = int((status_u == 4).sum())
 
     t0 = time.perf_counter()
     model_s = 0.0
@@ -104,6 +124,7 @@ def main():
     bounds = [(freq[0], freq[-1]), (math.log10(k0[0]), math.log10(k0[-1]))]
     learner = adaptive.Learner2D(lambda xy: 0.0, bounds=bounds)
     grid = np.array([(f, math.log10(k)) for f in freq for k in k0])
+    scale = np.array([b[1] - b[0] for b in bounds])
     not_ok = []
     history = []
     learner_s = 0.0
@@ -124,9 +145,7 @@ def main():
         # point that is a not-ok sample's nearest node is not ok.
         ip = learner.interpolator()
         vr = np.asarray(ip(grid)).reshape(shape)
-        ok_r = np.ones(shape, bool)
-        for f, y in not_ok:
-            ok_r[np.abs(freq - f).argmin(), np.abs(np.log10(k0) - y).argmin()] = False
+        ok_r = status_of(learner, not_ok, grid, scale).reshape(shape)
         differ, far = compare(cu, classes(vr, ok_r))
         wall = time.perf_counter() - t0
         history.append(dict(points=learner.npoints, simulations=sims, wall_s=wall,
@@ -141,7 +160,8 @@ def main():
                    numpy=np.__version__, batch=args.batch, target=args.target,
                    reached=last["class_differs_fraction"] <= args.target
                    and last["ok_both_differ_beyond_one_cell"] == 0,
-                   finest_cells=int(cu.size), last=last, history=history), sys.stdout, indent=1)
+                   finest_cells=int(cu.size), symmetry_broken_floor=floor,
+                   last=last, history=history), sys.stdout, indent=1)
     print()
 
 
