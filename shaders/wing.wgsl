@@ -209,6 +209,8 @@ const RAD: f32 = 0.017453292519943295;
 // Whitney & Wood's centre of pressure (twin: aero::COP_SLOPE, COP_OFFSET).
 const COP_SLOPE: f32 = 0.26101410667070835;
 const COP_OFFSET: f32 = 0.05;
+// The stop's softplus pair: the exps' argument floor (twin: hinge::exp_floor at f32's ε).
+const STOP_EXP_FLOOR: f32 = 18.0;
 
 // Right-hand side and loads at one state (twin: dynamics::eval).
 struct Eval {
@@ -220,12 +222,27 @@ struct Eval {
     power_aero: f32,
 }
 
-// ln(1 + eˣ) without overflow (twin: Lane::softplus).
-fn softplus(x: f32) -> f32 {
-    return max(x, 0.0) + log(1.0 + exp(-abs(x)));
+// E² = e^−2ψ₀/w, the softplus pair's constant, once per invocation (twin:
+// hinge::StopPair::new).
+fn stop_e2(p: SimParams) -> f32 {
+    let e = exp(max(-(p.psi0 * p.inv_width), -STOP_EXP_FLOOR));
+    return e * e;
 }
 
-fn eval(p: SimParams, y: vec4<f32>, m_act: f32) -> Eval {
+// softplus(u) − softplus(v) at u = (|ψ| − ψ₀)/w, v = (−|ψ| − ψ₀)/w, signed
+// with ψ: one exp, one division, one log (twin: hinge::torque, which
+// derives it).
+fn stop_pair(p: SimParams, e2: f32, psi: f32) -> f32 {
+    let u = (abs(psi) - p.psi0) * p.inv_width;
+    let e = exp(max(-abs(u), -STOP_EXP_FLOOR));
+    let beyond = 0.0 <= u;
+    let num = select(e * e - e2, e * (1.0 - e2), beyond);
+    let den = select(e + e2, e * e2 + 1.0, beyond);
+    let d = max(u, 0.0) + log(1.0 + num / den);
+    return select(d, -d, psi < 0.0);
+}
+
+fn eval(p: SimParams, e2: f32, y: vec4<f32>, m_act: f32) -> Eval {
     let phi = y.x;
     let psi = y.y;
     let dphi = y.z;
@@ -258,9 +275,7 @@ fn eval(p: SimParams, y: vec4<f32>, m_act: f32) -> Eval {
     // Hinge (twin: hinge::torque).
     var tau = p.k0 * psi;
     if (p.stop_coef != 0.0) {
-        let a = softplus((psi - p.psi0) * p.inv_width);
-        let b = softplus((-psi - p.psi0) * p.inv_width);
-        tau += p.stop_coef * (a - b);
+        tau += p.stop_coef * stop_pair(p, e2, psi);
     }
     let q_psi = -tau + pitch_moment;
     let ip_sc = p.inertia_pitch * sp * cp;
@@ -656,6 +671,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         s = fresh_state();
     }
     let p = params[i];
+    let e2 = stop_e2(p);
     for (var cycle = 0u; cycle < job.cycles; cycle++) {
         var acc = acc_new();
         var y = s.y;
@@ -675,7 +691,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             if (jf == p.n1) {
                 y_half = y;
             }
-            let k1 = eval(p, y, m_start);
+            let k1 = eval(p, e2, y, m_start);
             // Periodic trapezoid weight (twin: rk4::step_table).
             let wt = select(h, 0.5 * (p.h1 + p.h2), jj == 0u || jf == p.n1);
             acc.lift += wt * k1.lift;
@@ -688,9 +704,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             acc.phi_max = max(acc.phi_max, y.x);
             acc.phi_min = min(acc.phi_min, y.x);
             acc.psi_max = max(acc.psi_max, abs(y.y));
-            let k2 = eval(p, y + (0.5 * h) * k1.dy, m_mid).dy;
-            let k3 = eval(p, y + (0.5 * h) * k2, m_mid).dy;
-            let k4 = eval(p, y + h * k3, m_end).dy;
+            let k2 = eval(p, e2, y + (0.5 * h) * k1.dy, m_mid).dy;
+            let k3 = eval(p, e2, y + (0.5 * h) * k2, m_mid).dy;
+            let k4 = eval(p, e2, y + h * k3, m_end).dy;
             y += ((1.0 / 6.0) * h) * (k1.dy + 2.0 * (k2 + k3) + k4);
             m_start = m_end;
             if (!(finite(y.x) && finite(y.y) && finite(y.z) && finite(y.w) && abs(y.y) <= PI)) {

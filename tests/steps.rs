@@ -12,7 +12,10 @@ use flapscape::summary::{Status, Summary};
 /// Bits of every summary field (storage order, `steps` not included) of
 /// four runs at `--steps 256`, written by main at 920962a (before issue 20)
 /// with `flapscape simulate --json --steps 256 --backend cpu` and the
-/// flags named (values converted to bits exactly).
+/// flags named (values converted to bits exactly). The two stop-hinge runs
+/// are the two-softplus stop's: since the one-exp form (`model::hinge`)
+/// their bits are [`ONE_EXP`], which agree with these to round-off
+/// (`one_exp_stop_is_the_two_softplus_stop_to_round_off`).
 const TODAY: [(&str, [u64; 20]); 4] = [
     (
         "--precision f64",
@@ -116,6 +119,62 @@ const TODAY: [(&str, [u64; 20]); 4] = [
     ),
 ];
 
+/// TODAY's two stop-hinge runs with the one-exp stop, written 2026-12-20
+/// the same way (`flapscape simulate --json --steps 256 --backend cpu`
+/// and the flags named) at the commit that introduced the form.
+const ONE_EXP: [(&str, [u64; 20]); 2] = [
+    (
+        "--precision f64 --stop 40 --kappa 0.45",
+        [
+            0x3fd435d95cf05426,
+            0x3fe157c3910b4cc8,
+            0x3fe2a53eff756f3e,
+            0xbfe0f995672c07c1,
+            0x3ff20c1e2191b158,
+            0x3f7e2d57722eb3a5,
+            0x3fe8b519fbb3630f,
+            0x3fd99de93e38676c,
+            0x40006b154201c177,
+            0xc0006b150a017bfb,
+            0x3d98cbfbfecbe758,
+            0x3e82e1d7f1ca4e85,
+            0x3e5104bc3b297839,
+            0x3e929050c119b655,
+            0x3ead1289724e1eca,
+            0x3e89010fbc188b46,
+            0x3e294649cbd97608,
+            0x3ed2f93dd095342b,
+            0x3ff0000000000000,
+            0x4022000000000000,
+        ],
+    ),
+    (
+        "--precision f32-simd --stop 40 --kappa 0.45 (avx512 here; avx2 gives the same bits)",
+        [
+            0x3fd435d940000000,
+            0x3fe157c300000000,
+            0x3fe2a53f80000000,
+            0xbfe0f995c0000000,
+            0x3ff20c1e20000000,
+            0x3f7e2d7580000000,
+            0x3fe8b51a00000000,
+            0x3fd99de980000000,
+            0x40006b1580000000,
+            0xc0006b1500000000,
+            0x3e7d85b5a0000000,
+            0x3ef17dac00000000,
+            0x3ef167c300000000,
+            0x3f097e3320000000,
+            0x3f304c94c0000000,
+            0x3f02256420000000,
+            0x3ee9dde980000000,
+            0x3ed2916d80000000,
+            0x3ff0000000000000,
+            0x4022000000000000,
+        ],
+    ),
+];
+
 fn fixed(n: u32) -> Numerics {
     Numerics {
         steps: Steps::Fixed(n),
@@ -147,9 +206,15 @@ fn assert_bits(label: &str, s: &Summary, want: &[u64; 20]) {
         assert_eq!(
             got.to_bits(),
             want[k],
-            "{label}: {} = {got:e}, today {:e}",
+            "{label}: {} = {got:e} ({:#018x}), today {:e}; all: {:#018x?}",
             f.name,
-            f64::from_bits(want[k])
+            got.to_bits(),
+            f64::from_bits(want[k]),
+            Summary::FIELDS
+                .iter()
+                .take(20)
+                .map(|f| (f.get)(s).to_bits())
+                .collect::<Vec<_>>()
         );
     }
 }
@@ -167,9 +232,9 @@ fn fixed_256_gives_todays_bits() {
         &TODAY[0].1,
     );
     assert_bits(
-        TODAY[1].0,
+        ONE_EXP[0].0,
         &simulate::<f64>(&stop40(0.45), &num).summary,
-        &TODAY[1].1,
+        &ONE_EXP[0].1,
     );
     assert_bits(
         TODAY[2].0,
@@ -182,9 +247,52 @@ fn fixed_256_gives_todays_bits() {
     match level {
         Some(level) => {
             let s = run_batch_at(&[stop40(0.45)], &num, Precision::F32Simd, level)[0];
-            assert_bits(TODAY[3].0, &s, &TODAY[3].1);
+            assert_bits(ONE_EXP[1].0, &s, &ONE_EXP[1].1);
         }
         None => println!("SKIPPED SIMD LEVEL avx2 (this CPU has neither avx2 nor avx512)"),
+    }
+}
+
+/// The one-exp stop (`model::hinge`) against the two-softplus stop's bits
+/// (TODAY[1], TODAY[3]): every mean and extreme within `ulps`·ε of its
+/// scale (`compare::error_scale`; ψ fields in rad), the period and the
+/// cycle count equal. What the form changes is round-off: measured
+/// 2026-12-20, the worst field (power_aero) is 0.98 ε of its scale in
+/// both f64 and f32 SIMD; the bound is 8 ε.
+#[test]
+fn one_exp_stop_is_the_two_softplus_stop_to_round_off() {
+    let num = fixed(256);
+    let check = |label: &str, s: &Summary, before: &[u64; 20], eps: f64, ulps: f64| {
+        assert_eq!(s.status, Status::Ok, "{label}");
+        let old = |name: &str| {
+            let k = Summary::FIELDS.iter().position(|f| f.name == name).unwrap();
+            f64::from_bits(before[k])
+        };
+        let mut reference = *s;
+        for f in Summary::FIELDS.iter().take(20) {
+            (f.set)(&mut reference, old(f.name));
+        }
+        for f in Summary::FIELDS.iter().take(10) {
+            let scale = error_scale(f.name, &reference, Params::default().span);
+            let off = ((f.get)(s) - old(f.name)).abs() / scale;
+            assert!(
+                off <= ulps * eps,
+                "{label}: {} off by {off:e} of scale ({} ε)",
+                f.name,
+                off / eps
+            );
+        }
+        assert_eq!(s.period, old("period"), "{label}");
+        assert_eq!(s.cycles, old("cycles"), "{label}");
+    };
+    let f64_run = simulate::<f64>(&stop40(0.45), &num).summary;
+    check(TODAY[1].0, &f64_run, &TODAY[1].1, f64::EPSILON, 8.0);
+    if let Some(level) = [SimdLevel::Avx512, SimdLevel::Avx2]
+        .into_iter()
+        .find(|l| l.supported())
+    {
+        let s = run_batch_at(&[stop40(0.45)], &num, Precision::F32Simd, level)[0];
+        check(TODAY[3].0, &s, &TODAY[3].1, f32::EPSILON as f64, 8.0);
     }
 }
 

@@ -173,7 +173,7 @@ pub const BYTES_PER_SIM: u64 =
 /// to f32, or the u32 code): the model's and settling's constants are
 /// defined in Rust once and the naga test `wgsl_constants_are_the_rust_ones`
 /// holds the shader to them, name by name. A new WGSL constant needs a row.
-pub const KERNEL_CONSTANTS: [(&str, f64); 30] = {
+pub const KERNEL_CONSTANTS: [(&str, f64); 31] = {
     use crate::model::aero;
     use crate::reference::settle;
     const EPS: f64 = f32::EPSILON as f64;
@@ -207,6 +207,7 @@ pub const KERNEL_CONSTANTS: [(&str, f64); 30] = {
         ("RAD", aero::RAD),
         ("COP_SLOPE", aero::COP_SLOPE),
         ("COP_OFFSET", aero::COP_OFFSET),
+        ("STOP_EXP_FLOOR", crate::model::hinge::exp_floor(EPS)),
         // Workgroup size default (an `override`, set by the pipeline).
         ("WG", 64.0),
         ("MAX_PERIOD", settle::MAX_PERIOD as f64),

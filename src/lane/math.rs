@@ -1,17 +1,18 @@
-//! Branch-free f32 sin/cos, exp and softplus for [`Pack`](super::Pack):
+//! Branch-free f32 sin/cos, exp and ln(1 + n/d) for [`Pack`](super::Pack):
 //! written element-wise with integer tricks instead of `floor`/`round`
 //! (which would be library calls without SSE4.1), so the compiler turns a
 //! loop over lanes into vector code of whatever width the enclosing
 //! `#[target_feature]` function allows.
 //!
 //! Accuracy (tested below against f64): sin/cos ≤ 2 ulp-ish (abs. error
-//! < 2e-7) for |x| ≤ 1000, exp relative error < 3e-7, softplus absolute
-//! error < 3e-7 — at the level of libm's f32 and far below the kernel's
+//! < 2e-7) for |x| ≤ 1000, exp relative error < 3e-7, ln(1 + n/d) absolute
+//! error < 1.5e-7 — at the level of libm's f32 and far below the kernel's
 //! f32 round-off.
 //!
 //! Cost per element (multiply/add count, no division): sin_cos ≈ 24 (one
-//! range reduction shared by both), exp ≈ 16, softplus ≈ 16 + 22 — against
-//! libm's f32 calls, which are not vectorised at all.
+//! range reduction shared by both), exp ≈ 16, ln(1 + n/d) ≈ 8 and a division
+//! (the stop hinge's softplus pair is one exp and one of these,
+//! `model::hinge`) — against libm's f32 calls, which are not vectorised.
 
 // The polynomial coefficients are cephes' published values, kept as printed.
 #![allow(clippy::excessive_precision)]
@@ -83,35 +84,21 @@ pub fn exp<const F: bool>(x: f32) -> f32 {
     y * f32::from_bits(((k + 127) as u32) << 23)
 }
 
-/// ln m for m ∈ [1, 2] (cephes' logf polynomial after one halving above
-/// √2): no exponent split and no division.
+/// ln(1 + n/d) for 0 ≤ n ≤ d, d > 0, with the division the caller needs
+/// anyway: ln(1 + r) = 2·atanh(z), z = n/(2d + n) ∈ [0, 1/3], and 2·atanh z
+/// = 2z·P(z²) with P a degree-4 minimax fit of atanh(√w)/√w on [0, 1/9]
+/// (absolute error 1.4·10⁻⁹, ≈ 1 ulp at ln 2 after f32 rounding): one
+/// division and 7 multiply-adds, no exponent split, no range select.
 #[inline(always)]
-pub fn ln_1_2<const F: bool>(m: f32) -> f32 {
-    let big = m > std::f32::consts::SQRT_2;
-    let f = if big { fma::<F>(m, 0.5, -1.0) } else { m - 1.0 };
-    let e = if big { 1.0 } else { 0.0 };
-    let z = f * f;
-    let p = 7.037_683_6e-2;
-    let p = fma::<F>(p, f, -1.151_461_0e-1);
-    let p = fma::<F>(p, f, 1.167_699_9e-1);
-    let p = fma::<F>(p, f, -1.242_014_1e-1);
-    let p = fma::<F>(p, f, 1.424_932_3e-1);
-    let p = fma::<F>(p, f, -1.666_805_8e-1);
-    let p = fma::<F>(p, f, 2.000_071_5e-1);
-    let p = fma::<F>(p, f, -2.499_999_4e-1);
-    let p = fma::<F>(p, f, 3.333_333_1e-1);
-    let y = fma::<F>(-0.5, z, fma::<F>(e, -2.121_944_4e-4, f * z * p));
-    fma::<F>(e, 0.693_359_4, f + y)
-}
-
-/// softplus(x) = max(x, 0) + ln(1 + e^−|x|): the logarithm's argument lies
-/// in (1, 2], so [`ln_1_2`] needs neither an exponent split nor a division
-/// (a vector division costs as much as ~30 multiply-adds with AVX-512).
-#[inline(always)]
-pub fn softplus<const F: bool>(x: f32) -> f32 {
-    let ax = f32::from_bits(x.to_bits() & 0x7fff_ffff);
-    let pos = if x > 0.0 { x } else { 0.0 };
-    pos + ln_1_2::<F>(1.0 + exp::<F>(-ax))
+pub fn ln_1p_ratio<const F: bool>(n: f32, d: f32) -> f32 {
+    let z = n / fma::<F>(2.0, d, n);
+    let w = z * z;
+    let p = 1.443_502_5e-1;
+    let p = fma::<F>(p, w, 1.389_378_5e-1);
+    let p = fma::<F>(p, w, 2.001_967e-1);
+    let p = fma::<F>(p, w, 3.333_293_5e-1);
+    let p = fma::<F>(p, w, 1.0);
+    (z + z) * p
 }
 
 #[cfg(test)]
@@ -126,8 +113,8 @@ mod tests {
         sin_cos_match_f64::<true>();
         exp_matches_f64::<false>();
         exp_matches_f64::<true>();
-        softplus_matches_f64::<false>();
-        softplus_matches_f64::<true>();
+        ln_1p_ratio_matches_f64::<false>();
+        ln_1p_ratio_matches_f64::<true>();
     }
 
     fn sin_cos_match_f64<const F: bool>() {
@@ -161,21 +148,18 @@ mod tests {
         assert!(exp::<F>(1e30).is_finite());
     }
 
-    fn softplus_matches_f64<const F: bool>() {
+    fn ln_1p_ratio_matches_f64<const F: bool>() {
         let mut worst: f64 = 0.0;
-        for i in -20_000..=20_000 {
-            let x = i as f32 * 0.005;
-            let r = (x as f64).max(0.0) + (1.0 + (-(x as f64).abs()).exp()).ln();
-            worst = worst.max((softplus::<F>(x) as f64 - r).abs() / r.max(1.0));
+        for &d in &[1.0f32, 0.37, 3.0e5, 2.5e-30] {
+            for i in 0..=20_000 {
+                let n = d * (i as f32 * 5e-5);
+                let r = n as f64 / d as f64;
+                worst = worst.max((ln_1p_ratio::<F>(n, d) as f64 - r.ln_1p()).abs());
+            }
         }
-        assert!(worst < 3e-7, "softplus error {worst}");
-        assert_eq!(softplus::<F>(1e30), 1e30);
-        assert!(softplus::<F>(-1e30) >= 0.0 && softplus::<F>(-1e30) < 1e-7);
-        let mut worst: f64 = 0.0;
-        for i in 0..=10_000 {
-            let m = 1.0 + i as f32 * 1e-4;
-            worst = worst.max((ln_1_2::<F>(m) as f64 - (m as f64).ln()).abs());
-        }
-        assert!(worst < 1.5e-7, "ln error {worst}");
+        assert!(worst < 1.5e-7, "ln(1 + n/d) error {worst}");
+        assert_eq!(ln_1p_ratio::<F>(0.0, 1.0), 0.0);
+        let tiny = ln_1p_ratio::<F>(1e-30, 1.0) as f64;
+        assert!((tiny / 1e-30 - 1.0).abs() < 1e-6, "{tiny}");
     }
 }

@@ -6,7 +6,7 @@
 //! * `f32`: the scalar twin of the WGSL kernel (libm's transcendentals);
 //! * [`Pack<N, F>`]: N simulations per value in f32, every operation
 //!   element-wise and branch-free, with polynomial sin/cos/exp and a cheap
-//!   softplus ([`math`]). Compiled inside `#[target_feature]` functions
+//!   ln(1 + n/d) ([`math`]). Compiled inside `#[target_feature]` functions
 //!   (`reference::simd`) it becomes SSE, AVX2 or AVX-512 code. `F` says
 //!   whether [`Lane::mul_add`] fuses: `Pack<N, false>` never fuses a
 //!   multiply and an add (the scalar and SSE levels), `Pack<N, true>`
@@ -108,8 +108,10 @@ pub trait Lane:
     fn abs(self) -> Self;
     fn max(self, o: Self) -> Self;
     fn min(self, o: Self) -> Self;
-    /// softplus(x) = ln(1 + eˣ) without overflow: max(x, 0) + ln(1 + e^−|x|).
-    fn softplus(self) -> Self;
+    /// ln(1 + self/den) for 0 ≤ self ≤ den (WGSL `log(1.0 + self / den)`):
+    /// libm's `ln_1p` for the scalars, one division and a polynomial in
+    /// the packs ([`math::ln_1p_ratio`]). The stop hinge's one logarithm.
+    fn ln_1p_ratio(self, den: Self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn le(self, o: Self) -> Self::Mask;
     fn eq(self, o: Self) -> Self::Mask;
@@ -167,8 +169,8 @@ macro_rules! scalar_lane {
                 <$t>::min(self, o)
             }
             #[inline(always)]
-            fn softplus(self) -> Self {
-                self.max(0.0) + (1.0 + (-self.abs()).exp()).ln()
+            fn ln_1p_ratio(self, den: Self) -> Self {
+                (self / den).ln_1p()
             }
             #[inline(always)]
             fn lt(self, o: Self) -> bool {

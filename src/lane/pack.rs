@@ -207,8 +207,8 @@ impl<const N: usize, const F: bool> Lane for Pack<N, F> {
         Pack(zip(self.0, o.0, |a, b| if a < b { a } else { b }))
     }
     #[inline(always)]
-    fn softplus(self) -> Self {
-        Pack(map(self.0, math::softplus::<F>))
+    fn ln_1p_ratio(self, den: Self) -> Self {
+        Pack(zip(self.0, den.0, math::ln_1p_ratio::<F>))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> PackMask<N> {

@@ -15,7 +15,7 @@
 //! transcribed, in the same operation order.
 
 use super::aero;
-use super::hinge;
+use super::hinge::{self, StopPair};
 use super::sim_params::SimParams;
 use crate::lane::{Lane, LaneMask};
 
@@ -26,6 +26,8 @@ pub struct Wing<L: Lane> {
     pub p: SimParams<L>,
     /// Some lane has a stop hinge (stop_coef ≠ 0): evaluate the softplus pair.
     pub any_stop: bool,
+    /// The softplus pair's per-simulation constants.
+    pub stop_pair: StopPair<L>,
     /// Some lane has a root offset: evaluate cos φ for the yaw moment.
     pub any_offset: bool,
     /// Lanes with d = 0 (their yaw moment is the drag torque alone).
@@ -57,6 +59,7 @@ impl<L: Lane> Wing<L> {
         Wing {
             p,
             any_stop: (!p.stop_coef.eq(zero)).any(),
+            stop_pair: StopPair::new(&p),
             any_offset: (!no_offset).any(),
             no_offset,
             rigid,
@@ -124,7 +127,7 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
     let drag_torque = q * k.cd * p.c_s3;
     let q_phi = (-p.kt).mul_add(phi, m_act) - drag_torque;
     let pitch_moment = (-(p.c_q4 * dpsi)).mul_add(dpsi.abs(), q * k.cn * c_p2);
-    let q_psi = -hinge::torque(p, w.any_stop, psi) + pitch_moment;
+    let q_psi = -hinge::torque(p, &w.stop_pair, w.any_stop, psi) + pitch_moment;
     let ip_sc = p.inertia_pitch * sp * cp;
     let mut r1 = (-(p.inertia_cross * sp * dpsi))
         .mul_add(dpsi, (-(L::c(2.0) * ip_sc * dphi)).mul_add(dpsi, q_phi));
@@ -243,7 +246,7 @@ mod tests {
         let cn = 1.8 * (2.0 * psi).sin() * sp + cd * cp;
         let be = BladeElement::rectangle(p.span, p.area);
         let qphi = m - p.kt * phi - 0.5 * RHO * q * cd * be.s3;
-        let qpsi = -hinge::torque(&w.p, true, psi) + 0.5 * RHO * q * cn * be.p2
+        let qpsi = -hinge::torque(&w.p, &w.stop_pair, true, psi) + 0.5 * RHO * q * cn * be.p2
             - 0.5 * RHO * p.crd * dpsi * dpsi.abs() * be.q4;
         let (eq1, eq2) = lagrange_residuals(&p, &y, &e, qphi, qpsi);
         assert!(eq1.abs() < 1e-10 && eq2.abs() < 1e-10, "{eq1} {eq2}");
@@ -402,7 +405,8 @@ mod tests {
             - p.kt * y[0]
             - 2.0 * p.inertia_pitch * sp * cp * y[2] * y[3]
             - p.inertia_cross * sp * y[3] * y[3];
-        let r2 = -hinge::torque(&full, true, y[1]) + p.inertia_pitch * sp * cp * y[2] * y[2];
+        let r2 = -hinge::torque(&full, &StopPair::new(&full), true, y[1])
+            + p.inertia_pitch * sp * cp * y[2] * y[2];
         let (a, b) = (vacuum.dy[2], vacuum.dy[3]);
         assert!((j * a - p.inertia_cross * cp * b - r1).abs() < 1e-10);
         assert!((-p.inertia_cross * cp * a + p.inertia_pitch * b - r2).abs() < 1e-10);
