@@ -9,6 +9,11 @@
 //! falls with the load, the CPU-time rate does not (it is what an idle
 //! machine would do, as long as the threads never wait on each other).
 //!
+//! Beside each SIMD rate at AVX2 or AVX-512 (forced or chosen), on the
+//! linear and stop cases, the fraction of this machine's limit measured in
+//! the same run ([`super::bench_limit`]: an FMA probe in thread CPU time
+//! divided by the kernel's counted work per step), of the CPU-time rate.
+//!
 //! Only measured numbers are printed. Each backend has a time budget
 //! (`--max-seconds`): a size whose predicted time (the previous size's,
 //! scaled by N) exceeds it is skipped, with the rest of that backend's sizes,
@@ -18,6 +23,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use super::bench_limit::Peak;
 use super::param_flags::{NumericDefaults, NumericFlags};
 use crate::arith::{Precision, SimdLevel};
 use crate::compare::{random_params, sweep_cases};
@@ -105,6 +111,9 @@ pub struct Args {
     /// RK4 steps per simulation per dispatch.
     #[arg(long)]
     pub steps_per_dispatch: Option<u32>,
+    /// Timed runs per backend and size; the fastest is reported.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeat: u32,
     /// Backends to run, comma-separated.
     #[arg(
         long,
@@ -140,6 +149,11 @@ struct Row {
     cpu_seconds: f64,
     /// n × steps / cpu_seconds × cores: the idle-machine rate.
     cpu_rate: f64,
+    /// This machine's limit for the backend's SIMD level on this case
+    /// (simulation-steps/s, [`super::bench_limit`]); null where none.
+    limit: Option<f64>,
+    /// cpu_rate / limit.
+    limit_fraction: Option<f64>,
 }
 
 #[derive(serde::Serialize)]
@@ -151,6 +165,8 @@ struct Report {
     cpu_threads: usize,
     /// The SIMD level `cpu_simd` ran at.
     simd_level: &'static str,
+    /// The FMA probe of this run (lane-FMA/s, CPU time × cores).
+    peak: Peak,
     numerics: Numerics,
     max_seconds: f64,
     rows: Vec<Row>,
@@ -205,6 +221,16 @@ fn process_cpu_seconds() -> f64 {
     unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
     let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
     t(u.ru_utime) + t(u.ru_stime)
+}
+
+impl BenchBackend {
+    /// The SIMD level the backend's lanes run at (None: not SIMD lanes).
+    fn simd_level(self) -> Option<SimdLevel> {
+        match self.cpu()? {
+            (Precision::F32Simd, level) => Some(level.unwrap_or_else(SimdLevel::configured)),
+            _ => None,
+        }
+    }
 }
 
 /// The backends to time, each once in the table's order; a forced SIMD
@@ -278,9 +304,11 @@ fn open_gpu(args: &Args, largest: usize) -> anyhow::Result<GpuBackend> {
 /// What every measurement shares.
 struct Plan<'a> {
     sizes: &'a [u32],
+    repeat: u32,
     num: Numerics,
     max_seconds: f64,
     cores: f64,
+    peak: Peak,
 }
 
 /// Time every backend on every case; the rows, and whether any size was
@@ -297,6 +325,7 @@ fn measure_all(
     for &case in cases {
         let params = case_params(case, largest);
         for &b in wanted {
+            let limit = b.simd_level().and_then(|l| plan.peak.limit(l, case));
             let mut cpu;
             let backend: &mut dyn Backend = match b.cpu() {
                 None => gpu.as_mut().expect("opened above"),
@@ -308,10 +337,9 @@ fn measure_all(
             skipped |= measure(
                 backend,
                 &params,
-                plan.sizes,
-                &plan.num,
-                plan.max_seconds,
+                plan,
                 &mut |n, seconds, work, cpu_seconds| {
+                    let cpu_rate = work / cpu_seconds.max(1e-9) * plan.cores;
                     rows.push(Row {
                         case,
                         n,
@@ -319,7 +347,9 @@ fn measure_all(
                         seconds,
                         sim_steps_per_s: work / seconds,
                         cpu_seconds,
-                        cpu_rate: work / cpu_seconds.max(1e-9) * plan.cores,
+                        cpu_rate,
+                        limit,
+                        limit_fraction: limit.map(|l| cpu_rate / l),
                     })
                 },
             )?;
@@ -347,9 +377,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let workgroup_size = gpu.as_ref().map(|g| g.context().workgroup_size());
     let plan = Plan {
         sizes: &sizes,
+        repeat: args.repeat,
         num,
         max_seconds: args.max_seconds,
         cores: std::thread::available_parallelism().map_or(1, |n| n.get()) as f64,
+        peak: if wanted.iter().any(|b| b.simd_level().is_some()) {
+            Peak::measure()
+        } else {
+            Peak::default()
+        },
     };
     let (rows, skipped) = measure_all(&plan, &cases, &wanted, &mut gpu)?;
     let report = Report {
@@ -358,6 +394,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         workgroup_size,
         cpu_threads: rayon::current_num_threads(),
         simd_level: SimdLevel::configured().name(),
+        peak: plan.peak,
         numerics: num,
         max_seconds: args.max_seconds,
         rows,
@@ -396,10 +433,12 @@ fn print_tables(r: &Report, cases: &[&str], sizes: &[u32], shown: &[&str], cores
         r.simd_level
     );
     for &case in cases {
-        println!("\n{case} cases: wall rate (wall s) [rate per CPU-second x {cores} cores]");
+        println!(
+            "\n{case} cases: wall rate (wall s) [rate per CPU-second x {cores} cores, its % of this machine's limit]"
+        );
         print!("{:>9}", "n");
         for b in shown {
-            print!(" {:>36}", b);
+            print!(" {:>42}", b);
         }
         println!();
         for &k in sizes {
@@ -411,29 +450,40 @@ fn print_tables(r: &Report, cases: &[&str], sizes: &[u32], shown: &[&str], cores
                     .iter()
                     .find(|row| row.case == case && row.n == n && row.backend == *b)
                     .map_or("-".to_string(), |row| {
+                        let frac = row
+                            .limit_fraction
+                            .map_or(String::new(), |f| format!(", {:.0} %", 100.0 * f));
                         format!(
-                            "{:.3e} ({:.2} s) [{:.3e}]",
+                            "{:.3e} ({:.2} s) [{:.3e}{frac}]",
                             row.sim_steps_per_s, row.seconds, row.cpu_rate
                         )
                     });
-                print!(" {cell:>36}");
+                print!(" {cell:>42}");
             }
             println!();
         }
     }
+    let g = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{:.3e}", v));
+    println!(
+        "\nlimit: FMA probe (CPU time x cores) {} lane-FMA/s at avx2, {} at avx512, over {} (linear) / {} (stop) FMA-equivalents per step",
+        g(r.peak.avx2_lane_fma_per_s),
+        g(r.peak.avx512_lane_fma_per_s),
+        super::bench_limit::WORK_LINEAR,
+        super::bench_limit::WORK_STOP
+    );
 }
 
-/// Time `backend` at each size (after a warm-up on the smallest): `row(n,
-/// wall seconds, RK4 steps, CPU seconds)` per size run. True when a size was
-/// skipped, its predicted time (the last one's scaled by N) over `max_seconds`.
+/// Time `backend` at each size of `plan` (after a warm-up on the smallest),
+/// `plan.repeat` times: `row(n, wall seconds, RK4 steps, CPU seconds)` of
+/// the fastest run per size. True when a size was skipped, its predicted
+/// time (the last one's scaled by N) over `max_seconds`.
 fn measure(
     backend: &mut dyn Backend,
     params: &[Params],
-    sizes: &[u32],
-    num: &Numerics,
-    max_seconds: f64,
+    plan: &Plan,
     row: &mut dyn FnMut(u64, f64, f64, f64),
 ) -> anyhow::Result<bool> {
+    let (sizes, num, max_seconds) = (plan.sizes, &plan.num, plan.max_seconds);
     // Warm-up (threads, pipeline caches, page faults) on the smallest size.
     backend.run(&params[..1 << sizes[0]], num, &mut |_| {})?;
     let mut last: Option<(u64, f64)> = None;
@@ -444,9 +494,17 @@ fn measure(
                 return Ok(true);
             }
         }
-        let c0 = process_cpu_seconds();
-        let (seconds, work) = time(backend, &params[..n as usize], num)?;
-        row(n, seconds, work, process_cpu_seconds() - c0);
+        let mut best: Option<(f64, f64, f64)> = None;
+        for _ in 0..plan.repeat {
+            let c0 = process_cpu_seconds();
+            let (seconds, work) = time(backend, &params[..n as usize], num)?;
+            let cpu = process_cpu_seconds() - c0;
+            if best.is_none_or(|(s, _, _)| seconds < s) {
+                best = Some((seconds, work, cpu));
+            }
+        }
+        let (seconds, work, cpu) = best.expect("repeat >= 1");
+        row(n, seconds, work, cpu);
         last = Some((n, seconds));
     }
     Ok(false)

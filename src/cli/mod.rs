@@ -5,6 +5,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod bench_limit;
 pub mod devices;
 pub mod explore;
 pub mod export;
