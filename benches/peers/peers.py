@@ -483,7 +483,7 @@ def cmd_check(args):
 
 # Tolerances of the agreement check: errors are scaled per field (below);
 # f64 must match the reference to round-off, f32 to single-precision drift.
-TOL = {"numpy_f64": 1e-10, "numpy_f32": 1e-4, "jax_f32": 1e-4, "cpu_f32": 1e-4,
+TOL = {"numpy_f64": 1e-10, "numpy_f32": 1e-4, "jax_f32": 1e-4, "numba_f32": 1e-4, "cpu_f32": 1e-4,
        "cpu_f32x8": 1e-4, "gpu": 1e-3}
 CHECKED = FIELDS[:-1]  # periodicity is a round-off-sized number: not compared
 

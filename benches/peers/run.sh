@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The one command: flapscape against the peers (numpy, JAX).
+# The one command: flapscape against the peers (numpy, JAX, numba).
 #
 #   1. builds flapscape (release) and the peer_reference example;
 #   2. creates benches/peers/.venv (setup.sh) if needed;
@@ -10,7 +10,9 @@
 #   4. times numpy and JAX (float32) and flapscape (`flapscape bench --json`:
 #      GPU, CPU f32x8, f32, f64; while `bench` is not implemented, the same
 #      backends through examples/peer_reference.rs) and prints
-#      simulation-steps/s and ratios.
+#      simulation-steps/s and ratios;
+#   5. times the numba peer (numba_peer.py) on a stop-hinge sweep against
+#      `flapscape bench` at each SIMD level, side by side (numba_ratio.md).
 #
 # Environment (all optional):
 #   PEERS_N="4096 16384 65536"   batch sizes timed
@@ -18,6 +20,8 @@
 #                                (steps/s does not depend on them; the check
 #                                uses the defaults 12 + 4)
 #   PEERS_NUMPY_MAX_N=65536      largest batch numpy is timed at
+#   NUMBA_N=65536                simulations of the numba stop-hinge sweep
+#                                (12 cycles x 256 steps; 0 skips it)
 #   BENCH_ARGS=""                extra arguments for `flapscape bench --json`
 # Results land in benches/peers/results/ (not tracked).
 set -euo pipefail
@@ -95,6 +99,8 @@ fi
 "$py" "$here/peers.py" compare "$ref" "$out/backends_check.json"
 "$py" "$here/peers.py" check "$cases" >"$out/peers_check.json"
 "$py" "$here/peers.py" compare "$ref" "$out/peers_check.json"
+"$py" "$here/numba_peer.py" check "$cases" >"$out/numba_check.json"
+"$py" "$here/peers.py" compare "$ref" "$out/numba_check.json"
 
 echo "== timing: steps $STEPS, transient $TRANSIENT, average $AVERAGE, N = $N_LIST"
 "$py" "$here/peers.py" time --n $N_LIST --steps "$STEPS" --transient "$TRANSIENT" \
@@ -115,3 +121,18 @@ echo "== table"
     echo
 } | tee "$out/table.md"
 "$py" "$here/peers.py" table "$out/peers_time.json" "$bench" | tee -a "$out/table.md"
+
+NUMBA_N="${NUMBA_N:-65536}"
+if [[ "$NUMBA_N" != 0 ]]; then
+    echo "== numba: stop-hinge sweep, N = $NUMBA_N, 8 + 4 cycles of $STEPS steps"
+    backends=cpu_simd
+    grep -qw avx512f /proc/cpuinfo && backends+=,cpu_simd_avx512
+    grep -qw avx2 /proc/cpuinfo && backends+=,cpu_simd_avx2
+    k=$("$py" -c "import math; print(int(math.log2($NUMBA_N)))")
+    "$py" "$here/numba_peer.py" time --n "$NUMBA_N" --hinge stop --steps "$STEPS" \
+        --transient 8 --average 4 >"$out/numba_time.json"
+    "$fs" bench --json --hinge stop --sizes "$k..$k" --steps "$STEPS" --transient 8 \
+        --average 4 --backends "$backends" --max-seconds 600 >"$out/stop_bench.json"
+    "$py" "$here/numba_peer.py" ratio "$out/numba_time.json" "$out/stop_bench.json" \
+        | tee "$out/numba_ratio.md"
+fi
