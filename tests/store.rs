@@ -754,7 +754,12 @@ fn every_stored_variable_has_a_true_short_name_units_and_a_description() {
                 p.display()
             );
         }
-        assert!(text("description").len() > long.len(), "{}", p.display());
+        let description = text("description");
+        assert!(
+            description.len() > 12 && description != long,
+            "{}: description {description:?}",
+            p.display()
+        );
         if a.get("flag_values").is_none() {
             text("units");
         }

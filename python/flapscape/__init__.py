@@ -74,7 +74,11 @@ def _to_xarray(rec: Dict[str, Any]) -> xr.Dataset:
         dims.append(d["name"])
     data_vars = {}
     for v in rec["vars"]:
-        data_vars[v["name"]] = xr.Variable(dims, v["data"], json.loads(v["attrs"]))
+        attrs = json.loads(v["attrs"])
+        data = v["data"]
+        if "flag_values" in attrs:  # a coded variable (edge): int8, as stored
+            data = np.where(np.isnan(data), -128, data).astype(np.int8)
+        data_vars[v["name"]] = xr.Variable(dims, data, attrs)
     data_vars["status"] = xr.Variable(dims, rec["status"], json.loads(rec["status_attrs"]))
     return xr.Dataset(data_vars, coords=coords, attrs=json.loads(rec["attrs"]))
 

@@ -235,7 +235,7 @@ fn record<'py>(py: Python<'py>, ds: Dataset) -> PyResult<Bound<'py, PyDict>> {
         x.set_item("name", name)?;
         x.set_item(
             "attrs",
-            json_text(&store::var_attrs(&v.units, &v.long_name)),
+            json_text(&store::var_attrs(&v)),
         )?;
         x.set_item("data", v.data.into_pyarray(py))?;
         vars.append(x)?;
