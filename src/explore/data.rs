@@ -439,6 +439,14 @@ impl Explorer {
                 q.insert(d.name.clone(), coord_json(d, i));
             }
         }
+        // A parameter the group holds per cell (the operating point's `freq`).
+        for (name, v) in &g.data.vars {
+            let x = v.data[ndarray::IxDyn(index)];
+            let param = crate::params::param_def(name).is_some();
+            if param && g.data.dim_index(name).is_err() && x.is_finite() {
+                q.insert(name.clone(), num(x));
+            }
+        }
         if g.name == "rigid" {
             q.insert("hinge".into(), Value::from("rigid"));
         }
@@ -757,6 +765,18 @@ mod tests {
         assert_eq!(c["values"]["yaw"], json!(11.0));
         assert_eq!(c["simulate"]["hinge"], json!("stop"));
         assert!(e.field_json("yaw", Some("k0"), None, &[]).is_err());
+        // A parameter held per cell (as the operating point holds each
+        // design's freq) is simulated and written on the cell's line.
+        let mut op = ds();
+        let k0 = op.vars["yaw"].clone();
+        op.insert("k0", k0).unwrap();
+        let g = Group {
+            name: "reduced/operating_point".into(),
+            data: op,
+        };
+        assert_eq!(e.simulate_query(&g, &[1, 1])["k0"], json!(11.0));
+        let line = e.command(&g, &[1, 1])["text"].as_str().unwrap().to_string();
+        assert!(line.contains("--k0 11 "), "{line}");
         assert!(e.cell_json("", &[3, 0]).is_err());
     }
 }
