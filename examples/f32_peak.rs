@@ -16,7 +16,8 @@
 //! accumulators, the native peak that lavapipe's 256-bit code can approach;
 //! and, timed in thread CPU time (so other processes' load does not count),
 //! one thread of AVX2 FMA and of AVX-512 FMA (24 × 16-lane accumulators),
-//! times the cores: the idle machine's peak per instruction set.
+//! times the cores: the idle machine's peak per instruction set (the probe
+//! of `flapscape bench`, `cli::bench_limit::Peak`).
 //!
 //! Prints one JSON object. Each measurement is the best of 3 timed runs after
 //! a warm-up (which includes the shader compile).
@@ -203,61 +204,17 @@ unsafe fn fma_loop(iters: u64, seed: f32) -> f32 {
     v.iter().sum()
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn fma_loop_512(iters: u64, seed: f32) -> f32 {
-    use std::arch::x86_64::*;
-    const ACC: usize = 24;
-    let b = _mm512_set1_ps(0.999);
-    let c = _mm512_set1_ps(0.001);
-    let mut acc = [_mm512_set1_ps(seed); ACC];
-    for (k, a) in acc.iter_mut().enumerate() {
-        *a = _mm512_add_ps(*a, _mm512_set1_ps(k as f32 * 1e-3));
-    }
-    for _ in 0..iters {
-        for a in acc.iter_mut() {
-            *a = _mm512_fmadd_ps(*a, b, c);
-        }
-    }
-    let mut s = _mm512_setzero_ps();
-    for a in acc {
-        s = _mm512_add_ps(s, a);
-    }
-    _mm512_reduce_add_ps(s)
-}
-
-/// CPU seconds this thread has used (immune to other processes' load).
-fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: a valid pointer to a timespec.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
 /// One thread's FMA rate at 256 and 512 bits, in CPU time, times the cores:
 /// the machine's peak as if it were idle (this VM's two cores are shared).
-#[cfg(target_arch = "x86_64")]
+/// The probe `flapscape bench` runs beside its rates (`cli::bench_limit`).
 fn cpu_probe_cpu_time() -> Value {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
-    let measure = |f: &dyn Fn(u64) -> f32, flop_per_iter: f64| -> f64 {
-        let mut best = 0f64;
-        for _ in 0..5 {
-            let iters = std::hint::black_box(1u64 << 26);
-            let t0 = thread_cpu_seconds();
-            std::hint::black_box(f(iters));
-            let t = thread_cpu_seconds() - t0;
-            best = best.max(iters as f64 * flop_per_iter / t / 1e9);
-        }
-        best * cores
-    };
-    let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
-    let avx512 = is_x86_feature_detected!("avx512f");
-    // SAFETY: features checked just before each call.
-    let g256 = avx2.then(|| measure(&|i| unsafe { fma_loop(i, 0.5) }, 12.0 * 8.0 * 2.0));
-    let g512 = avx512.then(|| measure(&|i| unsafe { fma_loop_512(i, 0.5) }, 24.0 * 16.0 * 2.0));
+    let peak = flapscape::cli::bench_limit::Peak::measure();
+    let gflops = |lane_fma: Option<f64>| lane_fma.map(|r| 2.0 * r / 1e9);
+    let (g256, g512) = (
+        gflops(peak.avx2_lane_fma_per_s),
+        gflops(peak.avx512_lane_fma_per_s),
+    );
     eprintln!("cpu-time peak x {cores} cores: avx2 {g256:?} GFLOP/s, avx512 {g512:?} GFLOP/s");
     json!({"cores": cores, "avx2_fma_gflops": g256, "avx512_fma_gflops": g512})
 }
