@@ -139,9 +139,10 @@ mod tests {
 
     /// The worst distance of the one-exp torque from the two-softplus f64
     /// truth (at the element type's rounded ψ, ψ₀, 1/w, k₀, stop_coef), in
-    /// units of ε times the problem's own size k₀|ψ| + stop_coef·(1 + (|ψ|
-    /// + ψ₀)/w) (the last term: the rounding of u = (|ψ| − ψ₀)/w, which the
-    /// two-softplus form in the element type shares).
+    /// units of ε times the problem's own size
+    /// k₀|ψ| + stop_coef·(1 + (|ψ| + ψ₀)/w) (the last term: the rounding of
+    /// u = (|ψ| − ψ₀)/w, which the two-softplus form in the element type
+    /// shares).
     fn agreement<L: Lane>() -> f64 {
         let mut truth: f64 = 0.0;
         for law in laws() {
