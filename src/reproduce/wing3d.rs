@@ -115,7 +115,7 @@ pub(super) fn fig5_freqs(quick: bool) -> Vec<f64> {
 
 /// The first and last frequency where `auth` is negative (reversed yaw),
 /// or None when no sample is.
-pub(super) fn reversal_band(freqs: &[f64], auth: &[f64]) -> Option<(f64, f64)> {
+fn reversal_band(freqs: &[f64], auth: &[f64]) -> Option<(f64, f64)> {
     let neg: Vec<f64> = freqs
         .iter()
         .zip(auth)

@@ -1,5 +1,5 @@
 //! Fig. 5 with every option on: the authority ∂τ/∂κ at κ = 0.5 against
-//! frequency for Fig. 5's hinges under MODEL.md's model (a) and with all
+//! frequency for Fig. 5's hinges (sampled every {} Hz) under MODEL.md's model (a) and with all
 //! three options (b), side by side on one y scale, each with its operating
 //! point. The curves are [`wing3d`]'s (same hinges, frequencies, lines).
 
@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
-use super::{Variant, ALL, DEFAULT};
+use super::{bands, Variant, ALL, DEFAULT};
 use crate::engine::Backend;
 use crate::params::{HingeKind, Numerics};
 use crate::plot::lines::{render_sized, Legend, Panel, VLine};
@@ -86,14 +86,21 @@ pub fn fig5_all_options(
         .iter()
         .position(|c| c.hinge == HingeKind::Linear)
         .expect("fig. 5 draws the linear hinge");
-    let band = |a: &[Vec<f64>]| wing3d::reversal_band(&freqs, &a[linear]);
-    let words = |b: Option<(f64, f64)>| match b {
-        Some((x, y)) => format!("reversed from {x} to {y} Hz"),
-        None => "not reversed at any sample".to_string(),
+    let band = |a: &[Vec<f64>]| {
+        let neg: Vec<bool> = a[linear].iter().map(|&x| x < 0.0).collect();
+        bands(&freqs, &neg)
+    };
+    let words = |b: Vec<[f64; 2]>| {
+        if b.is_empty() {
+            return "not reversed at any sample".to_string();
+        }
+        let runs: Vec<String> = b.iter().map(|[x, y]| format!("{x}–{y} Hz")).collect();
+        format!("reversed at {}", runs.join(", "))
     };
     let caption = [
         format!(
-            "Fig. 5's hinges under MODEL.md's model (a) and with aero = dickinson1999, cop = moving, added_mass = true (b); {} RK4 steps per cycle, h = {H}.",
+            "Fig. 5's hinges (sampled every {} Hz) under MODEL.md's model (a) and with aero = dickinson1999, cop = moving, added_mass = true (b); {} RK4 steps per cycle, h = {H}.",
+            freqs[1] - freqs[0],
             num.steps
         ),
         format!(
@@ -115,9 +122,9 @@ pub fn fig5_all_options(
         "simulations": s_def.len() + s_all.len(),
         "not_ok": {"default": not_ok(&s_def), "all": not_ok(&s_all)},
         "freqs_hz": [freqs[0], freqs[freqs.len() - 1], freqs.len()],
-        "linear_reversal_band_hz": {
-            "default": band(&def).map(|(a, b)| [a, b]),
-            "all": band(&all).map(|(a, b)| [a, b]),
+        "linear_reversed_bands_hz": {
+            "default": band(&def),
+            "all": band(&all),
         },
         "rigid_authority_positive": {
             "default": def[rigid].iter().all(|&a| a > 0.0),

@@ -9,7 +9,7 @@ use std::path::Path;
 use ndarray::IxDyn;
 use serde_json::{json, Value};
 
-use super::{spec_for, Variant, ALL, DEFAULT};
+use super::{bands, spec_for, Variant, ALL, DEFAULT};
 use crate::dataset::Dataset;
 use crate::engine::Backend;
 use crate::params::Numerics;
@@ -147,6 +147,7 @@ fn island_numbers(c: &[Cell]) -> Value {
         .map(|x| x.k0)
         .min_by(|a, b| (a.ln() - K0.ln()).abs().total_cmp(&(b.ln() - K0.ln()).abs()))
         .unwrap_or(f64::NAN);
+    let row: Vec<&Cell> = c.iter().filter(|x| x.k0 == k_near).collect();
     json!({
         "cells": c.len(),
         "ok": ok.len(),
@@ -155,8 +156,8 @@ fn island_numbers(c: &[Cell]) -> Value {
         "reversed_freq_range_hz": range(rev.iter().map(|x| x.freq)),
         "reversed_k0_range_uNm_per_rad": range(rev.iter().map(|x| x.k0)),
         "k0_nearest_paper": k_near,
-        "reversed_freq_range_at_that_k0_hz": range(rev.iter().filter(|x| x.k0 == k_near).map(|x| x.freq)),
-        "most_reversed_ratio": rev.iter().map(|x| x.ratio).reduce(f64::min),
+        "reversed_bands_at_that_k0_hz": bands(&row.iter().map(|x| x.freq).collect::<Vec<_>>(), &row.iter().map(|x| x.anomalous()).collect::<Vec<_>>()),
+        "most_negative_authority_uNm": rev.iter().map(|x| x.ratio * x.rigid).reduce(f64::min),
         "rigid_reversed_cells": rigid_rev.len(),
         "rigid_reversed_freq_range_hz": range(rigid_rev.iter().map(|x| x.freq)),
     })

@@ -112,6 +112,36 @@ pub fn spec_for(mut axes: Value, num: &Numerics, v: &Variant) -> Result<Spec, Re
     Ok(spec::parse(&axes.to_string())?)
 }
 
+#[cfg(test)]
+mod tests {
+    use super::bands;
+
+    #[test]
+    fn bands_keep_their_gaps() {
+        let f = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let n = [true, false, true, true, false, true];
+        assert_eq!(bands(&f, &n), vec![[1.0, 1.0], [3.0, 4.0], [6.0, 6.0]]);
+        assert!(bands(&f, &[false; 6]).is_empty());
+    }
+}
+
+/// The runs of consecutive samples where `negative` holds, as
+/// `[first, last]` frequencies (Hz): where a curve or a map's row is
+/// reversed, gaps kept.
+pub fn bands(freqs: &[f64], negative: &[bool]) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    let mut open = false;
+    for (&f, &n) in freqs.iter().zip(negative) {
+        match (n, open) {
+            (true, true) => out.last_mut().expect("an open band")[1] = f,
+            (true, false) => out.push([f, f]),
+            _ => {}
+        }
+        open = n;
+    }
+    out
+}
+
 /// The three parts, their figures and tables, and `robustness.json`.
 pub fn robustness(
     out: &Path,

@@ -290,13 +290,7 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
         dash: Dash::Dashed,
         ..Series::default()
     });
-    b.extend(lollipops("40° stop", PALETTE[1], Marker::Triangle, &at(-0.2, &|r| r.ratio_stop40)));
-    b.extend(lollipops(
-        "40° stop at its own max L/D",
-        PALETTE[2],
-        Marker::Cross,
-        &at(0.0, &|r| r.stop40_own_ratio),
-    ));
+    b.extend(lollipops("40° stop", PALETTE[1], Marker::Triangle, &at(0.0, &|r| r.ratio_stop40)));
     b.extend(lollipops("linear hinge", PALETTE[0], Marker::Circle, &at(0.2, &|r| r.ratio_linear)));
     let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
         title: title.into(),
@@ -304,7 +298,8 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
         y_label: y.into(),
         series,
         zero_line: true,
-        legend: Legend::LowerLeft,
+        // Below zero right of the default model: empty in both panels.
+        legend: Legend::LowerRight,
         x_ticks: ticks.clone(),
         ..Panel::default()
     };
@@ -333,7 +328,7 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
             "Operating point of each model: the linear hinge's largest L/D at κ = 0.5, scanned {lo}–{hi} Hz ({n} samples); all three wings driven there:"
         ),
         ops.join(", ") + ".",
-        format!("A = central difference over κ = 0.5 ± {H}; ratio against the rigid wing of the same model and frequency. Green ×: the 40° stop at its own max-L/D frequency."),
+        format!("A = central difference over κ = 0.5 ± {H}; ratio against the rigid wing of the same model and frequency. The 40° stop at its own max-L/D frequency: fig_robustness.csv."),
     ];
     Ok(render_sized(
         &panels,
