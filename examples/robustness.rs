@@ -20,17 +20,26 @@ fn main() -> anyhow::Result<()> {
             .unwrap_or_else(|| "results/paper".into()),
     );
     std::fs::create_dir_all(&out)?;
-    let mut backend = flapscape::sweep::backend_for(BackendChoice::Auto, Precision::F64, &mut |m| {
-        eprintln!("{m}")
-    })?;
+    let mut backend =
+        flapscape::sweep::backend_for(BackendChoice::Auto, Precision::F64, &mut |m| {
+            eprintln!("{m}")
+        })?;
     let mut written = Vec::new();
-    let s = robustness(&out, false, &numerics(false), backend.as_mut(), &mut written)?;
+    let s = robustness(
+        &out,
+        false,
+        &numerics(false),
+        backend.as_mut(),
+        &mut written,
+    )?;
     for f in &written {
         println!("{}", f.display());
     }
     eprintln!(
         "robustness: {} simulations on {}, {:.1} s",
-        s["simulations"], s["backend"], s["wall_s"].as_f64().unwrap_or(f64::NAN)
+        s["simulations"],
+        s["backend"],
+        s["wall_s"].as_f64().unwrap_or(f64::NAN)
     );
     Ok(())
 }

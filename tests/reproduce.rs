@@ -231,6 +231,50 @@ fn reproduce_quick_regenerates_the_committed_summary() {
     ] {
         assert!(d.path().join(f).is_file(), "{f}");
     }
+    // Issue 23's robustness part: written, listed as quick, and its
+    // default row where the full committed run has it.
+    let sidecar = fs::read_to_string(d.path().join("QUICK-LOW-RESOLUTION.txt")).unwrap();
+    for f in [
+        "fig_robustness.png",
+        "fig_robustness.svg",
+        "fig_robustness.csv",
+        "fig5_robustness.png",
+        "fig5_robustness.svg",
+        "fig_robustness_island.png",
+        "fig_robustness_island.svg",
+        "robustness.json",
+    ] {
+        assert!(d.path().join(f).is_file(), "{f}");
+        assert!(sidecar.contains(f), "{f} not listed as quick");
+    }
+    let full: serde_json::Value = serde_json::from_slice(
+        &fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("results/paper/robustness.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        (&quick["robustness"]["quick"], &full["quick"]),
+        (&true.into(), &false.into())
+    );
+    let row =
+        |s: &serde_json::Value, p: &str| num(s, &format!("/operating_points/variants/default/{p}"));
+    let q = &quick["robustness"];
+    // The full scan is every 0.5 Hz, the quick one every 10 Hz.
+    assert!((row(q, "freq_hz") - row(&full, "freq_hz")).abs() <= 5.0);
+    // Fig. 7's operating point is the table's default row.
+    assert_eq!(row(&full, "freq_hz"), num(&committed, "/fig7/freq_hz"));
+    for s in [q, &full] {
+        assert!(row(s, "authority_uNm/rigid") > 0.0 && row(s, "authority_uNm/stop40") > 0.0);
+        assert!(
+            row(s, "authority_ratio/linear") < 0.0,
+            "the paper's reversal"
+        );
+    }
+    let (a, b) = (
+        row(q, "authority_ratio/stop40"),
+        row(&full, "authority_ratio/stop40"),
+    );
+    assert!((a - b).abs() < 0.02, "40° stop ratio: quick {a}, full {b}");
 }
 
 /// The user's path: a sweep with `freq` and κ axes, `reduce
@@ -483,9 +527,16 @@ fn robustness_quick_matches_direct_runs() {
             &mut cpu,
             &numerics,
             &v,
-            &[(HingeKind::Linear, cell[0], cell[1]), (HingeKind::Rigid, cell[0], cell[1])],
+            &[
+                (HingeKind::Linear, cell[0], cell[1]),
+                (HingeKind::Rigid, cell[0], cell[1]),
+            ],
         );
-        close(cell[col(&format!("authority_ratio_{tag}"))], a[0] / a[1], tag);
+        close(
+            cell[col(&format!("authority_ratio_{tag}"))],
+            a[0] / a[1],
+            tag,
+        );
         close(cell[col(&format!("rigid_authority_{tag}_uNm"))], a[1], tag);
     }
     // The island's count is the CSV's anomalous cells.
@@ -501,9 +552,19 @@ fn robustness_quick_matches_direct_runs() {
     let (fh, frows) = read_csv(&d.path().join("fig5_robustness.csv"));
     let r140 = frows.iter().find(|r| r[0] == 140.0).unwrap();
     let fcol = |name: &str| fh.iter().position(|h| h == name).unwrap();
-    let a = authority(&mut cpu, &numerics, &ALL, &[(HingeKind::Linear, 140.0, 1.5)]);
+    let a = authority(
+        &mut cpu,
+        &numerics,
+        &ALL,
+        &[(HingeKind::Linear, 140.0, 1.5)],
+    );
     close(r140[fcol("linear_all_options_uNm")], a[0], "fig5 all");
-    let a = authority(&mut cpu, &numerics, &DEFAULT, &[(HingeKind::Linear, 140.0, 1.5)]);
+    let a = authority(
+        &mut cpu,
+        &numerics,
+        &DEFAULT,
+        &[(HingeKind::Linear, 140.0, 1.5)],
+    );
     close(r140[fcol("linear_default_uNm")], a[0], "fig5 default");
     // Every figure says it is quick on itself.
     for f in ["fig_robustness", "fig5_robustness", "fig_robustness_island"] {

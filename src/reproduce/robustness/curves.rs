@@ -116,7 +116,8 @@ pub fn fig5_all_options(
         (900, 620),
         &out.join("fig5_robustness"),
     )?);
-    let not_ok = |s: &[crate::summary::Summary]| s.iter().filter(|x| x.status != Status::Ok).count();
+    let not_ok =
+        |s: &[crate::summary::Summary]| s.iter().filter(|x| x.status != Status::Ok).count();
     let rigid = configs.len() - 1;
     Ok(json!({
         "simulations": s_def.len() + s_all.len(),

@@ -145,7 +145,11 @@ fn island_numbers(c: &[Cell]) -> Value {
     let k_near = c
         .iter()
         .map(|x| x.k0)
-        .min_by(|a, b| (a.ln() - K0.ln()).abs().total_cmp(&(b.ln() - K0.ln()).abs()))
+        .min_by(|a, b| {
+            (a.ln() - K0.ln())
+                .abs()
+                .total_cmp(&(b.ln() - K0.ln()).abs())
+        })
         .unwrap_or(f64::NAN);
     let row: Vec<&Cell> = c.iter().filter(|x| x.k0 == k_near).collect();
     json!({
@@ -223,7 +227,16 @@ pub fn reversed_island(
         .zip(&ca)
         .map(|(d, a)| {
             let st = |ok: bool| if ok { 0.0 } else { 1.0 };
-            vec![d.freq, d.k0, d.ratio, d.rigid, st(d.ok), a.ratio, a.rigid, st(a.ok)]
+            vec![
+                d.freq,
+                d.k0,
+                d.ratio,
+                d.rigid,
+                st(d.ok),
+                a.ratio,
+                a.rigid,
+                st(a.ok),
+            ]
         })
         .collect();
     w.push(csv(

@@ -279,9 +279,24 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
     };
     let grey = RGBColor(110, 110, 110);
     let mut a = Vec::new();
-    a.extend(lollipops("rigid wing", grey, Marker::Square, &at(-0.2, &|r| r.authority_rigid)));
-    a.extend(lollipops("40° stop", PALETTE[1], Marker::Triangle, &at(0.0, &|r| r.authority_stop40)));
-    a.extend(lollipops("linear hinge", PALETTE[0], Marker::Circle, &at(0.2, &|r| r.authority_linear)));
+    a.extend(lollipops(
+        "rigid wing",
+        grey,
+        Marker::Square,
+        &at(-0.2, &|r| r.authority_rigid),
+    ));
+    a.extend(lollipops(
+        "40° stop",
+        PALETTE[1],
+        Marker::Triangle,
+        &at(0.0, &|r| r.authority_stop40),
+    ));
+    a.extend(lollipops(
+        "linear hinge",
+        PALETTE[0],
+        Marker::Circle,
+        &at(0.2, &|r| r.authority_linear),
+    ));
     let mut b = Vec::new();
     b.push(Series {
         name: "rigid wing (= 1)".into(),
@@ -290,8 +305,18 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
         dash: Dash::Dashed,
         ..Series::default()
     });
-    b.extend(lollipops("40° stop", PALETTE[1], Marker::Triangle, &at(0.0, &|r| r.ratio_stop40)));
-    b.extend(lollipops("linear hinge", PALETTE[0], Marker::Circle, &at(0.2, &|r| r.ratio_linear)));
+    b.extend(lollipops(
+        "40° stop",
+        PALETTE[1],
+        Marker::Triangle,
+        &at(0.0, &|r| r.ratio_stop40),
+    ));
+    b.extend(lollipops(
+        "linear hinge",
+        PALETTE[0],
+        Marker::Circle,
+        &at(0.2, &|r| r.ratio_linear),
+    ));
     let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
         title: title.into(),
         x_label: "model (docs/model-options.md)".into(),
