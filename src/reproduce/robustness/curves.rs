@@ -25,7 +25,7 @@ fn common_range(tables: &[&Vec<Vec<f64>>]) -> Option<(f64, f64)> {
         .collect();
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min).min(0.0);
     let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(0.0);
-    (!v.is_empty() && hi > lo).then(|| (lo - 0.06 * (hi - lo), hi + 0.06 * (hi - lo)))
+    (!v.is_empty() && hi > lo).then_some((lo - 0.06 * (hi - lo), hi + 0.06 * (hi - lo)))
 }
 
 /// `fig5_robustness` (PNG + SVG) and `fig5_robustness.csv`; `ops` are the

@@ -112,19 +112,6 @@ pub fn spec_for(mut axes: Value, num: &Numerics, v: &Variant) -> Result<Spec, Re
     Ok(spec::parse(&axes.to_string())?)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::bands;
-
-    #[test]
-    fn bands_keep_their_gaps() {
-        let f = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
-        let n = [true, false, true, true, false, true];
-        assert_eq!(bands(&f, &n), vec![[1.0, 1.0], [3.0, 4.0], [6.0, 6.0]]);
-        assert!(bands(&f, &[false; 6]).is_empty());
-    }
-}
-
 /// The runs of consecutive samples where `negative` holds, as
 /// `[first, last]` frequencies (Hz): where a curve or a map's row is
 /// reversed, gaps kept.
@@ -178,4 +165,17 @@ pub fn robustness(
         .map_err(|e| ReproduceError::io(&p, e))?;
     w.push(p);
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bands;
+
+    #[test]
+    fn bands_keep_their_gaps() {
+        let f = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let n = [true, false, true, true, false, true];
+        assert_eq!(bands(&f, &n), vec![[1.0, 1.0], [3.0, 4.0], [6.0, 6.0]]);
+        assert!(bands(&f, &[false; 6]).is_empty());
+    }
 }

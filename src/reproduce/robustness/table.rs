@@ -184,7 +184,12 @@ impl Row {
             self.authority_rigid,
             self.authority_stop40,
             self.authority_linear,
-            self.authority_rigid / self.authority_rigid,
+            // The rigid wing against itself: 1 wherever it has an authority.
+            if self.authority_rigid.is_finite() && self.authority_rigid != 0.0 {
+                1.0
+            } else {
+                f64::NAN
+            },
             self.ratio_stop40,
             self.ratio_linear,
             self.stop40_own_freq_hz,
@@ -353,7 +358,8 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
             "Operating point of each model: the linear hinge's largest L/D at κ = 0.5, scanned {lo}–{hi} Hz ({n} samples); all three wings driven there:"
         ),
         ops.join(", ") + ".",
-        format!("A = central difference over κ = 0.5 ± {H}; ratio against the rigid wing of the same model and frequency. The 40° stop at its own max-L/D frequency: fig_robustness.csv."),
+        format!("A = central difference over κ = 0.5 ± {H}; ratio against the rigid wing of the same model and frequency."),
+        "fig_robustness.csv also gives the 40° stop at its own max-L/D frequency.".to_string(),
     ];
     Ok(render_sized(
         &panels,
