@@ -184,7 +184,12 @@ impl Row {
             self.authority_rigid,
             self.authority_stop40,
             self.authority_linear,
-            self.authority_rigid / self.authority_rigid,
+            // The rigid wing against itself: 1 wherever it has an authority.
+            if self.authority_rigid.is_finite() && self.authority_rigid != 0.0 {
+                1.0
+            } else {
+                f64::NAN
+            },
             self.ratio_stop40,
             self.ratio_linear,
             self.stop40_own_freq_hz,
@@ -279,9 +284,24 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
     };
     let grey = RGBColor(110, 110, 110);
     let mut a = Vec::new();
-    a.extend(lollipops("rigid wing", grey, Marker::Square, &at(-0.2, &|r| r.authority_rigid)));
-    a.extend(lollipops("40° stop", PALETTE[1], Marker::Triangle, &at(0.0, &|r| r.authority_stop40)));
-    a.extend(lollipops("linear hinge", PALETTE[0], Marker::Circle, &at(0.2, &|r| r.authority_linear)));
+    a.extend(lollipops(
+        "rigid wing",
+        grey,
+        Marker::Square,
+        &at(-0.2, &|r| r.authority_rigid),
+    ));
+    a.extend(lollipops(
+        "40° stop",
+        PALETTE[1],
+        Marker::Triangle,
+        &at(0.0, &|r| r.authority_stop40),
+    ));
+    a.extend(lollipops(
+        "linear hinge",
+        PALETTE[0],
+        Marker::Circle,
+        &at(0.2, &|r| r.authority_linear),
+    ));
     let mut b = Vec::new();
     b.push(Series {
         name: "rigid wing (= 1)".into(),
@@ -290,21 +310,26 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
         dash: Dash::Dashed,
         ..Series::default()
     });
-    b.extend(lollipops("40° stop", PALETTE[1], Marker::Triangle, &at(-0.2, &|r| r.ratio_stop40)));
     b.extend(lollipops(
-        "40° stop at its own max L/D",
-        PALETTE[2],
-        Marker::Cross,
-        &at(0.0, &|r| r.stop40_own_ratio),
+        "40° stop",
+        PALETTE[1],
+        Marker::Triangle,
+        &at(0.0, &|r| r.ratio_stop40),
     ));
-    b.extend(lollipops("linear hinge", PALETTE[0], Marker::Circle, &at(0.2, &|r| r.ratio_linear)));
+    b.extend(lollipops(
+        "linear hinge",
+        PALETTE[0],
+        Marker::Circle,
+        &at(0.2, &|r| r.ratio_linear),
+    ));
     let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
         title: title.into(),
         x_label: "model (docs/model-options.md)".into(),
         y_label: y.into(),
         series,
         zero_line: true,
-        legend: Legend::LowerLeft,
+        // Below zero right of the default model: empty in both panels.
+        legend: Legend::LowerRight,
         x_ticks: ticks.clone(),
         ..Panel::default()
     };
@@ -333,7 +358,8 @@ fn figure(out: &Path, quick: bool, rows: &[Row]) -> Result<Vec<PathBuf>, Reprodu
             "Operating point of each model: the linear hinge's largest L/D at κ = 0.5, scanned {lo}–{hi} Hz ({n} samples); all three wings driven there:"
         ),
         ops.join(", ") + ".",
-        format!("A = central difference over κ = 0.5 ± {H}; ratio against the rigid wing of the same model and frequency. Green ×: the 40° stop at its own max-L/D frequency."),
+        format!("A = central difference over κ = 0.5 ± {H}; ratio against the rigid wing of the same model and frequency."),
+        "fig_robustness.csv also gives the 40° stop at its own max-L/D frequency.".to_string(),
     ];
     Ok(render_sized(
         &panels,
