@@ -199,7 +199,9 @@ fn reproduce_quick_regenerates_the_committed_summary() {
     close("/fig7/hinges/linear/phi_pp_deg", 0.03);
     close("/fig7/hinges/linear/psi_abs_mean_deg", 0.03);
     // The hinge map: every design is counted once.
-    for s in [&quick, &committed] {
+    let uniform = quick["hinge_map"]["uniform"].clone();
+    let wrapped = serde_json::json!({ "hinge_map": uniform });
+    for s in [&quick, &committed, &wrapped] {
         for k in ["stop_designs", "linear_designs"] {
             let c = |f: &str| num(s, &format!("/hinge_map/{k}/{f}"));
             // Issue 24's symmetry_broken (absent from summaries before it).
@@ -221,7 +223,7 @@ fn reproduce_quick_regenerates_the_committed_summary() {
     assert!(sym("stop_cells_symmetry_broken") <= sym("stop_cells_checked"));
     assert_eq!(
         sym("stop_designs_broken_at_operating_point"),
-        num(&quick, "/hinge_map/stop_designs/symmetry_broken")
+        num(&quick, "/hinge_map/uniform/stop_designs/symmetry_broken")
     );
     for f in [
         "fig_symmetry_trim_yaw.png",
@@ -341,4 +343,85 @@ fn reduce_operating_point_from_the_command_line() {
         .unwrap();
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("max-lift-to-drag"));
+}
+
+/// The tiled refined hinge map (2 × 2 tiles of 5 × 5 designs) against one
+/// refined sweep of the same 9 × 9 designs from the same start grid, and
+/// against the uniform sweep's operating points for every design the
+/// refinement simulated: the same operating points.
+#[test]
+fn tiled_hinge_map_equals_one_refined_sweep_and_the_uniform_map() {
+    use flapscape::reproduce::hinge_tiles::{list, tiled_map, QUICK, VARS};
+    let d = tempfile::tempdir().unwrap();
+    let mut cpu = CpuBackend {
+        precision: Precision::F64,
+    };
+    let tiled = tiled_map(&QUICK, &d.path().join("t"), &mut cpu, &mut |_, _| {}).unwrap();
+    let whole = tiled_map(
+        &QUICK.untiled(),
+        &d.path().join("w"),
+        &mut cpu,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert!(
+        !d.path().join("t").exists(),
+        "the scratch tiles are removed"
+    );
+    assert_eq!(tiled.tile_simulations.len(), 4);
+    assert_eq!(whole.tile_simulations.len(), 1);
+    assert_eq!((tiled.k0s.len(), tiled.stops.len()), (9, 9));
+    assert_eq!(tiled.k0s, whole.k0s);
+    assert_eq!(tiled.status, whole.status);
+    assert_eq!(tiled.simulated, whole.simulated);
+    let inferred = tiled.status.iter().filter(|&&s| s == 5).count();
+    let ok = tiled.status.iter().filter(|&&s| s == 0).count();
+    assert!(ok >= 20, "{ok} ok designs");
+    for (k, v) in VARS.iter().enumerate() {
+        for c in 0..81 {
+            if tiled.status[c] == 0 || tiled.status[c] == 5 {
+                let (a, b) = (tiled.vars[k][c], whole.vars[k][c]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                    "{v} at {c}: {a} vs {b}"
+                );
+            }
+        }
+    }
+    // The uniform map over the same designs: every simulated ok design
+    // has the scan's operating frequency and authority ratio.
+    let text = format!(
+        r#"{{"freq": {}, "k0": {}, "stop": {}, "kappa": [0.45, 0.5, 0.55], "hinge": "stop", "authority_ratio": true{}}}"#,
+        QUICK.freq_json(),
+        list(&tiled.k0s),
+        list(&tiled.stops),
+        QUICK.numerics()
+    );
+    let (ds, rigid) = run_spec(&spec::parse(&text).unwrap(), &mut cpu, &mut |_, _| {}).unwrap();
+    let op = operating_point(&ds, rigid.as_ref(), Criterion::MaxLiftToDrag).unwrap();
+    let mut compared = 0;
+    for c in 0..81 {
+        let u = IxDyn(&[c / 9, c % 9]);
+        if !tiled.simulated[c] || tiled.status[c] != 0 || op.status[u.clone()] != 0 {
+            continue;
+        }
+        compared += 1;
+        assert_eq!(
+            tiled.var("freq")[c],
+            op.vars["freq"].data[u.clone()],
+            "freq at {c}"
+        );
+        let (a, b) = (
+            tiled.var("authority_ratio")[c],
+            op.vars["authority_ratio"].data[u],
+        );
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "ratio at {c}: {a} vs {b}"
+        );
+    }
+    assert!(
+        compared >= 20,
+        "{compared} designs compared ({inferred} inferred)"
+    );
 }

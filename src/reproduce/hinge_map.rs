@@ -2,16 +2,20 @@
 //! every stop hinge over stiffness k₀ × stop angle ψ₀, and for the linear
 //! hinge over k₀, the yaw authority ratio at the design's own operating
 //! point (the frequency of its largest L/D at κ = 0.5, MODEL.md §7), and
-//! the L/D reached there. ≥ 10⁶ simulations (`--quick`: a few hundred).
+//! the L/D reached there. The stop hinge's map is refined in tiles
+//! ([`super::hinge_tiles`]: 161 k₀ × 161 ψ₀ at 1 Hz from 60 to 300 Hz);
+//! the uniform sweeps of [`FULL`] (≥ 10⁶ simulations) remain for the
+//! symmetry map, which needs every frequency (`--quick`: a few hundred).
 
 use std::path::Path;
 
 use serde_json::json;
 
+use super::hinge_tiles::{self, list, TiledMap, Tiling};
 use super::in_memory::run_spec;
 use super::symmetry::Hinge;
 use super::{csv, ReproduceError, Written};
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, STATUS_INFERRED};
 use crate::engine::Backend;
 use crate::operating_point::{counts, operating_point, Criterion, STATUS_EDGE};
 use crate::plot::heatmap::{render, Heatmap, MapPoint, PlotAxis, Strip};
@@ -68,6 +72,7 @@ fn values(ds: &Dataset, name: &str) -> Vec<f64> {
 
 /// One hinge's operating points as flat columns, one entry per design
 /// (the stop hinge's `[k0, stop]` row-major, the linear hinge's `[k0]`).
+#[derive(Clone)]
 struct Designs {
     freq: Vec<f64>,
     lift_to_drag: Vec<f64>,
@@ -89,6 +94,17 @@ impl Designs {
         }
     }
 
+    fn of_tiles(m: &TiledMap) -> Designs {
+        Designs {
+            freq: m.var("freq").to_vec(),
+            lift_to_drag: m.var("lift_to_drag").to_vec(),
+            psi_abs_mean: m.var("psi_abs_mean").to_vec(),
+            authority: m.var("authority").to_vec(),
+            ratio: m.var("authority_ratio").to_vec(),
+            status: m.status.clone(),
+        }
+    }
+
     /// The CSV row of design `c` (stop angle `stop`, ∞ for the linear hinge).
     fn row(&self, c: usize, k0: f64, stop: f64) -> Vec<f64> {
         vec![
@@ -102,6 +118,33 @@ impl Designs {
             self.status[c] as f64,
         ]
     }
+}
+
+/// An ok design's operating point: simulated ok, or inferred (filled
+/// from ok corners of a refined cell).
+fn is_ok(s: u8) -> bool {
+    s == 0 || s == STATUS_INFERRED
+}
+
+/// A drawn map: both hinges' operating points over one k₀ (× ψ₀) grid.
+struct Map {
+    stop: Designs,
+    lin: Designs,
+    k0s: Vec<f64>,
+    stops: Vec<f64>,
+    /// Frequencies scanned (first, last).
+    freq: (f64, f64),
+    /// `operating_point::counts` of each hinge.
+    stop_counts: serde_json::Value,
+    lin_counts: serde_json::Value,
+    /// Simulations: stop hinge, linear hinge, rigid twins.
+    sims: (usize, usize, usize),
+    compute_s: f64,
+    /// Stop designs simulated (refined map; empty: all).
+    samples: Vec<bool>,
+    grid: serde_json::Value,
+    /// Per-tile simulations and the like (refined map), for the summary.
+    refine: serde_json::Value,
 }
 
 /// Both sweeps, run and reduced to their operating points.
@@ -154,6 +197,99 @@ fn run_sweeps(
     })
 }
 
+/// The refined map: the stop hinge tiled ([`hinge_tiles`]), the linear
+/// hinge uniform over the same k₀ and frequencies.
+fn refined_map(
+    t: &Tiling,
+    work: &Path,
+    backend: &mut dyn Backend,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Map, ReproduceError> {
+    let started = std::time::Instant::now();
+    let m = hinge_tiles::tiled_map(t, work, backend, progress)?;
+    let text = format!(
+        r#"{{"freq": {}, "k0": {}, "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "authority_ratio": true{}}}"#,
+        t.freq_json(),
+        list(&m.k0s),
+        t.numerics()
+    );
+    let (lin_ds, rigid) = run_spec(&spec::parse(&text)?, backend, &mut |_, _| {})?;
+    let compute_s = started.elapsed().as_secs_f64();
+    let rigid = rigid.expect("the spec asks for rigid twins");
+    let op_lin = operating_point(&lin_ds, Some(&rigid), Criterion::MaxLiftToDrag)?;
+    let stop = Designs::of_tiles(&m);
+    let edge = m.var("edge");
+    let tally = |code: &dyn Fn(usize) -> bool| (0..edge.len()).filter(|&d| code(d)).count();
+    let st = &stop.status;
+    let at_edge = |d: usize, low: bool| st[d] == STATUS_EDGE && (edge[d] < 0.0) == low;
+    // ok counts the inferred designs too (filled from ok corners).
+    let stop_counts = json!({
+        "designs": st.len(),
+        "ok": tally(&|d| is_ok(st[d])),
+        "inferred": tally(&|d| st[d] == STATUS_INFERRED),
+        "edge_low": tally(&|d| at_edge(d, true)),
+        "edge_high": tally(&|d| at_edge(d, false)),
+        "symmetry_broken": tally(&|d| st[d] == SYMMETRY_BROKEN),
+        "not_ok": tally(&|d| !is_ok(st[d]) && st[d] != STATUS_EDGE && st[d] != SYMMETRY_BROKEN),
+    });
+    let n_stop = (m.simulations() - m.rigid_simulations) as usize;
+    Ok(Map {
+        lin: Designs::of(&op_lin),
+        stop,
+        freq: (t.freq.0, t.freq.1),
+        stop_counts,
+        lin_counts: json!(counts(&op_lin)),
+        sims: (
+            n_stop,
+            lin_ds.len(),
+            m.rigid_simulations as usize + rigid.len(),
+        ),
+        compute_s,
+        samples: m.simulated.clone(),
+        grid: json!({
+            "freq_hz": [t.freq.0, t.freq.1, t.freq.2],
+            "k0_uNm_per_rad_log": [t.k0.0, t.k0.1, m.k0s.len()],
+            "stop_deg": [t.stop.0, t.stop.1, m.stops.len()],
+            "kappa": [0.45, 0.5, 0.55],
+            "tiles": [t.tiles, t.tiles],
+            "tile_designs": [t.tile, t.tile],
+            "tile_start": t.start,
+        }),
+        refine: json!({
+            "tile_simulations": m.tile_simulations,
+            "stop_designs_simulated": m.simulated.iter().filter(|&&x| x).count(),
+            "sweep_compute_s": m.compute_s,
+        }),
+        k0s: m.k0s,
+        stops: m.stops,
+    })
+}
+
+impl Swept {
+    /// The uniform map, as drawn before refinement (kept for comparison).
+    fn map(&self, g: &Grid) -> Map {
+        Map {
+            stop: self.stop.clone(),
+            lin: self.lin.clone(),
+            k0s: self.k0s.clone(),
+            stops: self.stops.clone(),
+            freq: (g.freq.0, g.freq.1),
+            stop_counts: json!(counts(&self.op_stop)),
+            lin_counts: json!(counts(&self.op_lin)),
+            sims: self.sims,
+            compute_s: self.compute_s,
+            samples: Vec::new(),
+            grid: json!({
+                "freq_hz": [g.freq.0, g.freq.1, g.freq.2],
+                "k0_uNm_per_rad_log": [g.k0.0, g.k0.1, g.k0.2],
+                "stop_deg": [g.stop.0, g.stop.1, g.stop.2],
+                "kappa": [0.45, 0.5, 0.55],
+            }),
+            refine: json!(null),
+        }
+    }
+}
+
 /// Run both sweeps, reduce them to operating points, draw the two maps.
 pub fn hinge_map(
     out: &Path,
@@ -163,9 +299,15 @@ pub fn hinge_map(
     w: &mut Written,
 ) -> Result<serde_json::Value, ReproduceError> {
     let g = if quick { &QUICK } else { &FULL };
+    let t = if quick {
+        &hinge_tiles::QUICK
+    } else {
+        &hinge_tiles::FULL
+    };
+    let map = refined_map(t, &out.join(".hinge_map_tiles"), backend, progress)?;
+    w.push(write_csv(out, &map)?);
+    draw_maps(out, quick, &map, w)?;
     let s = run_sweeps(g, quick, backend, progress)?;
-    w.push(write_csv(out, &s)?);
-    draw_maps(out, g, quick, &s, w)?;
     let sym = super::symmetry::symmetry_map(
         out,
         Hinge {
@@ -178,13 +320,14 @@ pub fn hinge_map(
         },
         w,
     )?;
-    let mut summary = summary(g, &s, backend.describe());
+    let mut summary = summary(&map, backend.describe());
     summary["symmetry"] = sym;
+    summary["uniform"] = self::summary(&s.map(g), backend.describe());
     Ok(summary)
 }
 
 /// `fig_hinge_map.csv`: one row per design, the linear hinge's last.
-fn write_csv(out: &Path, s: &Swept) -> Result<std::path::PathBuf, ReproduceError> {
+fn write_csv(out: &Path, s: &Map) -> Result<std::path::PathBuf, ReproduceError> {
     let ns = s.stops.len();
     let mut rows = Vec::new();
     for (i, &k0) in s.k0s.iter().enumerate() {
@@ -213,13 +356,7 @@ fn write_csv(out: &Path, s: &Swept) -> Result<std::path::PathBuf, ReproduceError
 }
 
 /// The two maps: x = k0 (log), y = stop angle; the linear hinge as a strip.
-fn draw_maps(
-    out: &Path,
-    g: &Grid,
-    quick: bool,
-    s: &Swept,
-    w: &mut Written,
-) -> Result<(), ReproduceError> {
+fn draw_maps(out: &Path, quick: bool, s: &Map, w: &mut Written) -> Result<(), ReproduceError> {
     let (nk, ns) = (s.k0s.len(), s.stops.len());
     // Heatmap z is laid out z[iy * nx + ix]: transpose [k0, stop].
     let order = || (0..ns).flat_map(move |j| (0..nk).map(move |i| i * ns + j));
@@ -238,7 +375,7 @@ fn draw_maps(
     };
     let edge_label = format!(
         "L/D largest at the edge of {}–{} Hz, no operating point",
-        g.freq.0, g.freq.1
+        s.freq.0, s.freq.1
     );
     let default_pt = vec![MapPoint {
         x: 1.5,
@@ -252,7 +389,7 @@ fn draw_maps(
     }];
     let strip = |z: Vec<f64>| Strip {
         label: "linear".into(),
-        masked: st_l.iter().map(|&s| s != 0).collect(),
+        masked: st_l.iter().map(|&s| !is_ok(s)).collect(),
         edge: st_l.iter().map(|&s| s == STATUS_EDGE).collect(),
         z,
         points: lin_pt.clone(),
@@ -261,8 +398,13 @@ fn draw_maps(
         subtitle: super::stamp(quick),
         x,
         y,
-        masked: st_t.iter().map(|&s| s != 0).collect(),
+        masked: st_t.iter().map(|&s| !is_ok(s)).collect(),
         edge: st_t.iter().map(|&s| s == STATUS_EDGE).collect(),
+        samples: if s.samples.is_empty() {
+            Vec::new()
+        } else {
+            order().map(|c| s.samples[c]).collect()
+        },
         edge_label,
         points: default_pt,
         ..Heatmap::default()
@@ -316,20 +458,20 @@ fn nearest(v: &[f64], dist: impl Fn(f64) -> f64) -> usize {
 
 /// Which designs keep authority at their operating point, and the numbers
 /// of the run (`summary.json`'s `hinge_map`).
-fn summary(g: &Grid, s: &Swept, backend: String) -> serde_json::Value {
+fn summary(s: &Map, backend: String) -> serde_json::Value {
     let (nk, ns) = (s.k0s.len(), s.stops.len());
     let (st_s, r_s) = (&s.stop.status, &s.stop.ratio);
     let ok_ratios: Vec<(f64, f64, f64)> = (0..nk * ns)
-        .filter(|&c| st_s[c] == 0)
+        .filter(|&c| is_ok(st_s[c]))
         .map(|c| (s.k0s[c / ns], s.stops[c % ns], r_s[c]))
         .collect();
     let reversed: Vec<&(f64, f64, f64)> = ok_ratios.iter().filter(|r| r.2 < 0.0).collect();
     // The largest ψ0 up to which every ok design keeps positive authority.
     let kept_up_to = (0..ns)
-        .take_while(|&j| (0..nk).all(|i| st_s[i * ns + j] != 0 || r_s[i * ns + j] > 0.0))
+        .take_while(|&j| (0..nk).all(|i| !is_ok(st_s[i * ns + j]) || r_s[i * ns + j] > 0.0))
         .last()
         .map(|j| s.stops[j]);
-    let lin_ok: Vec<usize> = (0..nk).filter(|&i| s.lin.status[i] == 0).collect();
+    let lin_ok: Vec<usize> = (0..nk).filter(|&i| is_ok(s.lin.status[i])).collect();
     let lin_reversed: Vec<f64> = lin_ok
         .iter()
         .filter(|&&i| s.lin.ratio[i] < 0.0)
@@ -348,15 +490,11 @@ fn summary(g: &Grid, s: &Swept, backend: String) -> serde_json::Value {
         "compute_s": s.compute_s,
         "simulations_per_s": n_sims as f64 / s.compute_s.max(1e-9),
         "backend": backend,
-        "grid": {
-            "freq_hz": [g.freq.0, g.freq.1, g.freq.2],
-            "k0_uNm_per_rad_log": [g.k0.0, g.k0.1, g.k0.2],
-            "stop_deg": [g.stop.0, g.stop.1, g.stop.2],
-            "kappa": [0.45, 0.5, 0.55],
-        },
+        "grid": s.grid,
+        "refine": s.refine,
         "criterion": "max_lift_to_drag",
-        "stop_designs": counts(&s.op_stop),
-        "linear_designs": counts(&s.op_lin),
+        "stop_designs": s.stop_counts,
+        "linear_designs": s.lin_counts,
         "stop_reversed_fraction_of_ok": reversed.len() as f64 / ok_ratios.len().max(1) as f64,
         "stop_reversed_k0_range": range_json(&reversed.iter().map(|r| r.0).collect::<Vec<_>>()),
         "stop_reversed_stop_range_deg": range_json(&reversed.iter().map(|r| r.1).collect::<Vec<_>>()),

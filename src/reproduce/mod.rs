@@ -9,6 +9,7 @@
 
 pub mod design_map;
 pub mod hinge_map;
+pub mod hinge_tiles;
 pub mod in_memory;
 pub mod symmetry;
 pub mod translational;
