@@ -352,22 +352,11 @@ fn reduce_operating_point_from_the_command_line() {
 #[test]
 fn tiled_hinge_map_equals_one_refined_sweep_and_the_uniform_map() {
     use flapscape::reproduce::hinge_tiles::{list, tiled_map, QUICK, VARS};
-    let d = tempfile::tempdir().unwrap();
     let mut cpu = CpuBackend {
         precision: Precision::F64,
     };
-    let tiled = tiled_map(&QUICK, &d.path().join("t"), &mut cpu, &mut |_, _| {}).unwrap();
-    let whole = tiled_map(
-        &QUICK.untiled(),
-        &d.path().join("w"),
-        &mut cpu,
-        &mut |_, _| {},
-    )
-    .unwrap();
-    assert!(
-        !d.path().join("t").exists(),
-        "the scratch tiles are removed"
-    );
+    let tiled = tiled_map(&QUICK, &mut cpu, &mut |_, _| {}).unwrap();
+    let whole = tiled_map(&QUICK.untiled(), &mut cpu, &mut |_, _| {}).unwrap();
     assert_eq!(tiled.tile_simulations.len(), 4);
     assert_eq!(whole.tile_simulations.len(), 1);
     assert_eq!((tiled.k0s.len(), tiled.stops.len()), (9, 9));

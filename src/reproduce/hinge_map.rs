@@ -201,12 +201,11 @@ fn run_sweeps(
 /// hinge uniform over the same k₀ and frequencies.
 fn refined_map(
     t: &Tiling,
-    work: &Path,
     backend: &mut dyn Backend,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Map, ReproduceError> {
     let started = std::time::Instant::now();
-    let m = hinge_tiles::tiled_map(t, work, backend, progress)?;
+    let m = hinge_tiles::tiled_map(t, backend, progress)?;
     let text = format!(
         r#"{{"freq": {}, "k0": {}, "kappa": [0.45, 0.5, 0.55], "hinge": "linear", "authority_ratio": true{}}}"#,
         t.freq_json(),
@@ -304,7 +303,7 @@ pub fn hinge_map(
     } else {
         &hinge_tiles::FULL
     };
-    let map = refined_map(t, &out.join(".hinge_map_tiles"), backend, progress)?;
+    let map = refined_map(t, backend, progress)?;
     w.push(write_csv(out, &map)?);
     draw_maps(out, quick, &map, w)?;
     let s = run_sweeps(g, quick, backend, progress)?;

@@ -2,21 +2,18 @@
 //! frequency) by refinement, in tiles: the design domain is cut into
 //! tiles whose corners lie on the coarse (start) grid; each tile is its
 //! own refined sweep (`"refine": {"operating_point": "max-lift-to-drag",
-//! "field": "operating_point/authority_ratio"}`) in a scratch directory,
-//! reduced to its operating points (the designs it did not simulate
+//! "field": "operating_point/authority_ratio"}`) run in memory
+//! ([`crate::sweep::refine::run_in_memory`]), reduced to its operating points (the designs it did not simulate
 //! filled as `reduce --operating-point` fills them), and the tiles' maps
 //! are stitched (a shared edge is the same designs in both tiles, refined
 //! from the same corners). A tile's finest grid is small enough to hold
 //! densely in memory, where the whole map's (≈ 19 M cells) is not.
 
-use std::fs;
-use std::path::Path;
-
 use super::ReproduceError;
 use crate::dataset::STATUS_NOT_RUN;
 use crate::engine::Backend;
 use crate::operating_point::{operating_point, Criterion};
-use crate::sweep::{self, spec, Options};
+use crate::sweep::{self, spec};
 
 /// The tiled map's grid: `tiles × tiles` tiles of `tile × tile` designs
 /// (so `tiles·(tile − 1) + 1` designs per axis), each refined from
@@ -174,26 +171,12 @@ struct Tile {
     compute_s: f64,
 }
 
-/// Run one tile's refined sweep in `dir` (removed after) and reduce it.
-fn run_tile(
-    text: &str,
-    dir: &Path,
-    backend: &mut dyn Backend,
-    progress: &mut dyn FnMut(u64, u64),
-) -> Result<Tile, ReproduceError> {
-    let io = |e| ReproduceError::io(dir, e);
-    if dir.exists() {
-        fs::remove_dir_all(dir).map_err(io)?;
-    }
+/// Run one tile's refined sweep in memory and reduce it.
+fn run_tile(text: &str, backend: &mut dyn Backend) -> Result<Tile, ReproduceError> {
     let spec = spec::parse(text)?;
-    let opts = Options {
-        chunk: sweep::DEFAULT_CHUNK,
-        resume: false,
-        shard: None,
-    };
-    let report = sweep::run(&spec, dir, backend, &opts, progress)?;
-    let (sw, rigid) = crate::reduce::read_sweep(dir).map_err(crate::reduce::ReduceError::from)?;
-    fs::remove_dir_all(dir).map_err(io)?;
+    let t0 = std::time::Instant::now();
+    let (sw, rigid, simulations) = sweep::refine::run_in_memory(&spec, backend)?;
+    let compute_s = t0.elapsed().as_secs_f64();
     let mut op = operating_point(&sw, rigid.as_ref(), Criterion::MaxLiftToDrag)?;
     crate::refine::infer::fill_refined(&mut op, &sw.attrs)?;
     // op: [k0, stop]; the sweep: [freq, k0, stop, kappa].
@@ -210,22 +193,20 @@ fn run_tile(
         .iter()
         .map(|v| Ok(op.var(v)?.data.iter().copied().collect()))
         .collect::<Result<_, crate::dataset::DatasetError>>()?;
-    let rigid_n = rigid.as_ref().map_or(0, |r| r.len() as u64);
     Ok(Tile {
         vars,
         status: op.status.iter().copied().collect(),
         simulated,
-        simulations: report.timings.simulated,
-        rigid: rigid_n,
-        compute_s: report.timings.compute_s,
+        simulations,
+        rigid: rigid.as_ref().map_or(0, |r| r.len() as u64),
+        compute_s,
     })
 }
 
-/// Run every tile of `t` (scratch directories under `work`, removed
-/// after) and stitch their operating-point maps.
+/// Run every tile of `t` (in memory, one after another) and stitch their
+/// operating-point maps. `progress(done, total)` counts tiles.
 pub fn tiled_map(
     t: &Tiling,
-    work: &Path,
     backend: &mut dyn Backend,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<TiledMap, ReproduceError> {
@@ -241,8 +222,7 @@ pub fn tiled_map(
         for tj in 0..t.tiles {
             let (k, s) = (ti * step, tj * step);
             let text = t.tile_spec(&k0s[k..=k + step], &stops[s..=s + step]);
-            let dir = work.join(format!("tile-{ti}-{tj}"));
-            let tile = run_tile(&text, &dir, backend, progress)?;
+            let tile = run_tile(&text, backend)?;
             for d in 0..t.tile * t.tile {
                 let g = (k + d / t.tile) * n + s + d % t.tile;
                 for (v, col) in m.vars.iter_mut().zip(&tile.vars) {
@@ -254,10 +234,8 @@ pub fn tiled_map(
             m.tile_simulations.push(tile.simulations);
             m.rigid_simulations += tile.rigid;
             m.compute_s += tile.compute_s;
+            progress(m.tile_simulations.len() as u64, (t.tiles * t.tiles) as u64);
         }
-    }
-    if work.exists() {
-        fs::remove_dir_all(work).map_err(|e| ReproduceError::io(work, e))?;
     }
     m.k0s = k0s;
     m.stops = stops;

@@ -214,7 +214,7 @@ pub(super) fn compute(
         levels.compute_s.push(secs);
         cells.merge(level);
         progress(cells.len() as u64, total);
-        let view = FieldView::of(r, &cells.dataset(&grid)?, rigid.as_ref(), run, &grid)?;
+        let view = FieldView::of(r, &cells.dataset(&grid)?, rigid.as_ref(), &grid)?;
         if !planner.advance(|p| view.corner(r.lattice.ravel(p), r.level)) {
             break;
         }
@@ -228,6 +228,59 @@ pub(super) fn compute(
         }
     }
     Ok(tally)
+}
+
+/// A refined spec run in memory, with no store and no level files (for
+/// `reproduce`, whose maps are reduced at once): the finest grid's
+/// dataset (cells not simulated not run and NaN; attribute `refine` with
+/// the refined axes and start, as [`crate::refine::infer::fill_refined`]
+/// reads it), the rigid twins when the spec has them, and the
+/// simulations run (rigid twins included).
+pub fn run_in_memory(
+    spec: &crate::sweep::spec::Spec,
+    backend: &mut dyn Backend,
+) -> Result<(Dataset, Option<Dataset>, u64), SweepError> {
+    let r = spec
+        .refine
+        .as_ref()
+        .ok_or_else(|| refine_err("the spec has no `refine`"))?;
+    let grid = Grid::new(spec);
+    grid.validate_all()?;
+    let rigid = match spec.authority_ratio.then(|| grid.rigid_twin()) {
+        Some(g) => {
+            let out = backend.run(&g.params_range(0, g.len()), &spec.numerics, &mut |_| {})?;
+            Some(Cells::of((0..g.len()).collect(), &out).dataset(&g)?)
+        }
+        None => None,
+    };
+    let mut planner = Planner::new(r.lattice.clone(), r.margin);
+    let mut cells = Cells::empty();
+    loop {
+        let points = planner.points();
+        let mut batch = |flats: &[u64]| -> Result<Vec<Summary>, SweepError> {
+            let params: Vec<_> = flats.iter().map(|&f| grid.params(f)).collect();
+            Ok(backend.run(&params, &spec.numerics, &mut |_| {})?)
+        };
+        let level = match &r.kind {
+            FieldKind::OperatingPoint(crit) => search_level(&grid, r, *crit, &points, &mut batch)?,
+            _ => {
+                let flats = expand(&grid, r, &points);
+                let out = batch(&flats)?;
+                Cells::of(flats, &out)
+            }
+        };
+        cells.merge(level);
+        let view = FieldView::of(r, &cells.dataset(&grid)?, rigid.as_ref(), &grid)?;
+        if !planner.advance(|p| view.corner(r.lattice.ravel(p), r.level)) {
+            break;
+        }
+    }
+    let mut ds = cells.dataset(&grid)?;
+    let axes: Vec<&str> = r.axes.iter().map(|&a| grid.axes[a].key.as_str()).collect();
+    ds.attrs
+        .insert("refine".into(), json!({"axes": axes, "start": r.start}));
+    let n = cells.len() as u64 + rigid.as_ref().map_or(0, |d| d.len() as u64);
+    Ok((ds, rigid, n))
 }
 
 /// The rigid twins of every cell, simulated in one batch (when the spec
@@ -383,7 +436,6 @@ impl FieldView {
         r: &Refine,
         ds: &Dataset,
         rigid: Option<&Dataset>,
-        run: &Run,
         g: &Grid,
     ) -> Result<FieldView, SweepError> {
         let (fds, err_name) = match &r.kind {
@@ -404,7 +456,6 @@ impl FieldView {
                 Some(format!("{}_err", r.var)),
             ),
         };
-        let _ = run;
         let names: Vec<&str> = r.axes.iter().map(|&a| g.axes[a].key.as_str()).collect();
         let pos: Vec<usize> = names
             .iter()
