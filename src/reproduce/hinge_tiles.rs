@@ -57,7 +57,7 @@ pub const QUICK: Tiling = Tiling {
 
 impl Tiling {
     /// Designs per axis.
-    pub fn len(&self) -> usize {
+    pub fn per_axis(&self) -> usize {
         self.tiles * (self.tile - 1) + 1
     }
 
@@ -65,21 +65,21 @@ impl Tiling {
     pub fn untiled(&self) -> Tiling {
         Tiling {
             tiles: 1,
-            tile: self.len(),
+            tile: self.per_axis(),
             start: self.tiles * (self.start - 1) + 1,
             ..*self
         }
     }
 
     pub fn k0s(&self) -> Vec<f64> {
-        let (a, b, n) = (self.k0.0.ln(), self.k0.1.ln(), self.len());
+        let (a, b, n) = (self.k0.0.ln(), self.k0.1.ln(), self.per_axis());
         (0..n)
             .map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp())
             .collect()
     }
 
     pub fn stops(&self) -> Vec<f64> {
-        let (a, b, n) = (self.stop.0, self.stop.1, self.len());
+        let (a, b, n) = (self.stop.0, self.stop.1, self.per_axis());
         (0..n)
             .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
             .collect()
@@ -210,7 +210,7 @@ pub fn tiled_map(
     backend: &mut dyn Backend,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<TiledMap, ReproduceError> {
-    let (k0s, stops, n) = (t.k0s(), t.stops(), t.len());
+    let (k0s, stops, n) = (t.k0s(), t.stops(), t.per_axis());
     let mut m = TiledMap {
         vars: vec![vec![f64::NAN; n * n]; VARS.len()],
         status: vec![STATUS_NOT_RUN; n * n],
