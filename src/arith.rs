@@ -23,9 +23,8 @@ named_enum! {
         F32 = "f32",
         /// The same f32 kernel in SIMD lanes (16 per vector with AVX-512, 8
         /// with AVX2, 4 with SSE, 1 without; chosen at run time,
-        /// `FLAPSCAPE_SIMD` forces one): the fast CPU path. Paper
-        /// coefficients only (Dickinson falls back to `f32`). `f32x8` is
-        /// its old name, still accepted.
+        /// `FLAPSCAPE_SIMD` forces one): the fast CPU path, every model
+        /// option included. `f32x8` is its old name, still accepted.
         F32Simd = "f32-simd" | "f32x8" | "f32_simd",
     }
 }

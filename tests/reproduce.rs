@@ -216,7 +216,17 @@ fn reproduce_quick_regenerates_the_committed_summary() {
             );
         }
     }
-    assert!(num(&committed, "/hinge_map/simulations") >= 1e6);
+    // The committed hinge map is the refined one (161 × 161 designs at 1 Hz,
+    // issue 19), beside the uniform 10⁶-simulation sweeps it replaced.
+    assert!(num(&committed, "/hinge_map/uniform/simulations") >= 1e6);
+    assert_eq!(
+        num(&committed, "/hinge_map/stop_designs/designs"),
+        161.0 * 161.0
+    );
+    assert!(
+        num(&committed, "/hinge_map/simulations")
+            < 0.25 * num(&committed, "/hinge_map/uniform/simulations")
+    );
     assert!(num(&committed, "/design_map/simulations") >= 1e6);
     // Issue 24's map: its cells and designs add up, and its files exist.
     let sym = |f: &str| num(&quick, &format!("/hinge_map/symmetry/{f}"));

@@ -25,8 +25,8 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Small grids and 64 steps per cycle (seconds, for tests) instead of
-    /// the full figures and the 10⁶-simulation design maps (about 1.6 minutes
-    /// on 2 CPU cores).
+    /// the full figures and the design maps (about 2 minutes on 2 CPU
+    /// cores with AVX-512).
     #[arg(long)]
     pub quick: bool,
 }

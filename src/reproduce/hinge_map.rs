@@ -348,7 +348,7 @@ fn write_csv(out: &Path, s: &Map) -> Result<std::path::PathBuf, ReproduceError> 
             "psi_abs_mean_deg",
             "authority_uNm",
             "authority_ratio",
-            "status_0ok_1notperiodic_2diverged_3edge",
+            "status_0ok_1notperiodic_2diverged_3edge_4symmetrybroken_5inferred",
         ],
         &rows,
     )
