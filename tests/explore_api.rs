@@ -277,6 +277,38 @@ fn simulate_equals_the_cli_summary_and_trace() {
     let scale = f(&v["summary"]["drag_abs"]) * 15.0;
     assert!((f(&ys[1]) + f(&ys[3])).abs() < 1e-6 * scale, "{ys:?}");
     assert!(f(&ys[2]).abs() < 1e-6 * scale);
+    // A plausible wing carries no unit-slip warning.
+    assert_eq!(v["warnings"], json!([]));
+    srv.stop();
+}
+
+/// Issue 22: a likely unit slip (a stop angle typed in radians) is warned
+/// with the CLI's own stderr words, for the page to show.
+#[test]
+fn a_unit_slip_is_warned_with_the_cli_s_words() {
+    let (_e, srv) = start();
+    let out = cli(&[
+        "simulate",
+        "--backend",
+        "cpu",
+        "--stop",
+        "0.7",
+        "--steps",
+        "64",
+        "--average",
+        "2",
+    ]);
+    let cli_err = String::from_utf8_lossy(&out.stderr).to_string();
+    let r = get(srv.addr(), "/api/simulate?stop=0.7&steps=64&average=2");
+    assert_eq!(r.status, 200, "{}", r.body);
+    let w = r.json()["warnings"].as_array().unwrap().clone();
+    assert_eq!(w.len(), 1, "{w:?}");
+    let w = w[0].as_str().unwrap();
+    assert!(w.contains("did you mean 40.11°"), "{w}");
+    assert!(
+        cli_err.contains(&format!("warning: {w}")),
+        "{cli_err} vs {w}"
+    );
     srv.stop();
 }
 

@@ -709,7 +709,9 @@
     const params = Object.entries(sim.query).map(([k, v]) => `${k} = ${typeof v === "number" ? fmt(v, 4) : v}${unitOf(k) ? " " + unitOf(k) : ""}`).join(", ");
     const kappaNote = "kappa" in sim.query ? "" : " (κ = 0.5)";
     const settled = s.period ? `period ${s.period}, ${s.cycles} cycles` : `no period ≤ 4 in ${s.cycles} cycles`;
-    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st} (${esc(settled)}); CPU f64 reference`;
+    // A likely unit slip in the cell's parameters, as the CLI warns on stderr.
+    const warns = (r.warnings || []).map((w) => `<div class="sim-warning" role="alert">warning: ${esc(w)}</div>`).join("");
+    $("simStatus").innerHTML = `<b>${esc(sim.group ? sim.group + " cell" : "cell")}</b> ${esc(params)}${kappaNote} — ${st} (${esc(settled)}); CPU f64 reference` + warns;
     const deg = (v) => (v === null ? null : v * DEG);
     const rows = [
       ["τ_yaw (pair)", s.yaw, "µN·m", s.yaw_err], ["lift L", s.lift, "mN", s.lift_err], ["drag |D|", s.drag_abs, "mN", s.drag_abs_err], ["L/D", s.lift_to_drag, "", s.lift_to_drag_err],

@@ -22,6 +22,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from typing import Any, Dict, List, Mapping, Optional, Union, overload
 
 import numpy as np
@@ -30,7 +31,7 @@ import xarray as xr
 from . import _core
 from ._core import SpecError
 
-__all__ = ["SpecError", "simulate", "sweep", "open", "reduce", "parameters", "DEFAULT_CHUNK"]
+__all__ = ["SpecError", "PlausibilityWarning", "simulate", "sweep", "open", "reduce", "parameters", "DEFAULT_CHUNK"]
 __version__: str = _core.__version__
 
 #: Simulations per chunk of a sweep (the CLI's ``--chunk`` default).
@@ -173,9 +174,13 @@ def simulate(
     ``m_act``, ``yaw_moment`` (µN·m), ``lift``, ``drag`` (mN) — the
     ``--trace`` CSV columns.
 
-    Raises :class:`SpecError` for an unknown key or a value out of range.
+    Raises :class:`SpecError` for an unknown key or a value out of range,
+    and warns with :class:`PlausibilityWarning` on a likely unit slip
+    (``freq=0.12``: did you mean 120 Hz?).
     """
-    summary, cols, backend = _core.simulate(_spec_text(spec), precision, bool(trace))
+    text = _spec_text(spec)
+    _warn_implausible(text)
+    summary, cols, backend = _core.simulate(text, precision, bool(trace))
     if cols is not None:
         (tname, tunits, tlong, t), *rest = cols
         summary["trace"] = xr.Dataset(
@@ -199,6 +204,18 @@ def _load_spec(spec: Union[Mapping[str, Any], PathLike]) -> str:
 
 
 open_file = open  # the builtin, before `open` below shadows it
+
+
+class PlausibilityWarning(UserWarning):
+    """A value inside its range that is probably a unit slip (``freq`` below
+    1 Hz, a stop angle under 3° or not wider than its smoothing width); the
+    message names the field and the likely meant value, as the CLI's
+    stderr warning does."""
+
+
+def _warn_implausible(text: str) -> None:
+    for message in _core.plausibility(text):
+        warnings.warn(message, PlausibilityWarning, stacklevel=3)
 
 
 def sweep(
@@ -241,6 +258,7 @@ def sweep(
     its ``flag_meanings``.
     """
     text = _load_spec(spec)
+    _warn_implausible(text)
     bar = _Progress("sweep") if progress else None
     try:
         got = _core.sweep(

@@ -380,6 +380,14 @@ fn simulate<'py>(
     Ok((d, cols, describe))
 }
 
+/// The likely unit slips of the spec `spec_json` (`Spec::plausibility`,
+/// the messages the CLI warns with on stderr); empty when none.
+#[pyfunction]
+fn plausibility(spec_json: String) -> PyResult<Vec<String>> {
+    let s = parse_spec(&spec_json).map_err(Failure::into_py)?;
+    Ok(s.plausibility().iter().map(ToString::to_string).collect())
+}
+
 fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for f in &Summary::FIELDS {
@@ -579,5 +587,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reduce_store, m)?)?;
     m.add_function(wrap_pyfunction!(reduce_records, m)?)?;
     m.add_function(wrap_pyfunction!(parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(plausibility, m)?)?;
     Ok(())
 }

@@ -319,6 +319,8 @@ pub fn simulate_json(p: &Params, num: &Numerics) -> Value {
         "params_units": "MODEL.md internal units: freq kHz, angles rad, torques uN m, stiffness uN m rad-1, lengths mm, inertia mg mm2",
         "numerics": num,
         "backend": "cpu f64 reference",
+        // The likely unit slips (the CLI's stderr warnings), shown by the page.
+        "warnings": crate::params::plausibility(p).iter().map(ToString::to_string).collect::<Vec<_>>(),
         "kappa_scan": {
             "kappa": KAPPA_SCAN,
             "yaw": nums(&yaw),

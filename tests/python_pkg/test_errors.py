@@ -67,3 +67,19 @@ def test_parameters_are_the_cli_flags(bin_path):
     freq = rows[names.index("freq")]
     assert freq["unit"] == "Hz" and freq["default"] == 120 and freq["bounds"]["min"] == 0.1
     assert "Hz" in freq["range"] and freq["doc"]
+
+
+def test_unit_slips_warn_as_the_cli_does(bin_path):
+    # 0.12 meant as kHz: the same words as the CLI's stderr warning.
+    with pytest.warns(flapscape.PlausibilityWarning, match="did you mean 120 Hz") as w:
+        s = flapscape.simulate(freq=0.12, steps=32, transient=2, average=2)
+    assert s["status"] in ("ok", "not_periodic", "diverged")
+    cli_err = cli("simulate", "--freq", "0.12", "--steps", "32", "--transient", "2",
+                  "--average", "2", ok=None).stderr
+    assert str(w[0].message) in cli_err, cli_err
+    # 0.7 meant as radians: a stop narrower than its smoothing width.
+    with pytest.warns(flapscape.PlausibilityWarning, match="degrees, not radians"):
+        flapscape.sweep({"stop": [0.7, 40], "steps": 32, "transient": 2, "average": 2},
+                        progress=False)
+    # A plausible wing warns nothing (this suite runs with -W error).
+    flapscape.simulate(freq=120, steps=32, transient=2, average=2)
