@@ -76,8 +76,10 @@ fn attr_text(v: &Value) -> String {
 }
 
 /// Write `ds` as a NetCDF classic file at `path`.
-pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
-    use netcdf3::{DataSet, DataType, FileWriter, Version};
+/// The NetCDF header of `ds`: dimensions, variables with their attributes
+/// (units, long_name, description, flags) and the global attributes.
+fn netcdf_definition(ds: &Dataset) -> Result<netcdf3::DataSet, ExportError> {
+    use netcdf3::{DataSet, DataType};
     let mut d = DataSet::new();
     for dim in &ds.dims {
         d.add_fixed_dim(&dim.name, dim.len()).map_err(nc)?;
@@ -162,6 +164,12 @@ pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
             None => d.add_global_attr_string(k, attr_text(v)).map_err(nc)?,
         }
     }
+    Ok(d)
+}
+
+pub fn to_netcdf(ds: &Dataset, path: &Path) -> Result<(), ExportError> {
+    use netcdf3::{FileWriter, Version};
+    let d = netcdf_definition(ds)?;
     let bytes: u64 = (ds.len() as u64) * (8 * ds.vars.len() as u64 + 2);
     let version = if bytes < (1 << 31) - (1 << 24) {
         Version::Classic
