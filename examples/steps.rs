@@ -1,7 +1,7 @@
 //! Auto steps per cycle against `--steps 256` (issue 20, BENCHMARKS.md §8).
 //!
 //! ```text
-//! cargo run --release --example steps -- [--stride 997] [--random 1000] [--step-tol 1e-5]
+//! cargo run --release --example steps -- [--stride 997] [--random 1000] [--step-tol 1e-5] [--time-only]
 //! ```
 //!
 //! On every `stride`-th simulation of `reproduce`'s design map (stop hinges
@@ -97,9 +97,17 @@ fn counts(s: &[Summary]) -> Value {
     json!({"ok": c(Status::Ok), "not_periodic": c(Status::NotPeriodic), "diverged": c(Status::Diverged)})
 }
 
-fn case(name: &str, params: &[Params], tol: f64) -> Value {
+fn case(name: &str, params: &[Params], tol: f64, accuracy_too: bool) -> Value {
     let (t_auto, auto) = timed(params, &with_steps(Steps::Auto, tol));
     let (t_256, fixed) = timed(params, &with_steps(Steps::Fixed(256), tol));
+    if !accuracy_too {
+        return json!({
+            "case": name, "simulations": params.len(), "step_tol": tol,
+            "wall_s": {"auto": t_auto, "fixed_256": t_256, "ratio": t_auto / t_256},
+            "chosen_steps_f32_simd": distribution(&auto),
+            "status": {"auto": counts(&auto), "fixed_256": counts(&fixed)},
+        });
+    }
     let reference = run_batch(params, &with_steps(Steps::Fixed(4096), tol), Precision::F64);
     let auto64 = run_batch(params, &with_steps(Steps::Auto, tol), Precision::F64);
     json!({
@@ -127,9 +135,10 @@ fn main() {
     let map = map_params(arg("--stride", 997.0) as usize);
     let random = random_params(arg("--random", 1000.0) as usize, 7);
     let tol = arg("--step-tol", 1e-5);
+    let accuracy_too = !args.iter().any(|a| a == "--time-only");
     let out = json!({
-        "design_map": case("design map, every stride-th", &map, tol),
-        "random_domain": case("validate's random domain", &random, tol),
+        "design_map": case("design map, every stride-th", &map, tol, accuracy_too),
+        "random_domain": case("validate's random domain", &random, tol, accuracy_too),
     });
     println!("{}", serde_json::to_string_pretty(&out).expect("json"));
 }

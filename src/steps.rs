@@ -5,43 +5,54 @@
 //! boundary: `model::drive` puts n₁ = round(κN) steps in the first part
 //! whatever N is). The choice is driven by a measured estimate of the
 //! integration error of the summary's means, by Richardson extrapolation
-//! between neighbouring rungs:
+//! between the rungs a simulation has run at:
 //!
-//! 1. every simulation runs from rest at the ladder's [`FIRST`] rung (the
-//!    auto or fixed transient as the numerics say, then its window);
-//! 2. a simulation that ended `ok` runs again at the next rung, started
+//! 1. every simulation runs from rest (or the caller's states) at the
+//!    ladder's [`FIRST`] rung, 32 (the auto or fixed transient as the
+//!    numerics say, then its window): the cheap transient;
+//! 2. a simulation that ended `ok` runs again at [`PROBE`] (64), started
 //!    from the state it ended in (a warm start: its transient is a couple
-//!    of cycles, the orbits of neighbouring rungs being close). With
-//!    S_c, S_f the coarse and fine summaries and r = N_f/N_c, the fine
-//!    run's integration error is estimated as
-//!    e = s·|S_f − S_c| / (r^p − 1) field by field ([`estimate`]), with the
-//!    order p = [`ORDER`] and a safety factor s = [`SAFETY`];
+//!    of cycles, the orbits of neighbouring rungs being close). With S_f
+//!    the new summary at N_f and S_c each earlier one at N_c, r = N_f/N_c,
+//!    the integration error of S_f is estimated field by field as the
+//!    largest e = s·|S_f − S_c| / (r^p − 1) over the earlier rungs
+//!    ([`estimate`], [`richardson_from`]), with the order p = [`ORDER`]
+//!    and a safety factor s = [`SAFETY`];
 //! 3. where e of every [`DECIDING`] field (lift, drag_abs, L/D, yaw) is
 //!    within `step_tol` of its scale ([`crate::compare::error_scale`]:
-//!    forces relative to drag_abs, yaw to drag_abs·R, L/D absolute), the
-//!    fine run is the result: its `steps` is N_f and the estimate is added
-//!    to each error bar (`*_err`; phi_pp's and psi_abs_mean's are bounds,
-//!    see [`estimate`]); else the next rung, from the fine run's end state;
+//!    forces relative to drag_abs, yaw to drag_abs·R, L/D absolute), that
+//!    run is the result: its `steps` is N_f and the estimate is added to
+//!    each error bar (`*_err`; phi_pp's and psi_abs_mean's are bounds, see
+//!    [`estimate`]); else the simulation jumps, warm, to the rung the
+//!    estimate predicts ([`predict`]: N·(e/allowance)^(1/p), at most
+//!    [`MAX_JUMP`] × N) and is judged again;
 //! 4. past the ladder's top the simulation is `not_periodic` (its bars
 //!    hold the estimate, which exceeds `step_tol`, and `steps` is the top:
 //!    [`ladder_exhausted`] tells it apart);
-//! 5. a simulation that did not end `ok` at the first rung (diverged,
-//!    not periodic, gave up) runs once more from rest at [`FALLBACK`]
-//!    (today's fixed 256), and that result is final: a transient that is
-//!    chaotic or never settles is not made periodic by smaller steps, and
-//!    a divergence that is a step-size artefact is gone at 256.
+//! 5. a simulation that diverged at the first rung runs once more from
+//!    rest at [`FALLBACK`] (256), and that result is final (a divergence
+//!    that is a step-size artefact is gone there); one that was not
+//!    periodic at the first rung (never settled, or gave up) is final as it
+//!    is: a chaotic or quasi-periodic response is not made periodic by
+//!    smaller steps (measured: the status counts at 32 steps equal those
+//!    at 256 and at 4096 f64 but for one cell in 2 000, BENCHMARKS.md §9).
 //!
 //! The estimate assumes the error falls as N^−p. Classic RK4 is fourth
 //! order on smooth problems, but the aerodynamic q = ½ρφ̇|φ̇| has a
 //! discontinuous second derivative at stroke reversal (not on a step
-//! boundary) and the stop hinge a sharp bend, so the measured order is
-//! lower (≈ 2.6 on the default linear hinge between 64 and 256 steps);
-//! p = 2 over-estimates for higher actual orders (safe) and is what the
-//! tests hold against 4096-step f64 runs.
+//! boundary), |D| and |ψ| kink where they cross 0 and the stop hinge bends
+//! sharply: measured against 4096-step f64 runs on the design map, the
+//! means' errors fall at order 3.3–3.6 between 32 and 128 steps (median
+//! and 90th percentile), so p = 3. Where a coarser rung's error happens to
+//! be small (its two parts' errors cancel) one pair under-estimates; the
+//! largest over every earlier rung does not (`tests/steps.rs` holds it
+//! against a forced oscillator's closed-form orbit along every sequence of
+//! rungs the ladder can visit).
 //!
 //! The ladder runs above the backends: [`run_auto`] takes a function that
-//! runs a batch at one fixed count from given start states, so the CPU
-//! (f64, f32, SIMD lanes refilling independently) and the GPU share it.
+//! runs a batch at per-simulation step counts from given start states, so
+//! the CPU (f64, f32, SIMD lanes refilling independently, grouped by step
+//! count) and the GPU share it.
 
 use crate::backend::Outcome;
 use crate::model::dynamics::State;
@@ -54,21 +65,26 @@ pub const LADDER: [u32; 10] = [32, 48, 64, 96, 128, 192, 256, 384, 512, 1024];
 /// The ladder's top.
 pub const LADDER_TOP: u32 = LADDER[LADDER.len() - 1];
 
-/// The rung every simulation starts at.
-pub const FIRST: usize = 1;
+/// The rung every simulation starts at (from rest or the caller's states).
+pub const FIRST: usize = 0;
 
-/// The rung a simulation that was not `ok` at [`FIRST`] reruns at, from rest.
+/// The rung every simulation that was ok at [`FIRST`] runs next (warm).
+pub const PROBE: usize = 2;
+
+/// The largest ratio between a rung and the one before it that a
+/// simulation jumps (see [`predict`]).
+pub const MAX_JUMP: f64 = 3.0;
+
+/// The rung a simulation that diverged at [`FIRST`] reruns at, from rest.
 pub const FALLBACK: usize = 6;
 
 /// The order of convergence the Richardson estimate assumes (see the module docs).
-pub const ORDER: f64 = 2.0;
+pub const ORDER: f64 = 3.0;
 
 /// The safety factor on the Richardson difference: the error at N is not
 /// a smooth function of N (n₁ = round(κN) changes the two parts' step
-/// ratio, and their errors partly cancel by different amounts), so even
-/// on a smooth forced linear oscillator the plain two-point estimate falls
-/// below the true error at some rungs (by up to 1.6× at 192 steps,
-/// `tests/steps.rs`).
+/// ratio, and their errors partly cancel by different amounts), and the
+/// order p is measured, not known.
 pub const SAFETY: f64 = 2.0;
 
 /// The summary fields whose integration error is estimated: those with an
@@ -88,34 +104,48 @@ pub fn estimated_fields() -> impl Iterator<Item = (&'static str, &'static str)> 
 /// choice (measured: at 256 steps phi_pp is off by ~1e-5 of itself).
 pub const DECIDING: [&str; 4] = ["lift", "drag_abs", "lift_to_drag", "yaw"];
 
-/// The integration-error estimate of `fine` (at `n_fine` steps) from
-/// `coarse` (at `n_coarse`) of a drive with split `kappa`, per field of
-/// [`estimated_fields`], in the field's unit: [`richardson`] for the
-/// smooth means; for phi_pp that plus the sampling bound of its extrema,
-/// phi_pp·Δθ²/4 with Δθ the larger phase step (a peak A·cos θ between two
-/// samples is missed by at most A·(Δθ/2)²/2 at either end; twice that, as
-/// the stroke is not a pure cosine); for psi_abs_mean the whole difference
+/// The integration-error estimate of `fine` (at `n_fine` steps) of a
+/// drive with split `kappa` from every earlier run of the same simulation
+/// (`history`: step count and summary), per field of [`estimated_fields`],
+/// in the field's unit: [`richardson_from`] for the smooth means; for
+/// phi_pp that plus the sampling bound of its extrema, phi_pp·Δθ²/4 with
+/// Δθ the larger phase step (a peak A·cos θ between two samples is missed
+/// by at most A·(Δθ/2)²/2 at either end; twice that, as the stroke is not
+/// a pure cosine); for psi_abs_mean the largest whole difference
 /// |fine − coarse| (not divided by r^p − 1).
-pub fn estimate(
-    fine: &Summary,
-    coarse: &Summary,
-    n_fine: u32,
-    n_coarse: u32,
-    kappa: f64,
-) -> Vec<f64> {
+pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: f64) -> Vec<f64> {
     let n1 = crate::model::drive::first_part_steps(kappa, n_fine);
     let dtheta = std::f64::consts::PI / n1.min(n_fine - n1) as f64;
     estimated_fields()
         .map(|(name, _)| {
             let get = Summary::field(name).expect("a field").get;
-            let (f, c) = (get(fine), get(coarse));
+            let f = get(fine);
+            let past = history.iter().map(|(n, c)| (*n, get(c)));
             match name {
-                "phi_pp" => richardson(f, c, n_fine, n_coarse) + f.abs() * dtheta * dtheta / 4.0,
-                "psi_abs_mean" => (f - c).abs(),
-                _ => richardson(f, c, n_fine, n_coarse),
+                "phi_pp" => richardson_from(f, n_fine, past) + f.abs() * dtheta * dtheta / 4.0,
+                "psi_abs_mean" => past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
+                _ => richardson_from(f, n_fine, past),
             }
         })
         .collect()
+}
+
+/// The integration error of a value computed at `n_fine` steps per cycle
+/// from the same value at coarser counts (`history`: count and value), the
+/// largest [`richardson`] over them. One pair alone is no bound where the
+/// coarser run's error happens to be small (the two parts' errors cancel
+/// at that N: |fine − coarse| is then about the fine error itself, and
+/// dividing by r^p − 1 under-estimates it); the largest over every earlier
+/// rung is, unless each of them is such a case.
+pub fn richardson_from(
+    fine: f64,
+    n_fine: u32,
+    history: impl IntoIterator<Item = (u32, f64)>,
+) -> f64 {
+    history
+        .into_iter()
+        .map(|(n, c)| richardson(fine, c, n_fine, n))
+        .fold(0.0, f64::max)
 }
 
 /// The integration error of a value computed at `n_fine` steps per cycle,
@@ -161,82 +191,159 @@ pub fn ladder_exhausted(s: &Summary, num: &Numerics) -> bool {
 /// cycle-start state `init[i]` (`init` empty: every one from rest): a
 /// fixed count is one call of `run`, exactly as before (`steps` set); auto
 /// walks the ladder (module docs), its first rung and fallback from `init`.
-/// `run(params, start states (empty: from rest), numerics at one fixed
-/// count)` returns each simulation's [`Outcome`], in order; so does
-/// `run_auto` (the states of the run reported).
+/// `run(params, init, steps, num)` runs simulation i of `params` at
+/// `steps[i]` steps per cycle (one call may mix rungs) from the cycle-start
+/// state `init[i]` (`init` empty: every one from rest), with the other
+/// numerics of `num` (whose `steps` is the largest of `steps`, fixed), and
+/// returns each one's [`Outcome`] in order; so does `run_auto` (the states
+/// of the run reported).
 pub fn run_auto<E>(
     params: &[Params],
     init: &[State<f64>],
     num: &Numerics,
-    mut run: impl FnMut(&[Params], &[State<f64>], &Numerics) -> Result<Vec<Outcome>, E>,
+    mut run: impl FnMut(&[Params], &[State<f64>], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
 ) -> Result<Vec<Outcome>, E> {
     assert!(init.is_empty() || init.len() == params.len());
-    let at = |rung: usize| Numerics {
-        steps: Steps::Fixed(LADDER[rung]),
-        ..*num
-    };
     if num.steps != Steps::Auto {
-        let n = num.steps.most() as f64;
-        let mut out = run(params, init, num)?;
+        let n = num.steps.most();
+        let mut out = run(params, init, &vec![n; params.len()], num)?;
         for o in &mut out {
-            o.summary.steps = n;
+            o.summary.steps = n as f64;
         }
         return Ok(out);
     }
     let mut out: Vec<Outcome> = vec![Outcome::none(); params.len()];
-    let first = run(params, init, &at(FIRST))?;
-    // (index, coarse outcome) of the simulations still climbing.
-    let mut climbing: Vec<(usize, Outcome)> = Vec::new();
-    let mut fallback: Vec<usize> = Vec::new();
+    let all: Vec<usize> = (0..params.len()).collect();
+    let first = run_round(params, &all, init, &vec![FIRST; all.len()], num, &mut run)?;
+    let (mut climbing, mut fallback) = (Vec::new(), Vec::new());
     for (i, o) in first.into_iter().enumerate() {
-        if o.summary.status == Status::Ok {
-            climbing.push((i, o));
-        } else {
-            fallback.push(i);
+        match o.summary.status {
+            Status::Ok => climbing.push(Climb {
+                i,
+                rung: FIRST,
+                last: o,
+                history: Vec::new(),
+            }),
+            Status::Diverged => fallback.push(i),
+            // Not periodic (never settled, or gave up) at the first rung:
+            // final. Smaller steps do not make a chaotic or quasi-periodic
+            // response periodic (module docs).
+            _ => {
+                out[i] = Outcome {
+                    summary: with_estimate(o.summary, &[], LADDER[FIRST]),
+                    ..o
+                }
+            }
         }
     }
     if !fallback.is_empty() {
-        let ps: Vec<Params> = fallback.iter().map(|&i| params[i]).collect();
         let ys: Vec<State<f64>> = fallback
             .iter()
             .filter_map(|&i| init.get(i))
             .copied()
             .collect();
-        for (&i, o) in fallback.iter().zip(run(&ps, &ys, &at(FALLBACK))?) {
-            let summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
-            out[i] = Outcome { summary, ..o };
+        let rungs = vec![FALLBACK; fallback.len()];
+        for (&i, o) in fallback
+            .iter()
+            .zip(run_round(params, &fallback, &ys, &rungs, num, &mut run)?)
+        {
+            out[i] = Outcome {
+                summary: with_estimate(o.summary, &[], LADDER[FALLBACK]),
+                ..o
+            };
         }
     }
-    for rung in FIRST + 1..LADDER.len() {
-        if climbing.is_empty() {
-            break;
-        }
-        let ps: Vec<Params> = climbing.iter().map(|(i, _)| params[*i]).collect();
-        let starts: Vec<State<f64>> = climbing.iter().map(|(_, o)| o.state).collect();
-        let fine = run(&ps, &starts, &at(rung))?;
-        let mut next = Vec::new();
-        for ((i, coarse), f) in climbing.into_iter().zip(fine) {
-            let est = estimate(
-                &f.summary,
-                &coarse.summary,
-                LADDER[rung],
-                LADDER[rung - 1],
-                params[i].kappa,
-            );
+    // Every climbing simulation's next rung is PROBE first, then the one
+    // its last estimate predicts.
+    let mut next: Vec<usize> = vec![PROBE; climbing.len()];
+    while !climbing.is_empty() {
+        let idx: Vec<usize> = climbing.iter().map(|c| c.i).collect();
+        let starts: Vec<State<f64>> = climbing.iter().map(|c| c.last.state).collect();
+        let fine = run_round(params, &idx, &starts, &next, num, &mut run)?;
+        let (mut still, mut rungs) = (Vec::new(), Vec::new());
+        for ((mut c, f), &rung) in climbing.into_iter().zip(fine).zip(&next) {
+            let p = &params[c.i];
+            let nf = LADDER[rung];
+            c.history.push((LADDER[c.rung], c.last.summary));
+            let est = estimate(&f.summary, nf, &c.history, p.kappa);
             let s = &f.summary;
-            let done = s.status != Status::Ok || meets(&est, s, params[i].span, num.step_tol);
-            if done {
-                let summary = with_estimate(f.summary, &est, LADDER[rung]);
-                out[i] = Outcome { summary, ..f };
+            if s.status != Status::Ok || meets(&est, s, p.span, num.step_tol) {
+                out[c.i] = Outcome {
+                    summary: with_estimate(f.summary, &est, nf),
+                    ..f
+                };
             } else if rung + 1 == LADDER.len() {
-                let mut summary = with_estimate(f.summary, &est, LADDER[rung]);
+                let mut summary = with_estimate(f.summary, &est, nf);
                 summary.status = Status::NotPeriodic;
-                out[i] = Outcome { summary, ..f };
+                out[c.i] = Outcome { summary, ..f };
             } else {
-                next.push((i, f));
+                rungs.push(predict(rung, worst_ratio(&est, s, p.span, num.step_tol)));
+                still.push(Climb { rung, last: f, ..c });
             }
         }
-        climbing = next;
+        climbing = still;
+        next = rungs;
     }
     Ok(out)
+}
+
+/// A simulation on its way up the ladder: its index, the rung it ran at
+/// last and that run's outcome.
+struct Climb {
+    i: usize,
+    rung: usize,
+    last: Outcome,
+    /// Every earlier rung's count and summary ([`estimate`] takes the
+    /// largest over them).
+    history: Vec<(u32, Summary)>,
+}
+
+/// Run the simulations `idx` of `params` at the ladder rungs `rungs`, from
+/// `init` (empty: from rest; else one state per simulation of `idx`).
+fn run_round<E>(
+    params: &[Params],
+    idx: &[usize],
+    init: &[State<f64>],
+    rungs: &[usize],
+    num: &Numerics,
+    run: &mut impl FnMut(&[Params], &[State<f64>], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
+) -> Result<Vec<Outcome>, E> {
+    let ps: Vec<Params> = idx.iter().map(|&i| params[i]).collect();
+    let steps: Vec<u32> = rungs.iter().map(|&r| LADDER[r]).collect();
+    let most = steps.iter().copied().max().unwrap_or(LADDER[FIRST]);
+    run(
+        &ps,
+        init,
+        &steps,
+        &Numerics {
+            steps: Steps::Fixed(most),
+            ..*num
+        },
+    )
+}
+
+/// The largest ratio of a [`DECIDING`] field's estimate to its allowance
+/// `tol`·scale (≤ 1: the estimate meets `step_tol`).
+fn worst_ratio(est: &[f64], s: &Summary, span: f64, tol: f64) -> f64 {
+    estimated_fields()
+        .zip(est)
+        .filter(|((name, _), _)| DECIDING.contains(name))
+        .map(|((name, _), &e)| e / (tol * crate::compare::error_scale(name, s, span)))
+        .fold(0.0, f64::max)
+}
+
+/// The rung after `rung` for an estimate `worst` times its allowance:
+/// with the error falling as N^−[`ORDER`], the count that meets it is
+/// N·worst^(1/p); the smallest rung at or above that, at least the next
+/// one and at most [`MAX_JUMP`] × N (the estimate of the jumped-to rung
+/// extrapolates from N, and the order is only measured, not known).
+pub fn predict(rung: usize, worst: f64) -> usize {
+    let n = LADDER[rung] as f64;
+    let want = n * worst.max(1.0).powf(1.0 / ORDER);
+    let cap = n * MAX_JUMP;
+    let mut r = rung + 1;
+    while r + 1 < LADDER.len() && (LADDER[r] as f64) < want && (LADDER[r + 1] as f64) <= cap {
+        r += 1;
+    }
+    r
 }

@@ -6,7 +6,9 @@ use flapscape::arith::SimdLevel;
 use flapscape::compare::{error_scale, random_params};
 use flapscape::params::{HingeKind, Numerics, Params, Steps};
 use flapscape::reference::{run_batch, run_batch_at, simulate, Precision};
-use flapscape::steps::{estimated_fields, richardson, LADDER, LADDER_TOP};
+use flapscape::steps::{
+    estimated_fields, richardson, richardson_from, FIRST, LADDER, LADDER_TOP, MAX_JUMP, PROBE,
+};
 use flapscape::summary::{Status, Summary};
 
 /// Bits of every summary field (storage order, `steps` not included) of
@@ -452,13 +454,33 @@ mod oscillator {
     }
 }
 
-/// The Richardson estimate of `steps::richardson` against the true error
-/// of the forced oscillator's cycle means at every rung of the ladder: it
-/// bounds the error at every rung, and its median over-estimate is below
-/// 10× (it assumes order 2 with a safety factor 2; the error here falls
-/// at about order 4 but not smoothly in N, as n₁ = round(κN) changes how
-/// the two parts' errors cancel: at 128 steps the true error is 100× below
-/// the trend, at 192 above it).
+/// Every sequence of rungs `steps::run_auto` can visit: [`FIRST`],
+/// [`PROBE`], then any higher rung at most [`MAX_JUMP`] times the last.
+fn ladder_paths() -> Vec<Vec<usize>> {
+    let mut done = Vec::new();
+    let mut open = vec![vec![FIRST, PROBE]];
+    while let Some(path) = open.pop() {
+        let last = *path.last().unwrap();
+        for r in last + 1..LADDER.len() {
+            if LADDER[r] as f64 <= MAX_JUMP * LADDER[last] as f64 {
+                let mut p = path.clone();
+                p.push(r);
+                open.push(p);
+            }
+        }
+        done.push(path);
+    }
+    done
+}
+
+/// The estimate of `steps::richardson_from` against the true error of the
+/// forced oscillator's cycle means at every rung of every sequence of rungs
+/// the ladder can visit: it bounds the error everywhere, and its median
+/// over-estimate is below 10×. The error here falls at about order 4 but
+/// not smoothly in N, as n₁ = round(κN) changes how the two parts' errors
+/// cancel (at 128 steps the true error is 100× below the trend): a single
+/// pair (128, 192) under-estimates at 192 with the assumed order 3; the
+/// largest over every earlier rung does not.
 #[test]
 fn estimate_bounds_the_true_error_on_a_known_orbit() {
     let exact = oscillator::exact_means();
@@ -466,23 +488,44 @@ fn estimate_bounds_the_true_error_on_a_known_orbit() {
     let (y0, y1) = (oscillator::exact(0.0), oscillator::exact(1.0));
     assert!((y0[0] - y1[0]).abs() < 1e-12 && (y0[1] - y1[1]).abs() < 1e-10);
     let runs: Vec<[f64; 2]> = LADDER.iter().map(|&n| oscillator::rk4_means(n)).collect();
+    let paths = ladder_paths();
+    assert!(paths.len() > 20, "{} paths", paths.len());
     let mut table = String::new();
     let mut below = 0;
     let mut ratios = Vec::new();
-    for r in 1..LADDER.len() {
-        for q in 0..2 {
-            let truth = (runs[r][q] - exact[q]).abs();
-            let est = richardson(runs[r][q], runs[r - 1][q], LADDER[r], LADDER[r - 1]);
-            table += &format!("N {} mean {q}: true {truth:.3e} est {est:.3e}\n", LADDER[r]);
-            below += (truth > est + 1e-13 * exact[q].abs()) as usize;
-            ratios.push(est / truth);
+    for path in &paths {
+        for k in 1..path.len() {
+            let r = path[k];
+            for q in 0..2 {
+                let truth = (runs[r][q] - exact[q]).abs();
+                let past = path[..k].iter().map(|&c| (LADDER[c], runs[c][q]));
+                let est = richardson_from(runs[r][q], LADDER[r], past);
+                if truth > est + 1e-13 * exact[q].abs() {
+                    below += 1;
+                    table += &format!(
+                        "{path:?} at N {} mean {q}: true {truth:.3e} est {est:.3e}\n",
+                        LADDER[r]
+                    );
+                }
+                ratios.push(est / truth);
+            }
         }
     }
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
-    println!("{table}median est/true {median:.2}");
+    println!("{} paths, median est/true {median:.2}", paths.len());
     assert_eq!(below, 0, "estimate below the true error:\n{table}");
-    assert!(median < 10.0, "median over-estimate {median}:\n{table}");
+    assert!(median < 10.0, "median over-estimate {median}");
+    // A single pair is not enough: (128, 192) alone under-estimates.
+    let (c, f) = (
+        LADDER.iter().position(|&n| n == 128).unwrap(),
+        LADDER.iter().position(|&n| n == 192).unwrap(),
+    );
+    let pair = richardson(runs[f][1], runs[c][1], 192, 128);
+    assert!(
+        pair < (runs[f][1] - exact[1]).abs(),
+        "the pair bounds it: {pair:e}"
+    );
 }
 
 /// Ok cells (both sides ok, same period) of `got` whose field is off the

@@ -331,14 +331,26 @@ impl Backend for GpuBackend {
         // Auto steps: the ladder of `crate::steps` over fixed-count runs.
         // Each rung runs from rest here (the GPU has no warm start yet), so
         // it costs a whole transient per rung where the CPU pays a few cycles.
-        let out = crate::steps::run_auto(params, &[], num, |ps, _init, n| {
-            let s = self.run_fixed(ps, n, progress)?;
+        let out = crate::steps::run_auto(params, &[], num, |ps, _init, steps, n| {
+            // One fixed-count run per step count (the kernel reads one
+            // count per dispatch).
             let none = Outcome::none();
-            Ok::<_, EngineError>(
-                s.into_iter()
-                    .map(|summary| Outcome { summary, ..none })
-                    .collect(),
-            )
+            let mut out = vec![none; ps.len()];
+            let mut counts = steps.to_vec();
+            counts.sort_unstable();
+            counts.dedup();
+            for c in counts {
+                let idx: Vec<usize> = (0..ps.len()).filter(|&i| steps[i] == c).collect();
+                let sub: Vec<Params> = idx.iter().map(|&i| ps[i]).collect();
+                let at = Numerics {
+                    steps: crate::params::Steps::Fixed(c),
+                    ..*n
+                };
+                for (&i, summary) in idx.iter().zip(self.run_fixed(&sub, &at, progress)?) {
+                    out[i] = Outcome { summary, ..none };
+                }
+            }
+            Ok::<_, EngineError>(out)
         })?;
         Ok(out.into_iter().map(|o| o.summary).collect())
     }

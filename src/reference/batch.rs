@@ -2,13 +2,13 @@
 
 use rayon::prelude::*;
 
-use super::rk4::{simulate_from, Outcome};
+use super::rk4::{fixed_from, simulate_from, Outcome};
 use super::simd::{integrate_lanes, SimdLevel};
 pub use crate::arith::Precision;
 use crate::model::dynamics::State;
 use crate::model::sim_params::SimParams;
 use crate::params::kernel_class_order;
-use crate::params::{Numerics, Params};
+use crate::params::{Numerics, Params, Steps};
 use crate::summary::Summary;
 
 /// Simulations per rayon task of the SIMD path: enough for lanes that
@@ -57,10 +57,24 @@ pub fn run_batch_at(
         .collect()
 }
 
+/// One simulation at the fixed count of `num` from `init` (None: from rest).
+fn run_scalar_fixed(
+    p: &Params,
+    init: Option<State<f64>>,
+    num: &Numerics,
+    precision: Precision,
+) -> Outcome {
+    let init: Vec<State<f64>> = init.into_iter().collect();
+    match precision {
+        Precision::F64 => fixed_from::<f64>(p, &init, num),
+        Precision::F32 | Precision::F32Simd => fixed_from::<f32>(p, &init, num),
+    }
+}
+
 /// [`run_batch_at`] with warm starts: simulation i from the cycle-start
 /// state `init[i]` (`init` empty: every one from rest), and each one's
 /// [`Outcome`] (summary, final and half-phase states); steps fixed or auto
-/// ([`crate::steps::run_auto`] over [`run_fixed_from`]).
+/// ([`crate::steps::run_auto`] over [`run_steps_from`]).
 pub fn run_batch_from(
     params: &[Params],
     init: &[State<f64>],
@@ -68,8 +82,8 @@ pub fn run_batch_from(
     precision: Precision,
     level: SimdLevel,
 ) -> Vec<Outcome> {
-    let out = crate::steps::run_auto(params, init, num, |ps, ys, n| {
-        Ok::<_, std::convert::Infallible>(run_fixed_from(ps, ys, n, precision, level))
+    let out = crate::steps::run_auto(params, init, num, |ps, ys, steps, n| {
+        Ok::<_, std::convert::Infallible>(run_steps_from(ps, ys, steps, n, precision, level))
     });
     match out {
         Ok(v) => v,
@@ -77,42 +91,65 @@ pub fn run_batch_from(
     }
 }
 
-/// [`run_batch_from`] at the fixed count of `num` (given auto, the
-/// ladder's top), on all cores.
-fn run_fixed_from(
+/// Simulation i of `params` at `steps[i]` steps per cycle (the other
+/// numerics from `num`), from `init[i]` (empty: from rest), on all cores.
+/// The SIMD path groups simulations by (steps, kernel class): a vector's
+/// lanes share one step grid and mostly one branch of the kernel.
+fn run_steps_from(
     params: &[Params],
     init: &[State<f64>],
+    steps: &[u32],
     num: &Numerics,
     precision: Precision,
     level: SimdLevel,
 ) -> Vec<Outcome> {
     assert!(init.is_empty() || init.len() == params.len());
-    let steps = num.steps.most();
-    if precision == Precision::F32Simd {
-        // Group by class so that few vectors evaluate terms most lanes skip,
-        // then put the results back in the caller's order.
-        let order = kernel_class_order(params);
-        let sorted: Vec<Outcome> = order
-            .par_chunks(lane_batch(params.len(), level.lanes()))
-            .flat_map_iter(|chunk| {
-                let sims: Vec<SimParams<f64>> = chunk
-                    .iter()
-                    .map(|&i| SimParams::new(&params[i], steps))
-                    .collect();
-                let warm: Vec<State<f64>> =
-                    chunk.iter().filter_map(|&i| init.get(i)).copied().collect();
-                integrate_lanes(level, &sims, &warm, num)
-            })
+    assert_eq!(steps.len(), params.len());
+    let at = |n: u32| Numerics {
+        steps: Steps::Fixed(n),
+        ..*num
+    };
+    if precision != Precision::F32Simd {
+        return params
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| run_scalar_fixed(p, init.get(i).copied(), &at(steps[i]), precision))
             .collect();
-        let mut out = vec![Outcome::none(); params.len()];
-        for (k, &i) in order.iter().enumerate() {
-            out[i] = sorted[k];
-        }
-        return out;
     }
-    params
+    // The chunks of lane work: per step count, the simulations in kernel
+    // class order, cut into lane batches.
+    let mut counts: Vec<u32> = steps.to_vec();
+    counts.sort_unstable();
+    counts.dedup();
+    let mut chunks: Vec<(u32, Vec<usize>)> = Vec::new();
+    for &n in &counts {
+        let group: Vec<usize> = (0..params.len()).filter(|&i| steps[i] == n).collect();
+        let ps: Vec<Params> = group.iter().map(|&i| params[i]).collect();
+        let order: Vec<usize> = kernel_class_order(&ps)
+            .into_iter()
+            .map(|k| group[k])
+            .collect();
+        for c in order.chunks(lane_batch(params.len(), level.lanes())) {
+            chunks.push((n, c.to_vec()));
+        }
+    }
+    let done: Vec<Vec<Outcome>> = chunks
         .par_iter()
-        .enumerate()
-        .map(|(i, p)| run_scalar_from(p, init.get(i).copied(), num, precision))
-        .collect()
+        .map(|(n, chunk)| {
+            let sims: Vec<SimParams<f64>> = chunk
+                .iter()
+                .map(|&i| SimParams::new(&params[i], *n))
+                .collect();
+            let warm: Vec<State<f64>> =
+                chunk.iter().filter_map(|&i| init.get(i)).copied().collect();
+            integrate_lanes(level, &sims, &warm, &at(*n))
+        })
+        .collect();
+    let mut out = vec![Outcome::none(); params.len()];
+    for ((_, chunk), results) in chunks.iter().zip(done) {
+        for (&i, o) in chunk.iter().zip(results) {
+            out[i] = o;
+        }
+    }
+    out
 }

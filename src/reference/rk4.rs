@@ -838,8 +838,12 @@ pub fn simulate_from<T: Lane<Mask = bool>>(
     init: Option<State<f64>>,
 ) -> Outcome {
     let init: Vec<State<f64>> = init.into_iter().collect();
-    let out = crate::steps::run_auto(std::slice::from_ref(p), &init, num, |ps, ys, n| {
-        Ok::<_, std::convert::Infallible>(vec![fixed_from::<T>(&ps[0], ys, n)])
+    let out = crate::steps::run_auto(std::slice::from_ref(p), &init, num, |ps, ys, steps, n| {
+        let at = Numerics {
+            steps: crate::params::Steps::Fixed(steps[0]),
+            ..*n
+        };
+        Ok::<_, std::convert::Infallible>(vec![fixed_from::<T>(&ps[0], ys, &at)])
     });
     match out {
         Ok(v) => v[0],
@@ -849,7 +853,12 @@ pub fn simulate_from<T: Lane<Mask = bool>>(
 
 /// One simulation at the fixed count of `num` from rest (`init` empty) or
 /// from `init[0]`.
-fn fixed_from<T: Lane<Mask = bool>>(p: &Params, init: &[State<f64>], num: &Numerics) -> Outcome {
+/// One simulation at the fixed count of `num`, from `init` (empty: from rest).
+pub(crate) fn fixed_from<T: Lane<Mask = bool>>(
+    p: &Params,
+    init: &[State<f64>],
+    num: &Numerics,
+) -> Outcome {
     let sims = [SimParams::new(p, num.steps.most())];
     let mut out = Outcome::none();
     integrate::<T>(&sims, num, init, |_, o| out = o, |_| {});
