@@ -693,8 +693,8 @@ impl NumericValue for Transient {
 }
 
 /// RK4 steps per drive cycle: a fixed count for every simulation (MODEL.md
-/// §6), or `"auto"`: each simulation takes the fewest steps of
-/// [`crate::steps::LADDER`] whose integration-error estimate meets
+/// §6: 256 by default), or `"auto"`: each simulation climbs
+/// [`crate::steps::LADDER`] until its integration-error estimate meets
 /// `step_tol` ([`crate::steps`]). Specs and flags spell it `"auto"` or a
 /// whole number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -913,7 +913,7 @@ numerics_table! {
     steps: Steps {
         symbol: "N", value_name: "auto|N", integer: true, auto: true, default: Some(256.0),
         range: Range::closed(8.0, 1.0e6),
-        doc: "RK4 steps per drive cycle: auto = each simulation picks the fewest of the ladder 32…1024 whose integration-error estimate meets step_tol, else a fixed count",
+        doc: "RK4 steps per drive cycle: a fixed count (MODEL.md §6: 256), or auto = each simulation climbs the ladder 32…1024 until its integration-error estimate meets step_tol",
         why: "fewer than 8 cannot resolve a split cycle; (transient + average)·steps ≤ 10⁹ per simulation",
     },
     transient: Transient {

@@ -461,8 +461,8 @@ fn ladder_paths() -> Vec<Vec<usize>> {
     let mut open = vec![vec![FIRST, PROBE]];
     while let Some(path) = open.pop() {
         let last = *path.last().unwrap();
-        for r in last + 1..LADDER.len() {
-            if LADDER[r] as f64 <= MAX_JUMP * LADDER[last] as f64 {
+        for (r, &n) in LADDER.iter().enumerate().skip(last + 1) {
+            if n as f64 <= MAX_JUMP * LADDER[last] as f64 {
                 let mut p = path.clone();
                 p.push(r);
                 open.push(p);
