@@ -222,3 +222,93 @@ fn open_backend_gpu_runs() {
         .check("gpu vs cpu", &cmp, params.len(), true)
         .is_empty());
 }
+
+/// FNV-1a over the status and the bits of the summary fields main had
+/// when the pins below were taken (by name, so fields added later do not
+/// change it).
+fn fingerprint(s: &Summary) -> u64 {
+    const PINNED_FIELDS: [&str; 14] = [
+        "lift",
+        "drag_abs",
+        "lift_to_drag",
+        "yaw",
+        "phi_pp",
+        "phi_mean",
+        "psi_max",
+        "psi_abs_mean",
+        "power",
+        "periodicity",
+        "lift_err",
+        "yaw_err",
+        "cycles",
+        "period",
+    ];
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        for b in x.to_le_bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    };
+    eat(s.status as u64);
+    for name in PINNED_FIELDS {
+        let f = Summary::field(name).expect("a summary field");
+        eat((f.get)(s).to_bits());
+    }
+    h
+}
+
+/// The pinned batch: 12 random wings of both hinge kinds at `--steps 256`
+/// with the default (auto) transient.
+fn pinned_batch() -> (Vec<Params>, Numerics) {
+    let mut params = random_params(12, 2020);
+    for (i, p) in params.iter_mut().enumerate() {
+        p.hinge = if i % 2 == 0 {
+            flapscape::params::HingeKind::Linear
+        } else {
+            flapscape::params::HingeKind::Stop
+        };
+    }
+    let num = Numerics {
+        steps: flapscape::params::Steps::Fixed(256),
+        ..Numerics::default()
+    };
+    (params, num)
+}
+
+/// Fixed step counts give the bits they gave before the per-invocation
+/// step count and the warm starts (issue 20 item 4): main's (2e281e3)
+/// summaries of [`pinned_batch`] on lavapipe, fingerprinted. Pinned on
+/// llvmpipe only (another adapter's built-ins round differently); a
+/// deliberate change of the kernel's arithmetic re-pins them (the failure
+/// prints the new values).
+#[test]
+fn gpu_fixed_steps_keep_mains_bits() {
+    const PINS: [u64; 12] = [
+        10364734755209290875,
+        15496039869299494293,
+        7827705035702212529,
+        10173041369732644714,
+        11760201597037659054,
+        1266775273412885523,
+        6646340329755821367,
+        11650056124064238057,
+        15143646767127852538,
+        15527593899016493593,
+        8634131626574028103,
+        17783825871317488017,
+    ];
+    let mut g = gpu_or_skip!();
+    let (params, num) = pinned_batch();
+    let out = run(&mut g, &params, &num);
+    let got: Vec<u64> = out.iter().map(fingerprint).collect();
+    if !g.context().adapter_info().name.contains("llvmpipe") {
+        eprintln!("not llvmpipe: the pins are not checked");
+        return;
+    }
+    assert_eq!(
+        got,
+        PINS,
+        "fingerprints (statuses {:?})",
+        out.iter().map(|s| s.status).collect::<Vec<_>>()
+    );
+}
