@@ -11,15 +11,18 @@
 // One dispatch advances every running simulation of a chunk by at most
 // `job.cycles` cycles; the state between dispatches lives in `states`. A
 // simulation that finishes (settled and averaged, capped, or diverged)
-// writes its summary, counts itself in `control.finished` and idles; the
-// host dispatches until every simulation of the chunk has finished.
+// writes its summary and end states, counts itself in `control.finished`
+// and idles; the host dispatches until every simulation of the chunk has
+// finished. Each simulation runs its own steps per cycle (`SimParams.steps`),
+// so one dispatch may hold several counts; a state not yet started holds
+// its start in `y` (zeroed by the host: rest; else a warm start).
 
 // Batch-wide settings (host: `Job`).
 struct Job {
     // Simulations in this chunk (the guard).
     n: u32,
-    // RK4 steps per cycle N.
-    steps: u32,
+    // Unused (each simulation's N is `SimParams.steps`).
+    _pad0: u32,
     // Cycles each running simulation advances in this dispatch.
     cycles: u32,
     // 1: auto transient (settling test), 0: fixed `transient` cycles.
@@ -38,7 +41,7 @@ struct Job {
 }
 
 // Per-simulation constants: the one record every kernel reads
-// (host: `model::sim_params::SimParams<f32>`; n1 and rigid are exact f32).
+// (host: `model::sim_params::SimParams<f32>`; n1, rigid and steps are exact f32).
 struct SimParams {
     h1: f32,            // ms
     h2: f32,            // ms
@@ -71,7 +74,7 @@ struct SimParams {
     am_w1: f32,         // ρW₁ (mg·mm²)
     am_w0: f32,         // ρW₀ (mg·mm)
     am_wp: f32,         // ρW_p (mg·mm²)
-    _pad0: f32,
+    steps: f32,         // RK4 steps per cycle N (an integer)
     _pad1: f32,
 }
 
@@ -132,7 +135,8 @@ struct SimState {
     status: u32,
 }
 
-// The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order).
+// The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order),
+// then the end states a warm start needs (host: `backend::Outcome`).
 // Status 0 ok, 1 not_periodic, 2 diverged (then the host reports NaN for
 // every field but cycles).
 struct SimSummary {
@@ -160,6 +164,10 @@ struct SimSummary {
     // RK4 steps per cycle (twin: rk4::summarize).
     steps: f32,
     status: u32,
+    // The state at the end of the last cycle and at its half phase θ = π
+    // (arrays, not vec4: no padding after `status`).
+    y_end: array<f32, 4>,
+    y_half: array<f32, 4>,
 }
 
 // Simulations of the chunk that have finished (host: `Control`).
@@ -449,12 +457,14 @@ fn acc_add(s: Acc, c: Acc) -> Acc {
     return o;
 }
 
-// A simulation at rest before its first cycle (twin: Track::start).
-fn fresh_state() -> SimState {
+// A simulation before its first cycle, from the cycle-start state `y0`
+// (0: rest; twin: Track::start, and Track::warm for its state, boundary 0
+// and window start).
+fn fresh_state(y0: vec4<f32>) -> SimState {
     var s: SimState;
     let none = vec4<f32>(NO_HISTORY);
-    s.y = vec4<f32>(0.0);
-    s.hist[0] = vec4<f32>(0.0);
+    s.y = y0;
+    s.hist[0] = y0;
     for (var k = 1; k < 4; k++) {
         s.hist[k] = none;
     }
@@ -469,8 +479,8 @@ fn fresh_state() -> SimState {
     s.win = job.wins.x;
     s.half = job.halves.x;
     s.cnt = 0.0;
-    s.y_start = vec4<f32>(0.0);
-    s.y_mid = vec4<f32>(0.0);
+    s.y_start = y0;
+    s.y_mid = y0;
     s.tail = vec4<f32>(0.0);
     s.a = acc_new();
     s.b = acc_new();
@@ -535,7 +545,7 @@ fn summarize(s: SimState, sig_now: vec4<f32>, y_half: vec4<f32>, dead: bool, p: 
     out.asymmetry = asymmetry(s.hist[0], y_half, inv_omega);
     out.period = s.period;
     out.cycles = s.age;
-    out.steps = f32(job.steps);
+    out.steps = p.steps;
     out.status = select(1u, 0u, per <= job.periodic_tol && s.period != 0.0);
     // A summary with a non-finite field is never ok (every field, in
     // `Summary::FIELDS` order; twin: rk4::summarize).
@@ -668,10 +678,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     if (s.status != STARTED) {
-        s = fresh_state();
+        s = fresh_state(s.y);
     }
     let p = params[i];
     let e2 = stop_e2(p);
+    let steps = u32(p.steps);
     for (var cycle = 0u; cycle < job.cycles; cycle++) {
         var acc = acc_new();
         var y = s.y;
@@ -679,7 +690,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         var dead = false;
         // The state at the drive's half phase θ = π (twin: rk4::cycle).
         var y_half = y;
-        for (var jj = 0u; jj < job.steps; jj++) {
+        for (var jj = 0u; jj < steps; jj++) {
             // Step size and phase from the step index (twin: rk4::step_table).
             let jf = f32(jj);
             let first = jf < p.n1;
@@ -718,7 +729,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
 
         let b = boundary(&s, acc, dead, p);
         if (b.finish) {
-            summaries[i] = summarize(s, b.sig_now, y_half, dead, p);
+            var out = summarize(s, b.sig_now, y_half, dead, p);
+            out.y_end = array<f32, 4>(y.x, y.y, y.z, y.w);
+            out.y_half = array<f32, 4>(y_half.x, y_half.y, y_half.z, y_half.w);
+            summaries[i] = out;
             s.status = FINISHED;
             atomicAdd(&control.finished, 1u);
             break;

@@ -234,9 +234,11 @@ pub trait Backend {
     ) -> Result<Vec<Summary>, EngineError>;
     /// [`Backend::run`] with warm starts: simulation i from the cycle-start
     /// state `init[i]` (same length as `params`; empty: all from rest),
-    /// returning each one's [`Outcome`]. Backends that cannot take an
-    /// initial state (the GPU kernel starts every simulation from rest)
-    /// refuse with [`EngineError::Unsupported`].
+    /// returning each one's [`Outcome`]; with auto steps `init` is the
+    /// first rung's start (`crate::steps::run_auto`). The CPU and the GPU
+    /// (which uploads the states, rounded to f32, and reads the end states
+    /// back) both take it; a backend that cannot (the default) refuses with
+    /// [`EngineError::Unsupported`].
     fn run_from(
         &mut self,
         params: &[Params],

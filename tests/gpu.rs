@@ -8,12 +8,17 @@
 //! validate` enforces; the identities of MODEL.md §9 get their own, stated
 //! at each test.
 
+use flapscape::backend::Outcome;
+use flapscape::branches::{branches, BRANCH_VARS};
 use flapscape::compare::{random_params, Comparison, Tolerances};
-use flapscape::engine::{open_backend, Backend, BackendChoice};
+use flapscape::engine::{open_backend, Backend, BackendChoice, CpuBackend};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::params::{Numerics, Params, Transient};
-use flapscape::reference::{run_batch, Precision};
-use flapscape::summary::Summary;
+use flapscape::model::dynamics::State;
+use flapscape::params::{HingeKind, Numerics, Params, Steps, Transient};
+use flapscape::reference::{run_batch, run_batch_from, Precision, SimdLevel};
+use flapscape::steps::LADDER;
+use flapscape::summary::{Status, Summary};
+use ndarray::IxDyn;
 
 /// A GPU backend, or `None` (after saying so) when this machine has no
 /// adapter and FLAPSCAPE_REQUIRE_GPU is not 1.
@@ -311,4 +316,300 @@ fn gpu_fixed_steps_keep_mains_bits() {
         "fingerprints (statuses {:?})",
         out.iter().map(|s| s.status).collect::<Vec<_>>()
     );
+}
+
+/// Random wings of the documented domain with a linear or a stop hinge
+/// (alternating), for the warm-start and auto tests.
+fn both_hinges(n: usize, seed: u64) -> Vec<Params> {
+    let mut params = random_params(n, seed);
+    for (i, p) in params.iter_mut().enumerate() {
+        p.hinge = if i % 2 == 0 {
+            HingeKind::Linear
+        } else {
+            HingeKind::Stop
+        };
+    }
+    params
+}
+
+fn fixed(n: u32) -> Numerics {
+    Numerics {
+        steps: Steps::Fixed(n),
+        ..Numerics::default()
+    }
+}
+
+/// The f32 twin (scalar, all cores) from `init`, with outcomes.
+fn twin_from(params: &[Params], init: &[State<f64>], num: &Numerics) -> Vec<Outcome> {
+    run_batch_from(params, init, num, Precision::F32, SimdLevel::Scalar)
+}
+
+/// A GPU warm start from given cycle-start states is the f32 twin's warm
+/// start: the states of a settled 64-step run, then 96 steps from them on
+/// both. Summaries within the GPU-vs-twin tolerances, end states close,
+/// and the warm start is taken (it settles in far fewer cycles than the
+/// same wings from rest).
+#[test]
+fn gpu_warm_start_matches_the_f32_twin() {
+    let mut g = gpu_or_skip!();
+    let all = both_hinges(400, 77);
+    let coarse = twin_from(&all, &[], &fixed(64));
+    let (params, init): (Vec<Params>, Vec<State<f64>>) = all
+        .iter()
+        .zip(&coarse)
+        .filter(|(_, o)| o.summary.status == Status::Ok)
+        .map(|(p, o)| (*p, o.state))
+        .unzip();
+    assert!(params.len() > 300, "only {} ok at 64 steps", params.len());
+    let num = fixed(96);
+    let gpu = g.run_from(&params, &init, &num).expect("gpu warm start");
+    let twin = twin_from(&params, &init, &num);
+    let summaries = |o: &[Outcome]| o.iter().map(|o| o.summary).collect::<Vec<_>>();
+    let (gs, ts) = (summaries(&gpu), summaries(&twin));
+    let c = Comparison::new(&params, &gs, &ts, num.periodic_tol);
+    let failures = Tolerances::default().check("gpu warm vs f32 warm", &c, params.len(), true);
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert!(c.both_ok > params.len() * 3 / 4, "{} both ok", c.both_ok);
+    // End states: those of the same cycle count agree to f32 round-off
+    // grown over a few cycles (rad, rad/ms scaled by 1/ω as in settling).
+    let mut close = 0;
+    let mut same = 0;
+    for ((p, a), b) in params.iter().zip(&gpu).zip(&twin) {
+        if a.summary.status != Status::Ok || a.summary.cycles != b.summary.cycles {
+            continue;
+        }
+        same += 1;
+        let w = 2.0 * std::f64::consts::PI * p.freq;
+        let d = (0..4)
+            .map(|k| (a.state[k] - b.state[k]).abs() / if k < 2 { 1.0 } else { w })
+            .fold(0.0, f64::max);
+        close += (d < 1e-3) as usize;
+    }
+    assert!(
+        same > params.len() / 2 && close >= same * 99 / 100,
+        "{close} of {same} end states close"
+    );
+    // The warm start is the one taken: from rest the same wings need their
+    // whole transient again.
+    let rest = run(&mut g, &params, &num);
+    let cycles = |s: &[Summary]| s.iter().map(|s| s.cycles).sum::<f64>();
+    assert!(
+        cycles(&gs) < 0.6 * cycles(&rest),
+        "warm {} cycles, from rest {}",
+        cycles(&gs),
+        cycles(&rest)
+    );
+}
+
+/// One dispatch mixing step counts gives every simulation the bits it
+/// gets in a dispatch of its count alone (from rest and warm-started), its
+/// own `steps`, and the caller's order back.
+#[test]
+fn gpu_mixed_step_counts_equal_each_count_alone() {
+    let mut g = gpu_or_skip!(GpuOptions {
+        // Several dispatches per simulation, so the chunk's largest count
+        // sets the cycles per dispatch.
+        steps_per_dispatch: 300,
+        ..GpuOptions::default()
+    });
+    let num = Numerics {
+        transient: Transient::Fixed(3),
+        average: 2,
+        periodic_tol: 1e9,
+        ..Numerics::default()
+    };
+    let params = both_hinges(240, 5);
+    let counts = [48, 128, 64, 96];
+    let steps: Vec<u32> = (0..params.len()).map(|i| counts[(i * 7) % 4]).collect();
+    let starts = g
+        .run_steps_from(&params, &[], &vec![32; params.len()], &num)
+        .expect("start states");
+    let warm: Vec<State<f64>> = starts
+        .iter()
+        .map(|o| {
+            if o.state.iter().all(|x| x.is_finite()) {
+                o.state
+            } else {
+                [0.0; 4]
+            }
+        })
+        .collect();
+    for init in [Vec::new(), warm] {
+        let mixed = g
+            .run_steps_from(&params, &init, &steps, &num)
+            .expect("mixed");
+        for &n in &counts {
+            let idx: Vec<usize> = (0..params.len()).filter(|&i| steps[i] == n).collect();
+            let ps: Vec<Params> = idx.iter().map(|&i| params[i]).collect();
+            let ys: Vec<State<f64>> = idx.iter().filter_map(|&i| init.get(i)).copied().collect();
+            let alone = g
+                .run_steps_from(&ps, &ys, &vec![n; ps.len()], &num)
+                .expect("alone");
+            let pick = |o: &[Outcome]| o.iter().map(|o| o.summary).collect::<Vec<_>>();
+            let of_mixed: Vec<Outcome> = idx.iter().map(|&i| mixed[i]).collect();
+            let what = format!("{n} steps, warm {}", !init.is_empty());
+            assert_identical(&pick(&of_mixed), &pick(&alone), &what);
+            for (a, b) in of_mixed.iter().zip(&alone) {
+                if a.summary.status != Status::Diverged {
+                    assert_eq!(a.summary.steps, n as f64, "{what}");
+                }
+                let bits = |s: &[f64; 4]| s.map(f64::to_bits);
+                assert_eq!(bits(&a.state), bits(&b.state), "{what}: end state");
+                assert_eq!(bits(&a.half), bits(&b.half), "{what}: half state");
+            }
+        }
+    }
+    // A count out of range is refused, naming steps.
+    let bad = g.run_steps_from(&params[..2], &[], &[64, 4], &num);
+    assert!(
+        matches!(&bad, Err(e) if e.is_input() && format!("{e:#}").contains("steps")),
+        "{bad:?}"
+    );
+    let bad = g.run_steps_from(&params[..2], &[], &[64], &num);
+    assert!(matches!(&bad, Err(e) if e.is_input()), "{bad:?}");
+}
+
+/// `steps: "auto"` on the GPU (warm rungs) agrees with the f32 twin's
+/// auto on random linear and stop wings: the same statuses but for
+/// borderline cells, the same chosen steps on most cells, every field
+/// within the GPU-vs-twin tolerances (a rung apart the fields differ by
+/// the integration error, within step_tol of their scale).
+#[test]
+fn gpu_auto_agrees_with_f32_auto() {
+    let mut g = gpu_or_skip!();
+    let params = both_hinges(256, 404);
+    let num = Numerics {
+        steps: Steps::Auto,
+        ..Numerics::default()
+    };
+    let gpu = run(&mut g, &params, &num);
+    let twin = run_batch(&params, &num, Precision::F32);
+    let c = Comparison::new(&params, &gpu, &twin, num.periodic_tol);
+    let mut tol = Tolerances::default();
+    for (name, t) in tol.twin.iter_mut() {
+        if *name == "steps" {
+            *t = f64::INFINITY; // counted below
+        }
+    }
+    let failures = tol.check("gpu auto vs f32 auto", &c, params.len(), true);
+    assert!(failures.is_empty(), "{failures:#?}");
+    let both: Vec<(&Summary, &Summary)> = gpu
+        .iter()
+        .zip(&twin)
+        .filter(|(a, b)| a.status == Status::Ok && b.status == Status::Ok)
+        .collect();
+    let same = both.iter().filter(|(a, b)| a.steps == b.steps).count();
+    let rung = |s: &Summary| LADDER.iter().position(|&n| n as f64 == s.steps);
+    assert!(
+        both.iter().all(|(a, _)| rung(a).is_some()),
+        "steps off the ladder"
+    );
+    // More than a rung apart: one side not ok at the first rung (then once
+    // from rest at 256), the other climbing; rare.
+    let far: Vec<(f64, f64)> = both
+        .iter()
+        .filter(|(a, b)| rung(a).unwrap().abs_diff(rung(b).unwrap()) > 1)
+        .map(|(a, b)| (a.steps, b.steps))
+        .collect();
+    eprintln!(
+        "{} both ok, {same} same steps, far apart {far:?}",
+        both.len()
+    );
+    assert!(both.len() > params.len() * 3 / 4, "{} both ok", both.len());
+    assert!(
+        same >= both.len() * 9 / 10,
+        "same steps on {same} of {}",
+        both.len()
+    );
+    assert!(far.len() * 50 <= both.len(), "far apart: {far:?}");
+    assert!(
+        both.iter().any(|(a, _)| a.steps > 48.0),
+        "no simulation climbed"
+    );
+}
+
+/// `GpuBackend::run_from` on a `reduce --branches` case: the issue's
+/// yawing wing (stop 116°, k₀ 0.3, 204 Hz) at κ = 0.5 from rest, then
+/// κ = 0.45, 0.5, 0.55 from its settled state and from the mirror of its
+/// half-phase state. From the mirror the wing settles on the mirror orbit
+/// (yaw −4.7601 µN·m at κ = 0.5, the long f64 run's +4.7601 negated), and
+/// the branch authorities agree with the f32 twin's.
+#[test]
+fn gpu_run_from_follows_both_branches() {
+    let g = gpu_or_skip!();
+    let mut g: Box<dyn Backend> = Box::new(g);
+    let num = Numerics::default();
+    let wing = |kappa: f64| Params {
+        hinge: HingeKind::Stop,
+        stop: 116f64.to_radians(),
+        k0: 0.3,
+        freq: 0.204,
+        kappa,
+        ..Params::default()
+    };
+    let trim = g.run_from(&[wing(0.5)], &[], &num).expect("trim point")[0];
+    assert_eq!(trim.summary.status, Status::Ok);
+    assert!(
+        (trim.summary.yaw - 4.7601).abs() < 1e-3,
+        "{}",
+        trim.summary.yaw
+    );
+    let mirror = trim.half.map(|x| -x);
+    let kappas = [0.45, 0.5, 0.55];
+    let params: Vec<Params> = kappas.iter().chain(&kappas).map(|&k| wing(k)).collect();
+    let init: Vec<State<f64>> = [trim.state; 3].into_iter().chain([mirror; 3]).collect();
+    let gpu = g.run_from(&params, &init, &num).expect("branches");
+    let twin = twin_from(&params, &init, &num);
+    for (i, (a, b)) in gpu.iter().zip(&twin).enumerate() {
+        let (a, b) = (&a.summary, &b.summary);
+        assert_eq!((a.status, b.status), (Status::Ok, Status::Ok), "run {i}");
+        let scale = b.drag_abs * params[i].span;
+        assert!(
+            (a.yaw - b.yaw).abs() < 1e-4 * scale,
+            "run {i}: {} vs {}",
+            a.yaw,
+            b.yaw
+        );
+    }
+    assert!(
+        (gpu[1].summary.yaw - 4.7601).abs() < 1e-3,
+        "{}",
+        gpu[1].summary.yaw
+    );
+    assert!(
+        (gpu[4].summary.yaw + 4.7601).abs() < 1e-3,
+        "{}",
+        gpu[4].summary.yaw
+    );
+    // Through `branches` (what `reduce --branches` runs) on a small sweep.
+    let text = r#"{"hinge": "stop", "stop": [40, 116], "k0": 0.3, "freq": 204, "kappa": [0.45, 0.5, 0.55]}"#;
+    let sp = flapscape::sweep::spec::parse(text).unwrap();
+    let mut cpu = CpuBackend {
+        precision: Precision::F32,
+    };
+    let (ds, _) = flapscape::reproduce::in_memory::run_spec(&sp, &mut cpu, &mut |_, _| {}).unwrap();
+    let mut on_gpu = flapscape::reduce::reduce(&ds, None).unwrap();
+    let mut on_cpu = on_gpu.clone();
+    let b = branches(&ds, &mut on_gpu, g.as_mut()).expect("branches on the gpu");
+    assert_eq!((b.cells, b.both), (1, 1));
+    branches(&ds, &mut on_cpu, &mut cpu).unwrap();
+    // The authorities agree to a tenth of their error bars (f32 round-off
+    // through the κ rule's 1/h), the bars within 50 %, the trim yaws to
+    // the GPU-vs-twin tolerance (1e-4).
+    let v = |r: &flapscape::reduce::Reduced, name: &str| r.dataset.vars[name].data[IxDyn(&[1])];
+    for (name, _, _) in BRANCH_VARS {
+        let (x, y) = (v(&on_gpu, name), v(&on_cpu, name));
+        let tol = if name.ends_with("_authority") {
+            let bar = format!("{name}_err");
+            0.1 * (v(&on_gpu, &bar) + v(&on_cpu, &bar))
+        } else if name.ends_with("_err") {
+            0.5 * y.abs()
+        } else {
+            1e-4 * y.abs()
+        };
+        assert!(
+            x.is_finite() && (x - y).abs() <= tol,
+            "{name}: gpu {x}, f32 twin {y} (tolerance {tol:e})"
+        );
+    }
 }

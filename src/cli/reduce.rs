@@ -41,8 +41,8 @@ pub struct Args {
     /// `_err`), branch_yaw and mirror_yaw (µN·m) to `reduced/`.
     #[arg(long)]
     pub branches: bool,
-    /// Where --branches integrates: the CPU (the GPU kernel starts every
-    /// simulation from rest, so `gpu` is refused).
+    /// Where --branches integrates: the CPU (`auto` too), or the GPU
+    /// kernel (f32, warm-started from the uploaded states).
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu, requires = "branches")]
     pub backend: BackendChoice,
     /// Arithmetic of --branches on the CPU: f64 (the reference), f32,
@@ -63,15 +63,13 @@ pub fn reduce_error(e: ReduceError) -> anyhow::Error {
 /// `reduce --branches`: the reduction, the per-branch authority of its
 /// symmetry-broken cells, then group `reduced/` with both.
 fn reduce_with_branches(args: &Args) -> anyhow::Result<ReduceReport> {
-    if args.backend == BackendChoice::Gpu {
-        return Err(input_error(
-            "--branches warm-starts simulations from a settled state, which only the CPU backend can (the GPU kernel starts every simulation from rest); use --backend cpu",
-        ));
-    }
-    // auto: the CPU path (the only one that takes a warm start).
-    let mut backend =
-        crate::engine::open_backend_noting(BackendChoice::Cpu, args.precision, &mut super::note)
-            .map_err(|e| input_error(e.to_string()))?;
+    // auto: the CPU path in --precision (f64 by default).
+    let choice = match args.backend {
+        BackendChoice::Gpu => BackendChoice::Gpu,
+        BackendChoice::Auto | BackendChoice::Cpu => BackendChoice::Cpu,
+    };
+    let mut backend = crate::engine::open_backend_noting(choice, args.precision, &mut super::note)
+        .map_err(|e| input_error(e.to_string()))?;
     let (sweep, mut reduced) = reduce_store(&args.dir).map_err(reduce_error)?;
     let b = branches(&sweep, &mut reduced, backend.as_mut()).map_err(|e| {
         if e.is_input() {

@@ -7,6 +7,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
+use crate::backend::Outcome;
 use crate::params::Numerics;
 use crate::reference::rk4::Track;
 use crate::summary::{Record, Status, Summary};
@@ -17,8 +18,9 @@ use crate::summary::{Record, Status, Summary};
 pub struct Job {
     /// Simulations in this chunk (the kernel's bounds guard).
     pub n: u32,
-    /// RK4 steps per cycle N.
-    pub steps: u32,
+    /// Unused (0): each simulation's steps per cycle is [`SimParams`]'s
+    /// `steps`, so one dispatch may mix counts.
+    pub _pad0: u32,
     /// Cycles each running simulation advances in this dispatch.
     pub cycles: u32,
     /// 1: auto transient, 0: fixed `transient` cycles.
@@ -39,13 +41,14 @@ const _: () = assert!(size_of::<Job>() == 64);
 
 impl Job {
     /// The job of one dispatch advancing a chunk of `n` simulations by up
-    /// to `cycles` cycles.
+    /// to `cycles` cycles (`num.steps` is not read: the steps per cycle
+    /// are per simulation).
     pub fn new(num: &Numerics, n: u32, cycles: u32) -> Job {
         let win = |k: u32| num.window(k) as f32;
         let half = |k: u32| (num.window(k) / 2) as f32;
         Job {
             n,
-            steps: num.steps.most(),
+            _pad0: 0,
             cycles,
             auto_transient: num.transient.fixed().is_none() as u32,
             transient: num.transient.fixed().unwrap_or(0),
@@ -69,8 +72,9 @@ pub type Acc = crate::reference::rk4::CycleAcc<f32>;
 const _: () = assert!(size_of::<Acc>() == 40);
 
 /// What survives between dispatches: the Rust kernel's per-lane
-/// [`Track`] in f32, then the GPU's own run status; only the GPU reads and
-/// writes it (the host clears it at chunk start: status 0 = not started).
+/// [`Track`] in f32, then the GPU's own run status; the host writes it at
+/// chunk start (status 0 = not started, `track.y` the start: zero for
+/// rest, else a warm start), then only the GPU reads and writes it.
 /// Mirrors WGSL `SimState` (storage, read_write, binding 2).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -83,15 +87,20 @@ const _: () = assert!(size_of::<SimState>() == 416);
 
 /// The MODEL.md §6 record as the kernel writes it: the summary table's
 /// [`Record<f32>`] (the fields in `Summary::FIELDS` order), then the status
-/// code. Mirrors WGSL `SimSummary` (storage, read_write, binding 3).
+/// code, then the end states of [`Outcome`]. Mirrors WGSL `SimSummary`
+/// (storage, read_write, binding 3).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct SimSummary {
     pub fields: Record<f32>,
     /// 0 ok, 1 not_periodic, 2 diverged.
     pub status: u32,
+    /// The state at the end of the last cycle (a cycle start).
+    pub y_end: [f32; 4],
+    /// The state at the last cycle's half phase θ = π.
+    pub y_half: [f32; 4],
 }
-const _: () = assert!(size_of::<SimSummary>() == 4 * Summary::COUNT + 4);
+const _: () = assert!(size_of::<SimSummary>() == 4 * Summary::COUNT + 4 + 32);
 
 /// The chunk's count of finished simulations. Mirrors WGSL `Control`
 /// (storage, read_write, binding 4; an atomic there).
@@ -111,6 +120,16 @@ impl SimSummary {
             return Some(Summary::diverged_after(self.fields.cycles as f64));
         }
         Some(Summary::from_record(self.fields.map(f64::from), status))
+    }
+
+    /// The host [`Outcome`] (summary as [`SimSummary::to_summary`], states
+    /// widened to f64), or `None` for a status code the kernel never writes.
+    pub fn to_outcome(&self) -> Option<Outcome> {
+        Some(Outcome {
+            summary: self.to_summary()?,
+            state: self.y_end.map(f64::from),
+            half: self.y_half.map(f64::from),
+        })
     }
 }
 
@@ -303,7 +322,7 @@ mod tests {
     fn job_matches_wgsl() {
         layout!(Job {
             n,
-            steps,
+            _pad0,
             cycles,
             auto_transient,
             transient,
@@ -333,6 +352,8 @@ mod tests {
     fn sim_summary_matches_wgsl() {
         let mut members = Record::<f32>::offsets();
         members.push(("status", offset_of!(SimSummary, status)));
+        members.push(("y_end", offset_of!(SimSummary, y_end)));
+        members.push(("y_half", offset_of!(SimSummary, y_half)));
         check("SimSummary", size_of::<SimSummary>(), &members);
     }
 
@@ -391,7 +412,12 @@ mod tests {
             k += 1.0;
             k
         });
-        let s = SimSummary { fields, status: 1 };
+        let s = SimSummary {
+            fields,
+            status: 1,
+            y_end: [0.5, -0.25, 2.0, 3.0],
+            y_half: [-1.0; 4],
+        };
         let raw: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(&s));
         let h = s.to_summary().unwrap();
         for (i, f) in Summary::FIELDS.iter().enumerate() {
@@ -409,6 +435,11 @@ mod tests {
             (cycles_word.expect("cycles") as f64 + 1.0, 0.0)
         );
         assert!(SimSummary { status: 7, ..s }.to_summary().is_none());
+        // The end states follow the status word.
+        let o = s.to_outcome().unwrap();
+        assert_eq!((o.state, o.half), ([0.5, -0.25, 2.0, 3.0], [-1.0; 4]));
+        let n = Summary::COUNT;
+        assert_eq!((raw[n + 1], raw[n + 4], raw[n + 5]), (0.5, 3.0, -1.0));
     }
 
     /// SimParams carries exactly the f32 numbers of the CPU twin.
@@ -428,6 +459,7 @@ mod tests {
         assert_eq!(s.c_q4, d.c_q4 as f32);
         assert_ne!(s.stop_coef, 0.0);
         assert_eq!(s.rigid, 0.0);
+        assert_eq!((s.steps, SimParams::gpu(&p, 96).steps), (256.0, 96.0));
         assert_eq!(SimParams::gpu(&p.rigid_twin(), 256).rigid, 1.0);
         assert_eq!(bytemuck::bytes_of(&s).len(), 128);
         // The model options' switches and integrals (docs/model-options.md).

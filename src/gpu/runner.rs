@@ -1,24 +1,34 @@
 //! Running a batch on a [`GpuContext`]: chunking, dispatch splitting,
 //! read-back, and the [`GpuBackend`] that implements [`Backend`].
 //!
-//! Per chunk of at most `max_chunk` simulations:
+//! Per chunk of at most `max_chunk` simulations, each with its own steps
+//! per cycle (`SimParams::steps`; a chunk is sorted by kernel class, then
+//! steps, so neighbouring invocations share their branches and loop length):
 //!
-//! 1. `write_buffer` the chunk's [`SimParams`], `clear_buffer` its states
-//!    and its [`Control`] count;
+//! 1. `write_buffer` the chunk's [`SimParams`]; `clear_buffer` its states
+//!    (every simulation from rest) or `write_buffer` them with each start
+//!    state (a warm start); `clear_buffer` its [`Control`] count;
 //! 2. one submission per dispatch, each advancing every running simulation
 //!    by a few whole cycles (state stays on the GPU; a finished simulation
 //!    idles), and copying the count of finished simulations into one of two
 //!    small read-back buffers: while dispatch k runs, the count after k − 1
 //!    is read, which gives progress and tells when to stop (every
 //!    simulation finished: settled and averaged, capped, or diverged);
-//! 3. a last submission copies the summaries into a `MAP_READ | COPY_DST`
-//!    staging buffer, which is mapped and read.
+//! 3. a last submission copies the summaries (with each simulation's end
+//!    and half-phase states) into a `MAP_READ | COPY_DST` staging buffer,
+//!    which is mapped and read.
+//!
+//! A dispatch advances each running simulation by `steps_per_dispatch / N`
+//! cycles, N the chunk's largest count, so its work stays bounded.
 //!
 //! Buffers are created on first use, sized for the largest chunk seen so far
 //! (never above `max_chunk`), and reused for every later chunk and batch.
 
+use bytemuck::Zeroable;
+
 use crate::backend::{Backend, EngineError, GpuError, Outcome};
-use crate::params::{kernel_class_order, Numerics, Params};
+use crate::model::dynamics::State;
+use crate::params::{Numerics, ParamError, Params, Steps};
 use crate::summary::Summary;
 
 use super::context::GpuContext;
@@ -186,24 +196,36 @@ impl GpuBackend {
         Ok(self.buffers.as_ref().expect("just created"))
     }
 
-    /// Run the simulations `params[order[..]]` as one chunk; summaries come
-    /// back in `order`'s order.
+    /// Run the simulations `batch.params[order[..]]` as one chunk;
+    /// outcomes come back in `order`'s order.
     fn run_chunk(
         &mut self,
-        params: &[Params],
+        batch: &Batch,
         order: &[usize],
-        num: &Numerics,
         done_before: u64,
         progress: &mut dyn FnMut(u64),
-    ) -> Result<Vec<Summary>, EngineError> {
+    ) -> Result<Vec<Outcome>, EngineError> {
+        let num = batch.num;
         let n = order.len() as u32;
         let host: Vec<SimParams> = order
             .iter()
-            .map(|&i| SimParams::gpu(&params[i], num.steps.most()))
+            .map(|&i| SimParams::gpu(&batch.params[i], batch.steps[i]))
             .collect();
+        // A warm start: the state `fresh_state` starts from (status 0).
+        let starts: Option<Vec<SimState>> = (!batch.init.is_empty()).then(|| {
+            order
+                .iter()
+                .map(|&i| {
+                    let mut s = SimState::zeroed();
+                    s.track.y = batch.init[i].map(|c| c as f32);
+                    s
+                })
+                .collect()
+        });
+        let most = order.iter().map(|&i| batch.steps[i]).max().unwrap_or(1);
         let wg = self.ctx.workgroup_size;
         let (gx, gy) = dispatch_size(n, wg, self.ctx.limits.max_compute_workgroups_per_dimension);
-        let per = (self.ctx.steps_per_dispatch / num.steps.most()).max(1);
+        let per = (self.ctx.steps_per_dispatch / most).max(1);
         // Every simulation finishes within max_cycles; one dispatch more
         // than that bound means the kernel is broken, not slow.
         let max_dispatches = num.max_cycles().div_ceil(per) + 1;
@@ -214,6 +236,10 @@ impl GpuBackend {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         ctx.queue
             .write_buffer(&b.params, 0, bytemuck::cast_slice(&host));
+        if let Some(starts) = &starts {
+            ctx.queue
+                .write_buffer(&b.states, 0, bytemuck::cast_slice(starts));
+        }
         let job = Job::new(num, n, per);
         ctx.queue.write_buffer(&b.job, 0, bytemuck::bytes_of(&job));
         let wait = |idx: wgpu::SubmissionIndex| {
@@ -243,7 +269,9 @@ impl GpuBackend {
                     label: Some("wing"),
                 });
             if k == 0 {
-                enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
+                if starts.is_none() {
+                    enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
+                }
                 enc.clear_buffer(&b.control, 0, None);
             }
             {
@@ -296,7 +324,7 @@ impl GpuBackend {
             let raw: &[SimSummary] = bytemuck::cast_slice(&view);
             raw.iter()
                 .map(|s| {
-                    s.to_summary()
+                    s.to_outcome()
                         .ok_or_else(|| EngineError::from(GpuError::BadStatus(s.status)))
                 })
                 .collect::<Result<Vec<_>, _>>()
@@ -327,45 +355,138 @@ impl Backend for GpuBackend {
         num: &Numerics,
         progress: &mut dyn FnMut(u64),
     ) -> Result<Vec<Summary>, EngineError> {
-        num.validate()?;
-        // Auto steps: the ladder of `crate::steps` over fixed-count runs.
-        // Each rung runs from rest here (the GPU has no warm start yet), so
-        // it costs a whole transient per rung where the CPU pays a few cycles.
-        let out = crate::steps::run_auto(params, &[], num, |ps, _init, n| {
-            let s = self.run_fixed(ps, n, progress)?;
-            let none = Outcome::none();
-            Ok::<_, EngineError>(
-                s.into_iter()
-                    .map(|summary| Outcome { summary, ..none })
-                    .collect(),
-            )
-        })?;
+        let out = self.run_auto_from(params, &[], num, progress)?;
         Ok(out.into_iter().map(|o| o.summary).collect())
+    }
+
+    fn run_from(
+        &mut self,
+        params: &[Params],
+        init: &[State<f64>],
+        num: &Numerics,
+    ) -> Result<Vec<Outcome>, EngineError> {
+        self.run_auto_from(params, init, num, &mut |_| {})
     }
 }
 
+/// One batch as the kernel runs it: simulation i is `params[i]` at
+/// `steps[i]` steps per cycle from `init[i]` (`init` empty: from rest).
+struct Batch<'a> {
+    params: &'a [Params],
+    init: &'a [State<f64>],
+    steps: &'a [u32],
+    num: &'a Numerics,
+}
+
 impl GpuBackend {
-    /// Every simulation of `params` at the fixed count of `num`, in order.
-    fn run_fixed(
+    /// `num.steps` (auto: the ladder of [`crate::steps::run_auto`], every
+    /// rung after the first warm-started on the GPU from the state the
+    /// previous one ended in) from the start states `init` (empty: rest).
+    fn run_auto_from(
         &mut self,
         params: &[Params],
+        init: &[State<f64>],
         num: &Numerics,
         progress: &mut dyn FnMut(u64),
-    ) -> Result<Vec<Summary>, EngineError> {
-        // Neighbouring invocations take the same branches of the kernel when
-        // simulations of one kernel class sit together (a sweep whose last
-        // axis is the hinge kind would otherwise diverge in every subgroup).
-        let order = kernel_class_order(params);
-        let mut out = vec![Summary::diverged(); params.len()];
+    ) -> Result<Vec<Outcome>, EngineError> {
+        num.validate()?;
+        check_lengths(params.len(), init.len(), None)?;
+        crate::steps::run_auto(params, init, num, |ps, ys, n| {
+            let steps = vec![n.steps.most(); ps.len()];
+            self.run_steps(
+                &Batch {
+                    params: ps,
+                    init: ys,
+                    steps: &steps,
+                    num: n,
+                },
+                progress,
+            )
+        })
+    }
+
+    /// Simulation i of `params` at `steps[i]` RK4 steps per cycle (one
+    /// dispatch may mix counts) from the cycle-start state `init[i]`
+    /// (`init` empty: every one from rest), with `num`'s settling and
+    /// window (`num.steps` is not read); each one's [`Outcome`] in
+    /// `params`' order. A simulation's numbers do not depend on its
+    /// neighbours or their counts.
+    pub fn run_steps_from(
+        &mut self,
+        params: &[Params],
+        init: &[State<f64>],
+        steps: &[u32],
+        num: &Numerics,
+    ) -> Result<Vec<Outcome>, EngineError> {
+        check_lengths(params.len(), init.len(), Some(steps.len()))?;
+        // The range and the steps-per-simulation bound are monotone in N:
+        // the smallest and largest counts decide.
+        let (lo, hi) = (steps.iter().min(), steps.iter().max());
+        for &n in lo.into_iter().chain(hi) {
+            Numerics {
+                steps: Steps::Fixed(n),
+                ..*num
+            }
+            .validate()?;
+        }
+        let batch = Batch {
+            params,
+            init,
+            steps,
+            num,
+        };
+        self.run_steps(&batch, &mut |_| {})
+    }
+
+    /// [`GpuBackend::run_steps_from`] after its checks, in chunks.
+    fn run_steps(
+        &mut self,
+        batch: &Batch,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<Vec<Outcome>, EngineError> {
+        let order = steps_order(batch.params, batch.steps);
+        let mut out = vec![Outcome::none(); batch.params.len()];
         let mut done = 0u64;
         for chunk in order.chunks(self.ctx.max_chunk as usize) {
-            let summaries = self.run_chunk(params, chunk, num, done, progress)?;
-            for (&i, s) in chunk.iter().zip(summaries) {
-                out[i] = s;
+            let outcomes = self.run_chunk(batch, chunk, done, progress)?;
+            for (&i, o) in chunk.iter().zip(outcomes) {
+                out[i] = o;
             }
             done += chunk.len() as u64;
         }
         Ok(out)
+    }
+}
+
+/// Indices of `params` by (kernel class, steps), stable: neighbouring
+/// invocations take the same branches of the kernel and the same number
+/// of steps (a sweep whose last axis is the hinge kind, or a ladder rung
+/// mixed with another, would otherwise diverge in every subgroup).
+pub fn steps_order(params: &[Params], steps: &[u32]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..params.len()).collect();
+    order.sort_by_key(|&i| (params[i].kernel_class(), steps[i]));
+    order
+}
+
+/// `init` (0 or one per simulation) and `steps` (one per simulation) fit
+/// `n` simulations.
+fn check_lengths(n: usize, init: usize, steps: Option<usize>) -> Result<(), EngineError> {
+    if init != 0 && init != n {
+        return Err(ParamError {
+            field: "init",
+            value: init.to_string(),
+            allowed: format!("0 or one start state per simulation ({n})"),
+        }
+        .into());
+    }
+    match steps {
+        Some(k) if k != n => Err(ParamError {
+            field: "steps",
+            value: format!("{k} counts"),
+            allowed: format!("one count per simulation ({n})"),
+        }
+        .into()),
+        _ => Ok(()),
     }
 }
 

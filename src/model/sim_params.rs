@@ -8,7 +8,7 @@
 //! from here and nowhere else; the field list is written once (the macro
 //! below), so the struct, the gather and the layout test cannot drift.
 //!
-//! Integers (n₁) and flags (rigid) are stored as exact small f32 values so
+//! Integers (n₁, N) and flags (rigid) are stored as exact small f32 values so
 //! the record is one lane type throughout: the step loop compares the step
 //! index with n₁ in floating point, exactly as the WGSL does.
 
@@ -107,8 +107,10 @@ sim_params! {
     am_w1,
     am_w0,
     am_wp,
+    /// RK4 steps per cycle N (an exact integer): the WGSL's step loop
+    /// length, so one dispatch holds simulations at different counts.
+    steps,
     /// Padding to a multiple of 16 bytes (0).
-    _pad0,
     _pad1,
 }
 
@@ -168,7 +170,7 @@ impl SimParams<f64> {
             am_w1: added(be.w1),
             am_w0: added(be.w0),
             am_wp: added(be.wp),
-            _pad0: 0.0,
+            steps: steps as f64,
             _pad1: 0.0,
         }
     }
