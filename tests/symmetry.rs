@@ -319,7 +319,7 @@ fn branches_on_the_simd_lanes_agree_with_f64() {
 }
 
 #[test]
-fn reduce_branches_writes_them_and_refuses_the_gpu() {
+fn reduce_branches_writes_them_on_the_cpu_and_the_gpu() {
     let dir = tempfile::tempdir().unwrap();
     let spec_path = dir.path().join("spec.json");
     std::fs::write(
@@ -337,14 +337,17 @@ fn reduce_branches_writes_them_and_refuses_the_gpu() {
     let (s, o) = (spec_path.to_str().unwrap(), out.to_str().unwrap());
     let r = bin(&["sweep", s, "--out", o, "--backend", "cpu"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    // GPU: refused before any work, exit 2, saying why.
+    // GPU (warm starts uploaded): the same cells, where there is an adapter.
     let g = bin(&["reduce", o, "--branches", "--backend", "gpu"]);
     let err = String::from_utf8_lossy(&g.stderr);
-    assert_eq!(g.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--backend cpu") && err.contains("from rest"),
-        "{err}"
-    );
+    let adapter = flapscape::gpu::GpuContext::open(Default::default()).is_ok();
+    let required = std::env::var("FLAPSCAPE_REQUIRE_GPU").as_deref() == Ok("1");
+    if adapter || required {
+        assert!(g.status.success(), "{err}");
+        assert!(err.contains("both branch authorities for 1"), "{err}");
+    } else {
+        assert!(!g.status.success() && err.contains("adapter"), "{err}");
+    }
     let c = bin(&["reduce", o, "--branches"]);
     let err = String::from_utf8_lossy(&c.stderr);
     assert!(c.status.success(), "{err}");
