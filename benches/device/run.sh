@@ -29,3 +29,8 @@ tail -20 "$out/validate.txt"
 "$fs" bench --backends gpu --sizes 16..24 --max-seconds 20 2>&1 | tee "$out/bench.txt"
 # 3. The sweep a user runs: the 10⁶-simulation design map on this card.
 "$fs" sweep results/paper/design_map_spec.json --out /tmp/design_map --backend gpu 2>&1 | tail -3 | tee "$out/sweep.txt"
+# 4. Auto steps on this card (issue 20 item 4: warm-started rungs, each
+#    invocation at its own step count): the same map with "steps": "auto",
+#    to set against step 3's fixed 256 (wall time in each report's last line).
+sed 's/^{/{"steps": "auto", /' results/paper/design_map_spec.json >/tmp/design_map_auto.json
+"$fs" sweep /tmp/design_map_auto.json --out /tmp/design_map_auto --backend gpu 2>&1 | tail -3 | tee "$out/sweep_auto.txt"
