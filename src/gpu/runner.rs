@@ -207,21 +207,7 @@ impl GpuBackend {
     ) -> Result<Vec<Outcome>, EngineError> {
         let num = batch.num;
         let n = order.len() as u32;
-        let host: Vec<SimParams> = order
-            .iter()
-            .map(|&i| SimParams::gpu(&batch.params[i], batch.steps[i]))
-            .collect();
-        // A warm start: the state `fresh_state` starts from (status 0).
-        let starts: Option<Vec<SimState>> = (!batch.init.is_empty()).then(|| {
-            order
-                .iter()
-                .map(|&i| {
-                    let mut s = SimState::zeroed();
-                    s.track.y = batch.init[i].map(|c| c as f32);
-                    s
-                })
-                .collect()
-        });
+        let (host, starts) = batch.records(order);
         let most = order.iter().map(|&i| batch.steps[i]).max().unwrap_or(1);
         let wg = self.ctx.workgroup_size;
         let (gx, gy) = dispatch_size(n, wg, self.ctx.limits.max_compute_workgroups_per_dimension);
@@ -307,31 +293,40 @@ impl GpuBackend {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Run(e).into());
         }
-
-        let slice = b.staging.slice(0..n as u64 * SUMMARY);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        ctx.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(GpuError::Poll)?;
-        rx.recv()
-            .map_err(|_| GpuError::MapLost)?
-            .map_err(GpuError::Map)?;
-        let out = {
-            let view = slice.get_mapped_range().map_err(GpuError::MapRange)?;
-            let raw: &[SimSummary] = bytemuck::cast_slice(&view);
-            raw.iter()
-                .map(|s| {
-                    s.to_outcome()
-                        .ok_or_else(|| EngineError::from(GpuError::BadStatus(s.status)))
-                })
-                .collect::<Result<Vec<_>, _>>()
-        };
-        b.staging.unmap();
-        out
+        read_outcomes(ctx, &b.staging, n)
     }
+}
+
+/// Map the `MAP_READ` buffer `staging` (filled by a submission that has
+/// completed) and read its first `n` records as outcomes.
+fn read_outcomes(
+    ctx: &GpuContext,
+    staging: &wgpu::Buffer,
+    n: u32,
+) -> Result<Vec<Outcome>, EngineError> {
+    let slice = staging.slice(0..n as u64 * SUMMARY);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(GpuError::Poll)?;
+    rx.recv()
+        .map_err(|_| GpuError::MapLost)?
+        .map_err(GpuError::Map)?;
+    let out = {
+        let view = slice.get_mapped_range().map_err(GpuError::MapRange)?;
+        let raw: &[SimSummary] = bytemuck::cast_slice(&view);
+        raw.iter()
+            .map(|s| {
+                s.to_outcome()
+                    .ok_or_else(|| EngineError::from(GpuError::BadStatus(s.status)))
+            })
+            .collect::<Result<Vec<_>, _>>()
+    };
+    staging.unmap();
+    out
 }
 
 impl Backend for GpuBackend {
@@ -376,6 +371,30 @@ struct Batch<'a> {
     init: &'a [State<f64>],
     steps: &'a [u32],
     num: &'a Numerics,
+}
+
+impl Batch<'_> {
+    /// The kernel's records of the simulations `order`: their parameters,
+    /// and with a warm start their states before the first cycle (status 0
+    /// = not started, `y` the start `fresh_state` takes; None: from rest,
+    /// the states are cleared).
+    fn records(&self, order: &[usize]) -> (Vec<SimParams>, Option<Vec<SimState>>) {
+        let host = order
+            .iter()
+            .map(|&i| SimParams::gpu(&self.params[i], self.steps[i]))
+            .collect();
+        let starts = (!self.init.is_empty()).then(|| {
+            order
+                .iter()
+                .map(|&i| {
+                    let mut s = SimState::zeroed();
+                    s.track.y = self.init[i].map(|c| c as f32);
+                    s
+                })
+                .collect()
+        });
+        (host, starts)
+    }
 }
 
 impl GpuBackend {
