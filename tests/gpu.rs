@@ -8,6 +8,8 @@
 //! validate` enforces; the identities of MODEL.md §9 get their own, stated
 //! at each test.
 
+mod common;
+
 use flapscape::backend::Outcome;
 use flapscape::branches::{branches, BRANCH_VARS};
 use flapscape::compare::{random_params, Comparison, Tolerances};
@@ -539,14 +541,7 @@ fn gpu_run_from_follows_both_branches() {
     let g = gpu_or_skip!();
     let mut g: Box<dyn Backend> = Box::new(g);
     let num = Numerics::default();
-    let wing = |kappa: f64| Params {
-        hinge: HingeKind::Stop,
-        stop: 116f64.to_radians(),
-        k0: 0.3,
-        freq: 0.204,
-        kappa,
-        ..Params::default()
-    };
+    let wing = common::yawing_wing;
     let trim = g.run_from(&[wing(0.5)], &[], &num).expect("trim point")[0];
     assert_eq!(trim.summary.status, Status::Ok);
     assert!(

@@ -3,10 +3,13 @@
 //! on the yawing wing against a long f64 run, and the κ rule's
 //! mirror-branch check on a small real sweep.
 
+mod common;
+
+use common::yawing_wing;
 use flapscape::branches::{branches, BRANCH_VARS};
 use flapscape::engine::CpuBackend;
 use flapscape::operating_point::{operating_point, Criterion};
-use flapscape::params::{HingeKind, Numerics, Params, Transient};
+use flapscape::params::{Numerics, Params, Transient};
 use flapscape::reduce::{reduce, SYMMETRY_BROKEN};
 use flapscape::reference::rk4::simulate;
 use flapscape::reference::settle::{asymmetry, SYMMETRY_FACTOR};
@@ -80,18 +83,6 @@ fn forced_pitchfork_switches_asymmetry_on_at_the_closed_form_threshold() {
         (ratio - 2.0).abs() < 0.2,
         "√((0.29 − 1/4)/(0.26 − 1/4)) = 2, got {ratio}"
     );
-}
-
-/// The design: stop hinge at 116°, k₀ = 0.3 µN·m/rad, 204 Hz.
-fn yawing_wing(kappa: f64) -> Params {
-    Params {
-        hinge: HingeKind::Stop,
-        stop: 116f64.to_radians(),
-        k0: 0.3,
-        freq: 0.204,
-        kappa,
-        ..Params::default()
-    }
 }
 
 #[test]

@@ -95,3 +95,16 @@ impl flapscape::engine::Backend for CrashAfter {
         self.inner.run(params, num, progress)
     }
 }
+
+/// The issue-24 yawing design: stop hinge at 116°, k₀ = 0.3 µN·m/rad,
+/// 204 Hz (a symmetry-broken orbit at κ = 0.5, yaw +4.7601 µN·m).
+pub fn yawing_wing(kappa: f64) -> flapscape::params::Params {
+    flapscape::params::Params {
+        hinge: flapscape::params::HingeKind::Stop,
+        stop: 116f64.to_radians(),
+        k0: 0.3,
+        freq: 0.204,
+        kappa,
+        ..flapscape::params::Params::default()
+    }
+}
