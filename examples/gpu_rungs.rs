@@ -102,11 +102,10 @@ fn mixed_rungs(g: &mut GpuBackend, n: usize, repeat: usize) -> serde_json::Value
 /// Auto steps over `g`, rungs warm-started (`warm`) or each from rest.
 fn auto(g: &mut GpuBackend, params: &[Params], num: &Numerics, warm: bool) -> (Vec<Outcome>, f64) {
     let mut steps = 0.0;
-    let out = flapscape::steps::run_auto(params, &[], num, |ps, ys: &[State<f64>], n| {
+    let out = flapscape::steps::run_auto(params, &[], num, |ps, ys: &[State<f64>], counts, n| {
         let init = if warm { ys } else { &[] };
-        let counts = vec![n.steps.most(); ps.len()];
-        let o = g.run_steps_from(ps, init, &counts, n)?;
-        steps += steps_of(&o, &counts);
+        let o = g.run_steps_from(ps, init, counts, n)?;
+        steps += steps_of(&o, counts);
         Ok::<_, flapscape::backend::EngineError>(o)
     })
     .expect("auto");

@@ -487,7 +487,16 @@ fn gpu_auto_agrees_with_f32_auto() {
     let gpu = run(&mut g, &params, &num);
     let twin = run_batch(&params, &num, Precision::F32);
     let c = Comparison::new(&params, &gpu, &twin, num.periodic_tol);
-    let mut tol = Tolerances::default();
+    // A cell whose first rung (32 steps from rest) has a long chaotic
+    // transient ends it where round-off takes it, and the rungs after
+    // start from there: measured 1 of these 256 (a wing flipping to ψ =
+    // 2.4 rad, 177 cycles to a period-2 orbit, then not periodic at 64
+    // steps from the GPU's end state and period 4 from the twin's; from
+    // the same state the two agree, `gpu_warm_start_matches_the_f32_twin`).
+    let mut tol = Tolerances {
+        clear_mismatch_fraction: 0.01,
+        ..Tolerances::default()
+    };
     for (name, t) in tol.twin.iter_mut() {
         if *name == "steps" {
             *t = f64::INFINITY; // counted below
@@ -506,8 +515,8 @@ fn gpu_auto_agrees_with_f32_auto() {
         both.iter().all(|(a, _)| rung(a).is_some()),
         "steps off the ladder"
     );
-    // More than a rung apart: one side not ok at the first rung (then once
-    // from rest at 256), the other climbing; rare.
+    // More than a rung apart (the two sides' estimates predicted different
+    // jumps, or one diverged at the first rung and reran at 256): rare.
     let far: Vec<(f64, f64)> = both
         .iter()
         .filter(|(a, b)| rung(a).unwrap().abs_diff(rung(b).unwrap()) > 1)

@@ -400,7 +400,8 @@ impl Batch<'_> {
 impl GpuBackend {
     /// `num.steps` (auto: the ladder of [`crate::steps::run_auto`], every
     /// rung after the first warm-started on the GPU from the state the
-    /// previous one ended in) from the start states `init` (empty: rest).
+    /// previous one ended in, simulations at different rungs in one
+    /// dispatch) from the start states `init` (empty: rest).
     fn run_auto_from(
         &mut self,
         params: &[Params],
@@ -410,17 +411,15 @@ impl GpuBackend {
     ) -> Result<Vec<Outcome>, EngineError> {
         num.validate()?;
         check_lengths(params.len(), init.len(), None)?;
-        crate::steps::run_auto(params, init, num, |ps, ys, n| {
-            let steps = vec![n.steps.most(); ps.len()];
-            self.run_steps(
-                &Batch {
-                    params: ps,
-                    init: ys,
-                    steps: &steps,
-                    num: n,
-                },
-                progress,
-            )
+        // One call may mix rungs: they share the dispatches.
+        crate::steps::run_auto(params, init, num, |ps, ys, steps, n| {
+            let batch = Batch {
+                params: ps,
+                init: ys,
+                steps,
+                num: n,
+            };
+            self.run_steps(&batch, progress)
         })
     }
 
