@@ -3,10 +3,13 @@
 //! on the yawing wing against a long f64 run, and the κ rule's
 //! mirror-branch check on a small real sweep.
 
+mod common;
+
+use common::yawing_wing;
 use flapscape::branches::{branches, BRANCH_VARS};
 use flapscape::engine::CpuBackend;
 use flapscape::operating_point::{operating_point, Criterion};
-use flapscape::params::{HingeKind, Numerics, Params, Transient};
+use flapscape::params::{Numerics, Params, Transient};
 use flapscape::reduce::{reduce, SYMMETRY_BROKEN};
 use flapscape::reference::rk4::simulate;
 use flapscape::reference::settle::{asymmetry, SYMMETRY_FACTOR};
@@ -80,18 +83,6 @@ fn forced_pitchfork_switches_asymmetry_on_at_the_closed_form_threshold() {
         (ratio - 2.0).abs() < 0.2,
         "√((0.29 − 1/4)/(0.26 − 1/4)) = 2, got {ratio}"
     );
-}
-
-/// The design: stop hinge at 116°, k₀ = 0.3 µN·m/rad, 204 Hz.
-fn yawing_wing(kappa: f64) -> Params {
-    Params {
-        hinge: HingeKind::Stop,
-        stop: 116f64.to_radians(),
-        k0: 0.3,
-        freq: 0.204,
-        kappa,
-        ..Params::default()
-    }
 }
 
 #[test]
@@ -319,7 +310,7 @@ fn branches_on_the_simd_lanes_agree_with_f64() {
 }
 
 #[test]
-fn reduce_branches_writes_them_and_refuses_the_gpu() {
+fn reduce_branches_writes_them_on_the_cpu_and_the_gpu() {
     let dir = tempfile::tempdir().unwrap();
     let spec_path = dir.path().join("spec.json");
     std::fs::write(
@@ -337,14 +328,17 @@ fn reduce_branches_writes_them_and_refuses_the_gpu() {
     let (s, o) = (spec_path.to_str().unwrap(), out.to_str().unwrap());
     let r = bin(&["sweep", s, "--out", o, "--backend", "cpu"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    // GPU: refused before any work, exit 2, saying why.
+    // GPU (warm starts uploaded): the same cells, where there is an adapter.
     let g = bin(&["reduce", o, "--branches", "--backend", "gpu"]);
     let err = String::from_utf8_lossy(&g.stderr);
-    assert_eq!(g.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--backend cpu") && err.contains("from rest"),
-        "{err}"
-    );
+    let adapter = flapscape::gpu::GpuContext::open(Default::default()).is_ok();
+    let required = std::env::var("FLAPSCAPE_REQUIRE_GPU").as_deref() == Ok("1");
+    if adapter || required {
+        assert!(g.status.success(), "{err}");
+        assert!(err.contains("both branch authorities for 1"), "{err}");
+    } else {
+        assert!(!g.status.success() && err.contains("adapter"), "{err}");
+    }
     let c = bin(&["reduce", o, "--branches"]);
     let err = String::from_utf8_lossy(&c.stderr);
     assert!(c.status.success(), "{err}");
