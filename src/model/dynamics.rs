@@ -99,6 +99,99 @@ pub struct Eval<T> {
     pub loads: Loads<T>,
 }
 
+/// Which optional terms [`eval_with`] computes. [`AnyTerms`] asks the
+/// batch at run time ([`Wing`]'s `any_*` flags, a branch per term per
+/// evaluation); [`Plain`] fixes them at compile time for the default model
+/// (paper fits, centre of pressure at c/4, no added mass, no root offset,
+/// no rigid lane; the stop hinge's pair or not), so that the lane kernel's
+/// step on that path has no branch left (`rk4::cycle` picks it per batch
+/// with [`Plain::fits`]). Both compute the same numbers for a batch that
+/// fits.
+pub trait Terms: Copy {
+    fn stop<L: Lane>(self, w: &Wing<L>) -> bool;
+    fn offset<L: Lane>(self, w: &Wing<L>) -> bool;
+    fn rigid<L: Lane>(self, w: &Wing<L>) -> bool;
+    fn dickinson<L: Lane>(self, w: &Wing<L>) -> bool;
+    fn cop_moving<L: Lane>(self, w: &Wing<L>) -> bool;
+    fn added_mass<L: Lane>(self, w: &Wing<L>) -> bool;
+}
+
+/// The terms some lane of the batch needs, read from [`Wing`].
+#[derive(Clone, Copy, Debug)]
+pub struct AnyTerms;
+
+impl Terms for AnyTerms {
+    #[inline(always)]
+    fn stop<L: Lane>(self, w: &Wing<L>) -> bool {
+        w.any_stop
+    }
+    #[inline(always)]
+    fn offset<L: Lane>(self, w: &Wing<L>) -> bool {
+        w.any_offset
+    }
+    #[inline(always)]
+    fn rigid<L: Lane>(self, w: &Wing<L>) -> bool {
+        w.any_rigid
+    }
+    #[inline(always)]
+    fn dickinson<L: Lane>(self, w: &Wing<L>) -> bool {
+        w.any_dickinson
+    }
+    #[inline(always)]
+    fn cop_moving<L: Lane>(self, w: &Wing<L>) -> bool {
+        w.any_cop_moving
+    }
+    #[inline(always)]
+    fn added_mass<L: Lane>(self, w: &Wing<L>) -> bool {
+        w.any_added_mass
+    }
+}
+
+/// The default model's terms, fixed at compile time: the stop hinge's
+/// softplus pair when `STOP`, no other optional term.
+#[derive(Clone, Copy, Debug)]
+pub struct Plain<const STOP: bool>;
+
+impl<const STOP: bool> Plain<STOP> {
+    /// Whether the batch `w` needs exactly these terms.
+    #[inline(always)]
+    pub fn fits<L: Lane>(w: &Wing<L>) -> bool {
+        w.any_stop == STOP
+            && !(w.any_offset
+                || w.any_rigid
+                || w.any_dickinson
+                || w.any_cop_moving
+                || w.any_added_mass)
+    }
+}
+
+impl<const STOP: bool> Terms for Plain<STOP> {
+    #[inline(always)]
+    fn stop<L: Lane>(self, _: &Wing<L>) -> bool {
+        STOP
+    }
+    #[inline(always)]
+    fn offset<L: Lane>(self, _: &Wing<L>) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn rigid<L: Lane>(self, _: &Wing<L>) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn dickinson<L: Lane>(self, _: &Wing<L>) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn cop_moving<L: Lane>(self, _: &Wing<L>) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn added_mass<L: Lane>(self, _: &Wing<L>) -> bool {
+        false
+    }
+}
+
 /// The right-hand side at state `y` under actuator torque `m_act` (µN·m):
 /// the one definition every backend's Rust kernel instantiates (the WGSL
 /// `eval` is its transcription). A rigid lane (ψ ≡ 0) takes the 1-DOF
@@ -106,18 +199,27 @@ pub struct Eval<T> {
 /// lane is rigid.
 #[inline(always)]
 pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
+    eval_with(w, y, m_act, AnyTerms)
+}
+
+/// [`eval`] computing the optional terms `terms` says (the batch's own, or
+/// fixed at compile time: [`Terms`]).
+#[inline(always)]
+pub fn eval_with<L: Lane, T: Terms>(w: &Wing<L>, y: &State<L>, m_act: L, terms: T) -> Eval<L> {
     let p = &w.p;
+    let (any_dickinson, any_cop_moving) = (terms.dickinson(w), terms.cop_moving(w));
+    let (any_added_mass, any_rigid) = (terms.added_mass(w), terms.rigid(w));
     let [phi, psi, dphi, dpsi] = *y;
     let (sp, cp) = psi.sin_cos();
-    let options_need_s = w.any_dickinson || w.any_cop_moving;
+    let options_need_s = any_dickinson || any_cop_moving;
     let s = if options_need_s {
         L::select(dphi.lt(L::c(0.0)), L::c(-1.0), L::c(1.0))
     } else {
         L::c(1.0)
     };
-    let k = aero::coefficients(w.any_dickinson, w.dickinson, sp, cp, psi, s);
+    let k = aero::coefficients(any_dickinson, w.dickinson, sp, cp, psi, s);
     // ½ρP₂: fixed (c/4), or x̂_cp(α)·½ρ·c·S₂ in the moving lanes.
-    let c_p2 = if w.any_cop_moving {
+    let c_p2 = if any_cop_moving {
         L::select(w.cop_moving, aero::cop_moving(psi, s) * p.c_cs2, p.c_p2)
     } else {
         p.c_p2
@@ -127,14 +229,14 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
     let drag_torque = q * k.cd * p.c_s3;
     let q_phi = (-p.kt).mul_add(phi, m_act) - drag_torque;
     let pitch_moment = (-(p.c_q4 * dpsi)).mul_add(dpsi.abs(), q * k.cn * c_p2);
-    let q_psi = -hinge::torque(p, &w.stop_pair, w.any_stop, psi) + pitch_moment;
+    let q_psi = -hinge::torque(p, &w.stop_pair, terms.stop(w), psi) + pitch_moment;
     let ip_sc = p.inertia_pitch * sp * cp;
     let mut r1 = (-(p.inertia_cross * sp * dpsi))
         .mul_add(dpsi, (-(L::c(2.0) * ip_sc * dphi)).mul_add(dpsi, q_phi));
     let mut r2 = (ip_sc * dphi).mul_add(dphi, q_psi);
     let mut j = (p.inertia_pitch * sp).mul_add(sp, p.inertia_stroke);
     let (mut ic, mut ip) = (p.inertia_cross, p.inertia_pitch);
-    if w.any_added_mass {
+    if any_added_mass {
         added_mass_matrix(
             w,
             sp,
@@ -147,14 +249,14 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
     let inv_det = L::c(1.0) / (-icc).mul_add(icc, j * ip);
     let mut ddphi = icc.mul_add(r2, ip * r1) * inv_det;
     let mut ddpsi = j.mul_add(r2, icc * r1) * inv_det;
-    if w.any_rigid {
+    if any_rigid {
         ddphi = L::select(w.rigid, r1 / j, ddphi);
         ddpsi = L::select(w.rigid, L::c(0.0), ddpsi);
     }
     let mut lift = q * k.cl_signed * p.c_s2;
     let mut drag = q * k.cd * p.c_s2;
     let mut stroke_moment = drag_torque;
-    if w.any_added_mass {
+    if any_added_mass {
         // The added-mass loads (docs/model-options.md §3.3), from the
         // accelerations just solved for.
         let a_s = ddphi.mul_add(cp, -(dphi * dpsi * sp));
@@ -164,7 +266,7 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
         drag = L::select(w.added_mass, cp.mul_add(force, drag), drag);
         stroke_moment = L::select(w.added_mass, cp.mul_add(moment, drag_torque), drag_torque);
     }
-    let yaw_moment = if w.any_offset {
+    let yaw_moment = if terms.offset(w) {
         let with = (p.root_offset * phi.cos()).mul_add(drag, stroke_moment);
         L::select(w.no_offset, stroke_moment, with)
     } else {

@@ -36,7 +36,7 @@
 
 use super::settle::{self, MAX_PERIOD};
 use crate::lane::{Lane, LaneMask};
-use crate::model::dynamics::{eval, Loads, State, Wing};
+use crate::model::dynamics::{eval_with, AnyTerms, Loads, Plain, State, Terms, Wing};
 use crate::model::sim_params::SimParams;
 use crate::params::{Numerics, Params, Steps, Transient};
 use crate::summary::{Record, Status, Summary};
@@ -519,10 +519,12 @@ impl<L: Lane> Track<L> {
 /// the cycle's sums, the state at its end, the state at the drive's half
 /// phase (θ = π, after n₁ steps), and `dead` with the lanes that diverged
 /// in it. `observe` sees lane 0's samples when `window_t0` (the
-/// time since the window started) is given.
+/// time since the window started) is given. `terms`: which optional terms
+/// the evaluations compute ([`cycle`] picks them per batch).
 #[inline(always)]
-fn cycle<L: Lane>(
+fn cycle_with<L: Lane, T: Terms>(
     w: &Wing<L>,
+    terms: T,
     grid: &[StepConsts<L>],
     mut y: State<L>,
     mut dead: L::Mask,
@@ -546,7 +548,7 @@ fn cycle<L: Lane>(
         } = *step;
         // The state at the drive's half phase θ = π (step n₁'s start).
         y_half = select4(L::c(j as f64).eq(p.n1), y, y_half);
-        let k1 = eval(w, &y, m_start);
+        let k1 = eval_with(w, &y, m_start, terms);
         let l = &k1.loads;
         acc.lift = wt.mul_add(l.lift, acc.lift);
         acc.drag_abs = wt.mul_add(l.drag.abs(), acc.drag_abs);
@@ -567,22 +569,26 @@ fn cycle<L: Lane>(
             });
         }
         let hh = half * h;
-        let k2 = eval(w, &axpy(&y, hh, &k1.dy), m_mid).dy;
-        let k3 = eval(w, &axpy(&y, hh, &k2), m_mid).dy;
-        let k4 = eval(w, &axpy(&y, h, &k3), m_end).dy;
-        let h6 = sixth * h;
-        let d = k1.dy;
-        // Written out: a closure here was not inlined into the
+        let k2 = eval_with(w, &axpy(&y, hh, &k1.dy), m_mid, terms).dy;
+        let k3 = eval_with(w, &axpy(&y, hh, &k2), m_mid, terms).dy;
+        // k1 + 2(k2 + k3) as soon as k3 is known, so that k1…k3 are not
+        // live across the last evaluation (the same operations as summing
+        // after it). Written out: a closure here was not inlined into the
         // `#[target_feature]` instantiations (a call per component).
-        let s0 = two.mul_add(k2[0] + k3[0], d[0]) + k4[0];
-        let s1 = two.mul_add(k2[1] + k3[1], d[1]) + k4[1];
-        let s2 = two.mul_add(k2[2] + k3[2], d[2]) + k4[2];
-        let s3 = two.mul_add(k2[3] + k3[3], d[3]) + k4[3];
+        let d = k1.dy;
+        let s = [
+            two.mul_add(k2[0] + k3[0], d[0]),
+            two.mul_add(k2[1] + k3[1], d[1]),
+            two.mul_add(k2[2] + k3[2], d[2]),
+            two.mul_add(k2[3] + k3[3], d[3]),
+        ];
+        let k4 = eval_with(w, &axpy(&y, h, &k3), m_end, terms).dy;
+        let h6 = sixth * h;
         y = [
-            h6.mul_add(s0, y[0]),
-            h6.mul_add(s1, y[1]),
-            h6.mul_add(s2, y[2]),
-            h6.mul_add(s3, y[3]),
+            h6.mul_add(s[0] + k4[0], y[0]),
+            h6.mul_add(s[1] + k4[1], y[1]),
+            h6.mul_add(s[2] + k4[2], y[2]),
+            h6.mul_add(s[3] + k4[3], y[3]),
         ];
         m_start = m_end;
         let ok = y[0].is_finite()
@@ -596,6 +602,28 @@ fn cycle<L: Lane>(
         }
     }
     (acc, y, y_half, dead)
+}
+
+/// [`cycle_with`] at the batch's terms: the default model's (with or
+/// without the stop hinge) fixed at compile time, where the batch fits
+/// them ([`Plain::fits`]), else read at every evaluation ([`AnyTerms`]).
+/// Three copies of the step loop, the same numbers.
+#[inline(always)]
+fn cycle<L: Lane>(
+    w: &Wing<L>,
+    grid: &[StepConsts<L>],
+    y: State<L>,
+    dead: L::Mask,
+    window_t0: Option<f64>,
+    observe: &mut impl FnMut(&Sample<L>),
+) -> (CycleAcc<L>, State<L>, State<L>, L::Mask) {
+    if Plain::<true>::fits(w) {
+        cycle_with(w, Plain::<true>, grid, y, dead, window_t0, observe)
+    } else if Plain::<false>::fits(w) {
+        cycle_with(w, Plain::<false>, grid, y, dead, window_t0, observe)
+    } else {
+        cycle_with(w, AnyTerms, grid, y, dead, window_t0, observe)
+    }
 }
 
 /// Which simulation each lane runs: lane i runs `sim[i]`, `live[i]` until
