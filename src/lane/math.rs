@@ -9,6 +9,11 @@
 //! error < 1.5e-7 — at the level of libm's f32 and far below the kernel's
 //! f32 round-off.
 //!
+//! Each function is written in phases (`*_reduce`, `*_poly`, …) that the
+//! packs run one after another over all lanes (`Pack`'s `sin_cos`, `exp`,
+//! `ln_1p_ratio`): the same operations per lane as the whole function, so
+//! the same bits, but each phase's lanes side by side for the vectoriser.
+//!
 //! Cost per element (multiply/add count, no division): sin_cos ≈ 24 (one
 //! range reduction shared by both), exp ≈ 16, ln(1 + n/d) ≈ 8 and a division
 //! (the stop hinge's softplus pair is one exp and one of these,
@@ -39,6 +44,15 @@ pub fn fma<const F: bool>(a: f32, b: f32, c: f32) -> f32 {
 /// result is bounded garbage (only a diverging simulation gets there).
 #[inline(always)]
 pub fn sin_cos<const F: bool>(x: f32) -> (f32, f32) {
+    let (q, r) = sin_cos_reduce(x);
+    let (s, c) = sin_cos_poly(r);
+    sin_cos_quadrant(q, s, c)
+}
+
+/// [`sin_cos`]'s first phase: the rounded multiple n of π/2 (its low bits
+/// in the returned word) and the remainder r = x − n·π/2.
+#[inline(always)]
+pub fn sin_cos_reduce(x: f32) -> (u32, f32) {
     const TWO_OVER_PI: f32 = std::f32::consts::FRAC_2_PI;
     const P1: f32 = 1.570_312_5;
     const P2: f32 = 4.837_513e-4;
@@ -46,10 +60,21 @@ pub fn sin_cos<const F: bool>(x: f32) -> (f32, f32) {
     let t = x * TWO_OVER_PI + ROUND;
     let q = t.to_bits(); // low bits: the multiple n (mod 4)
     let n = t - ROUND;
-    let r = ((x - n * P1) - n * P2) - n * P3;
+    (q, ((x - n * P1) - n * P2) - n * P3)
+}
+
+/// [`sin_cos`]'s second phase: (sin r, cos r) on [−π/4, π/4].
+#[inline(always)]
+pub fn sin_cos_poly(r: f32) -> (f32, f32) {
     let z = r * r;
     let s = r + r * z * (-1.666_665_5e-1 + z * (8.332_161e-3 + z * -1.951_529_6e-4));
     let c = 1.0 - 0.5 * z + z * z * (4.166_664_6e-2 + z * (-1.388_731_6e-3 + z * 2.443_315_7e-5));
+    (s, c)
+}
+
+/// [`sin_cos`]'s last phase: the quadrant's swap and signs.
+#[inline(always)]
+pub fn sin_cos_quadrant(q: u32, s: f32, c: f32) -> (f32, f32) {
     let swap = q & 1 != 0;
     let (sa, ca) = if swap { (c, s) } else { (s, c) };
     // sin changes sign in quadrants 2, 3; cos in quadrants 1, 2.
@@ -65,6 +90,13 @@ pub fn sin_cos<const F: bool>(x: f32) -> (f32, f32) {
 /// a NaN. NaN in, garbage out (only a diverged simulation feeds it one).
 #[inline(always)]
 pub fn exp<const F: bool>(x: f32) -> f32 {
+    let (k, r) = exp_reduce::<F>(x);
+    exp_scale(exp_poly::<F>(r), k)
+}
+
+/// [`exp`]'s first phase: x clamped and split as k·ln 2 + r (k an integer).
+#[inline(always)]
+pub fn exp_reduce<const F: bool>(x: f32) -> (i32, f32) {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
@@ -73,14 +105,24 @@ pub fn exp<const F: bool>(x: f32) -> f32 {
     let t = fma::<F>(x, LOG2E, ROUND);
     let n = t - ROUND;
     let k = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32); // the integer n
-    let r = fma::<F>(-n, LN2_LO, fma::<F>(-n, LN2_HI, x));
+    (k, fma::<F>(-n, LN2_LO, fma::<F>(-n, LN2_HI, x)))
+}
+
+/// [`exp`]'s second phase: eʳ by cephes' polynomial.
+#[inline(always)]
+pub fn exp_poly<const F: bool>(r: f32) -> f32 {
     let p = 1.987_569_1e-4;
     let p = fma::<F>(p, r, 1.398_199_9e-3);
     let p = fma::<F>(p, r, 8.333_452e-3);
     let p = fma::<F>(p, r, 4.166_579_6e-2);
     let p = fma::<F>(p, r, 1.666_666_5e-1);
     let p = fma::<F>(p, r, 5.000_000_1e-1);
-    let y = fma::<F>(p, r * r, r + 1.0);
+    fma::<F>(p, r * r, r + 1.0)
+}
+
+/// [`exp`]'s last phase: y·2ᵏ.
+#[inline(always)]
+pub fn exp_scale(y: f32, k: i32) -> f32 {
     y * f32::from_bits(((k + 127) as u32) << 23)
 }
 
@@ -91,7 +133,18 @@ pub fn exp<const F: bool>(x: f32) -> f32 {
 /// division and 7 multiply-adds, no exponent split, no range select.
 #[inline(always)]
 pub fn ln_1p_ratio<const F: bool>(n: f32, d: f32) -> f32 {
-    let z = n / fma::<F>(2.0, d, n);
+    ln_1p_ratio_poly::<F>(ln_1p_ratio_z::<F>(n, d))
+}
+
+/// [`ln_1p_ratio`]'s first phase: z = n/(2d + n).
+#[inline(always)]
+pub fn ln_1p_ratio_z<const F: bool>(n: f32, d: f32) -> f32 {
+    n / fma::<F>(2.0, d, n)
+}
+
+/// [`ln_1p_ratio`]'s second phase: 2·atanh z.
+#[inline(always)]
+pub fn ln_1p_ratio_poly<const F: bool>(z: f32) -> f32 {
     let w = z * z;
     let p = 1.443_502_5e-1;
     let p = fma::<F>(p, w, 1.389_378_5e-1);

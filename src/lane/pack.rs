@@ -144,6 +144,19 @@ impl<const N: usize> LaneMask for PackMask<N> {
     }
 }
 
+impl<const N: usize, const F: bool> Pack<N, F> {
+    /// Whether the transcendentals (sin/cos, exp, ln(1 + n/d)) run phase
+    /// by phase over all lanes (`math`'s `*_reduce`, `*_poly`, …) rather
+    /// than the whole function lane after lane. The same operations per
+    /// lane, so the same bits; what differs is the code LLVM's vectoriser
+    /// makes of the unrolled lanes. Measured (BENCHMARKS.md §9, 2026-12-21):
+    /// at 16 lanes (AVX-512) the per-lane bodies came out partly as xmm
+    /// pieces and scalar operations with shuffles, the phases as whole zmm
+    /// operations (+14–17 %); at 8 lanes (AVX2) the per-lane bodies are
+    /// whole ymm operations and the phases came out partly scalar (−20 %).
+    const PHASES: bool = N >= 16;
+}
+
 impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     type Mask = PackMask<N>;
     type One = Pack<1, F>;
@@ -167,24 +180,50 @@ impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     }
     #[inline(always)]
     fn sin(self) -> Self {
-        Pack(map(self.0, |a| math::sin_cos::<F>(a).0))
+        self.sin_cos().0
     }
     #[inline(always)]
     fn cos(self) -> Self {
-        Pack(map(self.0, |a| math::sin_cos::<F>(a).1))
+        self.sin_cos().1
     }
+    /// [`math::sin_cos`], phase by phase over all lanes where
+    /// [`Self::PHASES`] (the same bits either way).
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let mut s = [0f32; N];
-        let mut c = [0f32; N];
+        let (mut s, mut c) = ([0f32; N], [0f32; N]);
+        if !Self::PHASES {
+            for i in 0..N {
+                (s[i], c[i]) = math::sin_cos::<F>(self.0[i]);
+            }
+            return (Pack(s), Pack(c));
+        }
+        let (mut q, mut r) = ([0u32; N], [0f32; N]);
         for i in 0..N {
-            (s[i], c[i]) = math::sin_cos::<F>(self.0[i]);
+            (q[i], r[i]) = math::sin_cos_reduce(self.0[i]);
+        }
+        for i in 0..N {
+            (s[i], c[i]) = math::sin_cos_poly(r[i]);
+        }
+        for i in 0..N {
+            (s[i], c[i]) = math::sin_cos_quadrant(q[i], s[i], c[i]);
         }
         (Pack(s), Pack(c))
     }
+    /// [`math::exp`], phase by phase where [`Self::PHASES`] (the same bits).
     #[inline(always)]
     fn exp(self) -> Self {
-        Pack(map(self.0, math::exp::<F>))
+        if !Self::PHASES {
+            return Pack(map(self.0, math::exp::<F>));
+        }
+        let (mut k, mut r) = ([0i32; N], [0f32; N]);
+        for i in 0..N {
+            (k[i], r[i]) = math::exp_reduce::<F>(self.0[i]);
+        }
+        let mut y = [0f32; N];
+        for i in 0..N {
+            y[i] = math::exp_scale(math::exp_poly::<F>(r[i]), k[i]);
+        }
+        Pack(y)
     }
     #[inline(always)]
     fn mul_add(self, b: Self, c: Self) -> Self {
@@ -208,7 +247,11 @@ impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     }
     #[inline(always)]
     fn ln_1p_ratio(self, den: Self) -> Self {
-        Pack(zip(self.0, den.0, math::ln_1p_ratio::<F>))
+        if !Self::PHASES {
+            return Pack(zip(self.0, den.0, math::ln_1p_ratio::<F>));
+        }
+        let z = zip(self.0, den.0, math::ln_1p_ratio_z::<F>);
+        Pack(map(z, math::ln_1p_ratio_poly::<F>))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> PackMask<N> {
