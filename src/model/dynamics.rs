@@ -99,6 +99,23 @@ pub struct Eval<T> {
     pub loads: Loads<T>,
 }
 
+/// The optional terms an evaluation computes, each when some lane needs it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Needs {
+    /// The stop hinge's softplus pair.
+    pub stop: bool,
+    /// cos φ for the root offset's yaw moment.
+    pub offset: bool,
+    /// The rigid lanes' 1-DOF arm.
+    pub rigid: bool,
+    /// Dickinson's fits.
+    pub dickinson: bool,
+    /// The moving centre of pressure.
+    pub cop_moving: bool,
+    /// Added mass.
+    pub added_mass: bool,
+}
+
 /// Which optional terms [`eval_with`] computes. [`AnyTerms`] asks the
 /// batch at run time ([`Wing`]'s `any_*` flags, a branch per term per
 /// evaluation); [`Plain`] fixes them at compile time for the default model
@@ -108,12 +125,7 @@ pub struct Eval<T> {
 /// with [`Plain::fits`]). Both compute the same numbers for a batch that
 /// fits.
 pub trait Terms: Copy {
-    fn stop<L: Lane>(self, w: &Wing<L>) -> bool;
-    fn offset<L: Lane>(self, w: &Wing<L>) -> bool;
-    fn rigid<L: Lane>(self, w: &Wing<L>) -> bool;
-    fn dickinson<L: Lane>(self, w: &Wing<L>) -> bool;
-    fn cop_moving<L: Lane>(self, w: &Wing<L>) -> bool;
-    fn added_mass<L: Lane>(self, w: &Wing<L>) -> bool;
+    fn needs<L: Lane>(self, w: &Wing<L>) -> Needs;
 }
 
 /// The terms some lane of the batch needs, read from [`Wing`].
@@ -122,28 +134,15 @@ pub struct AnyTerms;
 
 impl Terms for AnyTerms {
     #[inline(always)]
-    fn stop<L: Lane>(self, w: &Wing<L>) -> bool {
-        w.any_stop
-    }
-    #[inline(always)]
-    fn offset<L: Lane>(self, w: &Wing<L>) -> bool {
-        w.any_offset
-    }
-    #[inline(always)]
-    fn rigid<L: Lane>(self, w: &Wing<L>) -> bool {
-        w.any_rigid
-    }
-    #[inline(always)]
-    fn dickinson<L: Lane>(self, w: &Wing<L>) -> bool {
-        w.any_dickinson
-    }
-    #[inline(always)]
-    fn cop_moving<L: Lane>(self, w: &Wing<L>) -> bool {
-        w.any_cop_moving
-    }
-    #[inline(always)]
-    fn added_mass<L: Lane>(self, w: &Wing<L>) -> bool {
-        w.any_added_mass
+    fn needs<L: Lane>(self, w: &Wing<L>) -> Needs {
+        Needs {
+            stop: w.any_stop,
+            offset: w.any_offset,
+            rigid: w.any_rigid,
+            dickinson: w.any_dickinson,
+            cop_moving: w.any_cop_moving,
+            added_mass: w.any_added_mass,
+        }
     }
 }
 
@@ -156,39 +155,21 @@ impl<const STOP: bool> Plain<STOP> {
     /// Whether the batch `w` needs exactly these terms.
     #[inline(always)]
     pub fn fits<L: Lane>(w: &Wing<L>) -> bool {
-        w.any_stop == STOP
-            && !(w.any_offset
-                || w.any_rigid
-                || w.any_dickinson
-                || w.any_cop_moving
-                || w.any_added_mass)
+        AnyTerms.needs(w) == Plain::<STOP>.needs(w)
     }
 }
 
 impl<const STOP: bool> Terms for Plain<STOP> {
     #[inline(always)]
-    fn stop<L: Lane>(self, _: &Wing<L>) -> bool {
-        STOP
-    }
-    #[inline(always)]
-    fn offset<L: Lane>(self, _: &Wing<L>) -> bool {
-        false
-    }
-    #[inline(always)]
-    fn rigid<L: Lane>(self, _: &Wing<L>) -> bool {
-        false
-    }
-    #[inline(always)]
-    fn dickinson<L: Lane>(self, _: &Wing<L>) -> bool {
-        false
-    }
-    #[inline(always)]
-    fn cop_moving<L: Lane>(self, _: &Wing<L>) -> bool {
-        false
-    }
-    #[inline(always)]
-    fn added_mass<L: Lane>(self, _: &Wing<L>) -> bool {
-        false
+    fn needs<L: Lane>(self, _: &Wing<L>) -> Needs {
+        Needs {
+            stop: STOP,
+            offset: false,
+            rigid: false,
+            dickinson: false,
+            cop_moving: false,
+            added_mass: false,
+        }
     }
 }
 
@@ -207,8 +188,14 @@ pub fn eval<L: Lane>(w: &Wing<L>, y: &State<L>, m_act: L) -> Eval<L> {
 #[inline(always)]
 pub fn eval_with<L: Lane, T: Terms>(w: &Wing<L>, y: &State<L>, m_act: L, terms: T) -> Eval<L> {
     let p = &w.p;
-    let (any_dickinson, any_cop_moving) = (terms.dickinson(w), terms.cop_moving(w));
-    let (any_added_mass, any_rigid) = (terms.added_mass(w), terms.rigid(w));
+    let Needs {
+        stop: any_stop,
+        offset: any_offset,
+        rigid: any_rigid,
+        dickinson: any_dickinson,
+        cop_moving: any_cop_moving,
+        added_mass: any_added_mass,
+    } = terms.needs(w);
     let [phi, psi, dphi, dpsi] = *y;
     let (sp, cp) = psi.sin_cos();
     let options_need_s = any_dickinson || any_cop_moving;
@@ -229,7 +216,7 @@ pub fn eval_with<L: Lane, T: Terms>(w: &Wing<L>, y: &State<L>, m_act: L, terms: 
     let drag_torque = q * k.cd * p.c_s3;
     let q_phi = (-p.kt).mul_add(phi, m_act) - drag_torque;
     let pitch_moment = (-(p.c_q4 * dpsi)).mul_add(dpsi.abs(), q * k.cn * c_p2);
-    let q_psi = -hinge::torque(p, &w.stop_pair, terms.stop(w), psi) + pitch_moment;
+    let q_psi = -hinge::torque(p, &w.stop_pair, any_stop, psi) + pitch_moment;
     let ip_sc = p.inertia_pitch * sp * cp;
     let mut r1 = (-(p.inertia_cross * sp * dpsi))
         .mul_add(dpsi, (-(L::c(2.0) * ip_sc * dphi)).mul_add(dpsi, q_phi));
@@ -266,7 +253,7 @@ pub fn eval_with<L: Lane, T: Terms>(w: &Wing<L>, y: &State<L>, m_act: L, terms: 
         drag = L::select(w.added_mass, cp.mul_add(force, drag), drag);
         stroke_moment = L::select(w.added_mass, cp.mul_add(moment, drag_torque), drag_torque);
     }
-    let yaw_moment = if terms.offset(w) {
+    let yaw_moment = if any_offset {
         let with = (p.root_offset * phi.cos()).mul_add(drag, stroke_moment);
         L::select(w.no_offset, stroke_moment, with)
     } else {
@@ -525,5 +512,87 @@ mod tests {
         assert_eq!(e.dy[3], 0.0);
         assert!((e.loads.drag - 0.5 * RHO * 9.0 * 3.4 * be.s2).abs() < 1e-12);
         assert_eq!(e.loads.lift, 0.0);
+    }
+
+    /// The compile-time terms fit exactly the batches they were made for,
+    /// and compute the same bits as the run-time flags there: stop and
+    /// linear default wings in a 16-lane pack (mixed κ, f, some lanes
+    /// linear in the stop batch), at states across the stroke.
+    #[test]
+    fn plain_terms_fit_the_default_model_and_give_the_same_bits() {
+        use crate::lane::Pack;
+        type P = Pack<16, true>;
+        let wing = |f: &dyn Fn(usize) -> Params| {
+            let sims: Vec<_> = (0..16).map(|i| SimParams::new(&f(i), 256)).collect();
+            Wing::new(SimParams::gather::<P>(&sims))
+        };
+        let at = |i: usize| Params {
+            kappa: 0.3 + 0.025 * i as f64,
+            freq: (80.0 + 10.0 * i as f64) * 1e-3,
+            ..Params::default()
+        };
+        let stop = wing(&|i| Params {
+            hinge: if i % 3 == 0 {
+                HingeKind::Linear
+            } else {
+                HingeKind::Stop
+            },
+            ..at(i)
+        });
+        let linear = wing(&at);
+        assert!(Plain::<true>::fits(&stop) && !Plain::<false>::fits(&stop));
+        assert!(Plain::<false>::fits(&linear) && !Plain::<true>::fits(&linear));
+        let options: [&dyn Fn(usize) -> Params; 5] = [
+            &|i| Params {
+                hinge: HingeKind::Rigid,
+                ..at(i)
+            },
+            &|i| Params {
+                root_offset: if i == 5 { 1.0 } else { 0.0 },
+                ..at(i)
+            },
+            &|i| Params {
+                aero: AeroModel::Dickinson1999,
+                ..at(i)
+            },
+            &|i| Params {
+                cop: crate::params::CopModel::Moving,
+                ..at(i)
+            },
+            &|i| Params {
+                added_mass: i == 15,
+                ..at(i)
+            },
+        ];
+        for f in options {
+            let w = wing(f);
+            assert!(!Plain::<true>::fits(&w) && !Plain::<false>::fits(&w));
+        }
+        let bits = |e: &Eval<P>| {
+            let l = &e.loads;
+            let mut v: Vec<u32> = e.dy.iter().flat_map(|x| x.0.map(f32::to_bits)).collect();
+            for x in [l.lift, l.drag, l.yaw_moment, l.power, l.power_aero] {
+                v.extend(x.0.map(f32::to_bits));
+            }
+            v
+        };
+        for k in 0..50 {
+            let t = k as f64 * 0.13;
+            let y = [
+                P::from_fn(|i| 0.9 * (t + i as f64).sin()),
+                P::from_fn(|i| 1.2 * (1.7 * t - i as f64).cos()),
+                P::from_fn(|i| 3.0 * (2.3 * t + 0.4 * i as f64).cos()),
+                P::from_fn(|i| 20.0 * (0.7 * t - 0.3 * i as f64).sin()),
+            ];
+            let m = P::c(7.0 * t.cos());
+            assert_eq!(
+                bits(&eval(&stop, &y, m)),
+                bits(&eval_with(&stop, &y, m, Plain::<true>))
+            );
+            assert_eq!(
+                bits(&eval(&linear, &y, m)),
+                bits(&eval_with(&linear, &y, m, Plain::<false>))
+            );
+        }
     }
 }
