@@ -1156,11 +1156,17 @@ impl Params {
     }
 }
 
-/// Indices of `params` grouped by [`Params::kernel_class`], stable within a
-/// class: the order in which backends pack simulations side by side.
-pub fn kernel_class_order(params: &[Params]) -> Vec<usize> {
+/// Indices of `params` grouped by steps per cycle (`steps[i]` is
+/// simulation i's), then by [`Params::kernel_class`], stable within a
+/// group: the order in which backends pack simulations side by side, so
+/// that a vector's lanes and neighbouring GPU invocations share their loop
+/// length and mostly their branches (a sweep whose last axis is the hinge
+/// kind, or ladder rungs mixed in one call, would otherwise diverge in
+/// every vector and subgroup).
+pub fn kernel_class_order(params: &[Params], steps: &[u32]) -> Vec<usize> {
+    assert_eq!(params.len(), steps.len());
     let mut order: Vec<usize> = (0..params.len()).collect();
-    order.sort_by_key(|&i| params[i].kernel_class());
+    order.sort_by_key(|&i| (steps[i], params[i].kernel_class()));
     order
 }
 

@@ -2,8 +2,9 @@
 //! read-back, and the [`GpuBackend`] that implements [`Backend`].
 //!
 //! Per chunk of at most `max_chunk` simulations, each with its own steps
-//! per cycle (`SimParams::steps`; a chunk is sorted by kernel class, then
-//! steps, so neighbouring invocations share their branches and loop length):
+//! per cycle (`SimParams::steps`; a chunk is in `params::kernel_class_order`, by
+//! steps, then kernel class, so neighbouring invocations share their loop
+//! length and branches):
 //!
 //! 1. `write_buffer` the chunk's [`SimParams`]; `clear_buffer` its states
 //!    (every simulation from rest) or `write_buffer` them with each start
@@ -28,7 +29,7 @@ use bytemuck::Zeroable;
 
 use crate::backend::{Backend, EngineError, GpuError, Outcome};
 use crate::model::dynamics::State;
-use crate::params::{Numerics, ParamError, Params, Steps};
+use crate::params::{kernel_class_order, Numerics, ParamError, Params, Steps};
 use crate::summary::Summary;
 
 use super::context::GpuContext;
@@ -462,7 +463,7 @@ impl GpuBackend {
         batch: &Batch,
         progress: &mut dyn FnMut(u64),
     ) -> Result<Vec<Outcome>, EngineError> {
-        let order = steps_order(batch.params, batch.steps);
+        let order = kernel_class_order(batch.params, batch.steps);
         let mut out = vec![Outcome::none(); batch.params.len()];
         let mut done = 0u64;
         for chunk in order.chunks(self.ctx.max_chunk as usize) {
@@ -474,16 +475,6 @@ impl GpuBackend {
         }
         Ok(out)
     }
-}
-
-/// Indices of `params` by (kernel class, steps), stable: neighbouring
-/// invocations take the same branches of the kernel and the same number
-/// of steps (a sweep whose last axis is the hinge kind, or a ladder rung
-/// mixed with another, would otherwise diverge in every subgroup).
-pub fn steps_order(params: &[Params], steps: &[u32]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..params.len()).collect();
-    order.sort_by_key(|&i| (params[i].kernel_class(), steps[i]));
-    order
 }
 
 /// `init` (0 or one per simulation) and `steps` (one per simulation) fit

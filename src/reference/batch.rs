@@ -93,7 +93,7 @@ pub fn run_batch_from(
 
 /// Simulation i of `params` at `steps[i]` steps per cycle (the other
 /// numerics from `num`), from `init[i]` (empty: from rest), on all cores.
-/// The SIMD path groups simulations by (steps, kernel class): a vector's
+/// The SIMD path packs simulations in [`kernel_class_order`]: a vector's
 /// lanes share one step grid and mostly one branch of the kernel.
 fn run_steps_from(
     params: &[Params],
@@ -116,37 +116,29 @@ fn run_steps_from(
             .map(|(i, p)| run_scalar_fixed(p, init.get(i).copied(), &at(steps[i]), precision))
             .collect();
     }
-    // The chunks of lane work: per step count, the simulations in kernel
-    // class order, cut into lane batches.
-    let mut counts: Vec<u32> = steps.to_vec();
-    counts.sort_unstable();
-    counts.dedup();
-    let mut chunks: Vec<(u32, Vec<usize>)> = Vec::new();
-    for &n in &counts {
-        let group: Vec<usize> = (0..params.len()).filter(|&i| steps[i] == n).collect();
-        let ps: Vec<Params> = group.iter().map(|&i| params[i]).collect();
-        let order: Vec<usize> = kernel_class_order(&ps)
-            .into_iter()
-            .map(|k| group[k])
-            .collect();
-        for c in order.chunks(lane_batch(params.len(), level.lanes())) {
-            chunks.push((n, c.to_vec()));
-        }
-    }
+    // The chunks of lane work: runs of one step count in packing order,
+    // cut into lane batches.
+    let order = kernel_class_order(params, steps);
+    let batch = lane_batch(params.len(), level.lanes());
+    let chunks: Vec<&[usize]> = order
+        .chunk_by(|&a, &b| steps[a] == steps[b])
+        .flat_map(|run| run.chunks(batch))
+        .collect();
     let done: Vec<Vec<Outcome>> = chunks
         .par_iter()
-        .map(|(n, chunk)| {
+        .map(|chunk| {
+            let n = steps[chunk[0]];
             let sims: Vec<SimParams<f64>> = chunk
                 .iter()
-                .map(|&i| SimParams::new(&params[i], *n))
+                .map(|&i| SimParams::new(&params[i], n))
                 .collect();
             let warm: Vec<State<f64>> =
                 chunk.iter().filter_map(|&i| init.get(i)).copied().collect();
-            integrate_lanes(level, &sims, &warm, &at(*n))
+            integrate_lanes(level, &sims, &warm, &at(n))
         })
         .collect();
     let mut out = vec![Outcome::none(); params.len()];
-    for ((_, chunk), results) in chunks.iter().zip(done) {
+    for (chunk, results) in chunks.iter().zip(done) {
         for (&i, o) in chunk.iter().zip(results) {
             out[i] = o;
         }

@@ -868,7 +868,7 @@ pub fn simulate_from<T: Lane<Mask = bool>>(
     let init: Vec<State<f64>> = init.into_iter().collect();
     let out = crate::steps::run_auto(std::slice::from_ref(p), &init, num, |ps, ys, steps, n| {
         let at = Numerics {
-            steps: crate::params::Steps::Fixed(steps[0]),
+            steps: Steps::Fixed(steps[0]),
             ..*n
         };
         Ok::<_, std::convert::Infallible>(vec![fixed_from::<T>(&ps[0], ys, &at)])
@@ -881,7 +881,6 @@ pub fn simulate_from<T: Lane<Mask = bool>>(
 
 /// One simulation at the fixed count of `num` from rest (`init` empty) or
 /// from `init[0]`.
-/// One simulation at the fixed count of `num`, from `init` (empty: from rest).
 pub(crate) fn fixed_from<T: Lane<Mask = bool>>(
     p: &Params,
     init: &[State<f64>],
