@@ -37,6 +37,9 @@
 //!    smaller steps (measured: the status counts at 32 steps equal those
 //!    at 256 and at 4096 f64 but for one cell in 2 000, BENCHMARKS.md §9).
 //!
+//! The summary reported is the last rung's, with `steps` its count and
+//! `cycles` the total over every rung the simulation ran.
+//!
 //! The estimate assumes the error falls as N^−p. Classic RK4 is fourth
 //! order on smooth problems, but the aerodynamic q = ½ρφ̇|φ̇| has a
 //! discontinuous second derivative at stroke reversal (not on a step
@@ -215,12 +218,14 @@ pub fn run_auto<E>(
     let mut out: Vec<Outcome> = vec![Outcome::none(); params.len()];
     let all: Vec<usize> = (0..params.len()).collect();
     let first = run_round(params, &all, init, &vec![FIRST; all.len()], num, &mut run)?;
+    let first_cycles: Vec<f64> = first.iter().map(|o| o.summary.cycles).collect();
     let (mut climbing, mut fallback) = (Vec::new(), Vec::new());
     for (i, o) in first.into_iter().enumerate() {
         match o.summary.status {
             Status::Ok => climbing.push(Climb {
                 i,
                 rung: FIRST,
+                cycles: o.summary.cycles,
                 last: o,
                 history: Vec::new(),
             }),
@@ -237,20 +242,18 @@ pub fn run_auto<E>(
         }
     }
     if !fallback.is_empty() {
+        let first_cycles: Vec<f64> = fallback.iter().map(|&i| first_cycles[i]).collect();
         let ys: Vec<State<f64>> = fallback
             .iter()
             .filter_map(|&i| init.get(i))
             .copied()
             .collect();
         let rungs = vec![FALLBACK; fallback.len()];
-        for (&i, o) in fallback
-            .iter()
-            .zip(run_round(params, &fallback, &ys, &rungs, num, &mut run)?)
-        {
-            out[i] = Outcome {
-                summary: with_estimate(o.summary, &[], LADDER[FALLBACK]),
-                ..o
-            };
+        let rerun = run_round(params, &fallback, &ys, &rungs, num, &mut run)?;
+        for ((&i, o), before) in fallback.iter().zip(rerun).zip(first_cycles) {
+            let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
+            summary.cycles += before;
+            out[i] = Outcome { summary, ..o };
         }
     }
     // Every climbing simulation's next rung is PROBE first, then the one
@@ -264,17 +267,18 @@ pub fn run_auto<E>(
         for ((mut c, f), &rung) in climbing.into_iter().zip(fine).zip(&next) {
             let p = &params[c.i];
             let nf = LADDER[rung];
+            c.cycles += f.summary.cycles;
             c.history.push((LADDER[c.rung], c.last.summary));
             let est = estimate(&f.summary, nf, &c.history, p.kappa);
             let s = &f.summary;
             if s.status != Status::Ok || meets(&est, s, p.span, num.step_tol) {
-                out[c.i] = Outcome {
-                    summary: with_estimate(f.summary, &est, nf),
-                    ..f
-                };
+                let mut summary = with_estimate(f.summary, &est, nf);
+                summary.cycles = c.cycles;
+                out[c.i] = Outcome { summary, ..f };
             } else if rung + 1 == LADDER.len() {
                 let mut summary = with_estimate(f.summary, &est, nf);
                 summary.status = Status::NotPeriodic;
+                summary.cycles = c.cycles;
                 out[c.i] = Outcome { summary, ..f };
             } else {
                 rungs.push(predict(rung, worst_ratio(&est, s, p.span, num.step_tol)));
@@ -292,6 +296,8 @@ pub fn run_auto<E>(
 struct Climb {
     i: usize,
     rung: usize,
+    /// Cycles integrated at every rung so far, this one's included.
+    cycles: f64,
     last: Outcome,
     /// Every earlier rung's count and summary ([`estimate`] takes the
     /// largest over them).

@@ -252,7 +252,8 @@ summary_fields! {
     settle_distance: "1", "state distance when settled", AtSettling;
     /// Period of the response in drive cycles (1–4); 0 when none fitted.
     period: "1", "period in drive cycles", Period;
-    /// Drive cycles integrated, transient and window.
+    /// Drive cycles integrated, transient and window (under `steps:
+    /// "auto"`, at every rung the simulation ran, from rest and warm).
     cycles: "1", "drive cycles integrated", Cycles;
     /// Distance of the orbit from the drive's half-period symmetry (a
     /// mixed-unit distance, unit 1: angles in rad, rates × 1/ω, as

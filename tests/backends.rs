@@ -19,7 +19,7 @@ use std::sync::OnceLock;
 use flapscape::compare::{random_params, Comparison, Tolerances};
 use flapscape::engine::{Backend, CpuBackend, EngineError};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::params::{HingeKind, Numerics, Params, Transient};
+use flapscape::params::{HingeKind, Numerics, Params, Steps, Transient};
 use flapscape::reference::{run_batch, run_batch_at, Precision, SimdLevel};
 use flapscape::summary::{Status, Summary};
 
@@ -114,6 +114,16 @@ fn gpu() -> Option<Box<dyn Backend>> {
     }
 }
 
+/// The table's numerics at MODEL.md §6's fixed 256 steps per cycle: the
+/// kernels compared at one step count (`steps: auto` is checked against
+/// long runs below and in tests/steps.rs).
+fn fixed_256() -> Numerics {
+    Numerics {
+        steps: Steps::Fixed(256),
+        ..Numerics::default()
+    }
+}
+
 fn run(b: &mut dyn Backend, params: &[Params], num: &Numerics) -> Vec<Summary> {
     b.run(params, num, &mut |_| {}).expect("backend run")
 }
@@ -122,7 +132,7 @@ fn run(b: &mut dyn Backend, params: &[Params], num: &Numerics) -> Vec<Summary> {
 fn random_set() -> &'static (Vec<Params>, Vec<Summary>, Vec<Summary>) {
     static SET: OnceLock<(Vec<Params>, Vec<Summary>, Vec<Summary>)> = OnceLock::new();
     SET.get_or_init(|| {
-        let num = Numerics::default();
+        let num = fixed_256();
         let params = random_params(4096, 20);
         let reference = run_batch(&params, &num, Precision::F64);
         let twin = run_batch(&params, &num, Precision::F32);
@@ -131,7 +141,7 @@ fn random_set() -> &'static (Vec<Params>, Vec<Summary>, Vec<Summary>) {
 }
 
 fn matches_reference(mut b: Box<dyn Backend>, name: &str) {
-    let num = Numerics::default();
+    let num = fixed_256();
     let (params, reference, twin) = random_set();
     let out = run(b.as_mut(), params, &num);
     let tol = Tolerances::default();
@@ -149,7 +159,7 @@ fn matches_reference(mut b: Box<dyn Backend>, name: &str) {
 /// scheme up to the drift left in the averaged cycles (≈ periodicity) plus
 /// O(1/N⁴) and round-off; tolerance 1e-3 of the field's scale.
 fn mean_identities(mut b: Box<dyn Backend>, name: &str) {
-    let num = Numerics::default();
+    let num = fixed_256();
     let params = random_params(1024, 21);
     let out = run(b.as_mut(), &params, &num);
     let (mut energy, mut yaw, mut checked) = ((0.0f64, 0), (0.0f64, 0), 0);
@@ -189,7 +199,7 @@ fn mean_identities(mut b: Box<dyn Backend>, name: &str) {
 /// one's mirror), relative to drag_abs·R. Round-off over 4096 steps
 /// measured ≈ 1e-6 in f32; tolerance 1e-4.
 fn yaw_antisymmetric(mut b: Box<dyn Backend>, name: &str) {
-    let num = Numerics::default();
+    let num = fixed_256();
     let mut params = Vec::new();
     for hinge in HingeKind::ALL {
         for &freq in &[0.08, 0.12, 0.2] {
@@ -230,7 +240,7 @@ fn yaw_antisymmetric(mut b: Box<dyn Backend>, name: &str) {
 /// while the state is fine) is never `ok` with a non-finite field; a
 /// well-behaved neighbour stays ok.
 fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
-    let num = Numerics::default();
+    let num = fixed_256();
     let d = Params::default();
     let params = [
         Params {
@@ -284,9 +294,12 @@ fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
 }
 
 /// A long fixed-transient f64 run (1000 cycles, then 12 = lcm(1…4)
-/// averaged): the independent truth for the settling tests.
+/// averaged) at 2048 steps per cycle: the independent truth for the
+/// settling tests, whose default (auto) steps must land within their
+/// bars (settling and integration) of it.
 fn long_run(p: &Params) -> Summary {
     let num = Numerics {
+        steps: Steps::Fixed(2048),
         transient: Transient::Fixed(1000),
         average: 12,
         ..Numerics::default()

@@ -835,7 +835,13 @@ fn trace_csv_is_what_simulate_trace_writes() {
     );
     assert_eq!(r.body, std::fs::read_to_string(&csv).unwrap());
     let rows = r.body.lines().count() - 1;
-    assert_eq!(rows, 256 * 4, "steps × average samples");
+    // steps × average samples, at the count auto chose.
+    assert!(
+        flapscape::steps::LADDER
+            .iter()
+            .any(|&n| rows == 4 * n as usize),
+        "{rows} samples"
+    );
     // Refused like /api/simulate, naming the field.
     let bad = get(srv.addr(), "/api/trace.csv?freq=abc");
     assert_eq!(bad.status, 400);

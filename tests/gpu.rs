@@ -586,7 +586,9 @@ fn gpu_run_from_follows_both_branches() {
         gpu[4].summary.yaw
     );
     // Through `branches` (what `reduce --branches` runs) on a small sweep.
-    let text = r#"{"hinge": "stop", "stop": [40, 116], "k0": 0.3, "freq": 204, "kappa": [0.45, 0.5, 0.55]}"#;
+    // At a fixed count: the two sides' `steps: auto` bars carry Richardson
+    // differences of f32 runs, which differ more than the 50 % allowed here.
+    let text = r#"{"hinge": "stop", "stop": [40, 116], "k0": 0.3, "freq": 204, "kappa": [0.45, 0.5, 0.55], "steps": 256}"#;
     let sp = flapscape::sweep::spec::parse(text).unwrap();
     let mut cpu = CpuBackend {
         precision: Precision::F32,

@@ -419,7 +419,9 @@ fn eight_lane_path_matches_scalar_twin() {
 /// this reference to 3e-16 on a fixed-transient run.
 #[test]
 fn options_change_the_yaw_as_the_independent_peer_says() {
+    // The peer's numbers are at 256 steps per cycle (MODEL.md §6).
     let num = Numerics {
+        steps: flapscape::params::Steps::Fixed(256),
         transient: Transient::Fixed(30),
         ..Numerics::default()
     };

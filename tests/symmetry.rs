@@ -206,7 +206,7 @@ fn simulate_says_symmetry_broken_orbit() {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_flapscape"))
             .args(["simulate", "--backend", "cpu", "--precision", "f64"])
             .args([
-                "--hinge", "stop", "--stop", stop, "--k0", "0.3", "--freq", "204",
+                "--hinge", "stop", "--stop", stop, "--k0", "0.3", "--freq", "204", "--steps", "256",
             ])
             .output()
             .unwrap();

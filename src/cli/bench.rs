@@ -29,18 +29,20 @@ use crate::arith::{Precision, SimdLevel};
 use crate::compare::{random_params, sweep_cases};
 use crate::engine::{Backend, EngineError};
 use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
-use crate::params::{HingeKind, Numerics, Params, Transient};
+use crate::params::{HingeKind, Numerics, Params, Steps, Transient};
 use crate::reference::run_batch_at;
 use crate::summary::Summary;
 
 /// `bench`'s numerics: fewer cycles than a real run (2 transient, 2
-/// averaged), since the rate per step is what is measured.
+/// averaged) and a fixed 256 steps per cycle (MODEL.md §6), since the
+/// rate per step is what is measured.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BenchDefaults;
 
 impl NumericDefaults for BenchDefaults {
     fn numerics() -> Numerics {
         Numerics {
+            steps: Steps::Fixed(256),
             transient: Transient::Fixed(2),
             average: 2,
             ..Numerics::default()

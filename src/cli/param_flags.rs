@@ -286,7 +286,7 @@ mod tests {
             help("average")
         );
         assert!(
-            help("steps").ends_with("[default: 256]"),
+            help("steps").ends_with("[default: auto]"),
             "{}",
             help("steps")
         );

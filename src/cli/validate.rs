@@ -8,12 +8,12 @@
 
 use std::time::Instant;
 
-use super::param_flags::NumericFlags;
+use super::param_flags::{NumericDefaults, NumericFlags};
 use crate::arith::SimdLevel;
 use crate::compare::{random_params, scale_label, Comparison, Tolerances, BORDERLINE_FACTOR};
 use crate::engine::{Backend, CpuBackend};
 use crate::gpu::{GpuBackend, GpuContext, GpuOptions};
-use crate::params::{Numerics, Params};
+use crate::params::{Numerics, Params, Steps};
 use crate::reference::Precision;
 use crate::summary::Summary;
 
@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[command(flatten)]
-    pub numerics: NumericFlags,
+    pub numerics: NumericFlags<ValidateDefaults>,
     /// GPU adapter: an index or part of a name or PCI bus id from
     /// `flapscape devices` [default: $FLAPSCAPE_ADAPTER, else the default
     /// adapter; none found: the GPU rows are left out].
@@ -35,6 +35,24 @@ pub struct Args {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `validate`'s numerics: the table's, but a fixed 256 steps per cycle
+/// (MODEL.md §6). The backends' kernels are compared at one step count;
+/// under `steps: auto` two sides may take different counts where the
+/// estimate is near `step_tol`, and every bar carries the integration
+/// estimate, which would hide the round-off being checked (`--steps auto`
+/// compares the ladders instead).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ValidateDefaults;
+
+impl NumericDefaults for ValidateDefaults {
+    fn numerics() -> Numerics {
+        Numerics {
+            steps: Steps::Fixed(256),
+            ..Numerics::default()
+        }
+    }
 }
 
 /// One compared pair: `a` against the reference side `b`.

@@ -378,7 +378,12 @@ mod tests {
         // Opaque to the optimiser: with constant inputs LLVM may fold some
         // libm calls at compile time in one instantiation and not the other.
         let p = std::hint::black_box(Params::default());
-        let num = std::hint::black_box(Numerics::default());
+        // At a fixed count: under auto the samples come from a run from rest
+        // at the chosen count and the summary from the ladder's warm rungs.
+        let num = std::hint::black_box(Numerics {
+            steps: crate::params::Steps::Fixed(256),
+            ..Numerics::default()
+        });
         let (s, tr) = trace_f64(&p, &num);
         assert_eq!(s, simulate::<f64>(&p, &num).summary);
         assert_eq!(tr.t.len(), (num.steps.most() * num.average) as usize);
