@@ -464,48 +464,11 @@ fn from_map(map: IndexMap<String, Value>) -> Result<Spec, SpecError> {
     for (key, value) in &map {
         let key = key.as_str();
         if let Some(d) = param_def(key) {
-            match number_or_axis(key, value)? {
-                Either::Scalar(v) => {
-                    d.check(v).map_err(|e| out_of_range(e, "its fixed value"))?;
-                    d.set_user(&mut base, v);
-                }
-                Either::Axis(spacing, values) => {
-                    for (i, &v) in values.iter().enumerate() {
-                        d.check(v).map_err(|e| {
-                            out_of_range(e, &format!("axis value {} of {}", i + 1, values.len()))
-                        })?;
-                    }
-                    axes.push(Axis {
-                        key: key.to_string(),
-                        spacing,
-                        values: AxisValues::Number(values),
-                    })
-                }
-            }
+            param_value(d, key, value, &mut base, &mut axes)?;
             continue;
         }
         if let Some(d) = numeric_def(key) {
-            let v = match value {
-                Value::Number(_) => Some(finite(key, value)?),
-                Value::String(w) if d.auto && w == "auto" => None,
-                _ => {
-                    return Err(key_err(
-                        key,
-                        format!(
-                            "{} is not {} (numerics are scalars: they cannot be swept)",
-                            show(value),
-                            if d.auto {
-                                "a number or \"auto\""
-                            } else {
-                                "a number"
-                            }
-                        ),
-                    ))
-                }
-            };
-            d.check_value(v)
-                .map_err(|e| out_of_range(e, "its fixed value"))?;
-            (d.set)(&mut numerics, v);
+            numeric_value(d, key, value, &mut numerics)?;
             continue;
         }
         match key {
@@ -648,6 +611,68 @@ impl Spec {
         }
         out
     }
+}
+
+/// A parameter key's value: a fixed value set on `base`, or an axis
+/// pushed to `axes`; every value range-checked.
+fn param_value(
+    d: &crate::params::ParamDef,
+    key: &str,
+    value: &Value,
+    base: &mut Params,
+    axes: &mut Vec<Axis>,
+) -> Result<(), SpecError> {
+    match number_or_axis(key, value)? {
+        Either::Scalar(v) => {
+            d.check(v).map_err(|e| out_of_range(e, "its fixed value"))?;
+            d.set_user(base, v);
+        }
+        Either::Axis(spacing, values) => {
+            for (i, &v) in values.iter().enumerate() {
+                d.check(v).map_err(|e| {
+                    out_of_range(e, &format!("axis value {} of {}", i + 1, values.len()))
+                })?;
+            }
+            axes.push(Axis {
+                key: key.to_string(),
+                spacing,
+                values: AxisValues::Number(values),
+            })
+        }
+    }
+    Ok(())
+}
+
+/// A numerical setting's value (a number, or "auto" where the row takes
+/// it), range-checked and set on `numerics`.
+fn numeric_value(
+    d: &crate::params::NumericDef,
+    key: &str,
+    value: &Value,
+    numerics: &mut Numerics,
+) -> Result<(), SpecError> {
+    let v = match value {
+        Value::Number(_) => Some(finite(key, value)?),
+        Value::String(w) if d.auto && w == "auto" => None,
+        _ => {
+            return Err(key_err(
+                key,
+                format!(
+                    "{} is not {} (numerics are scalars: they cannot be swept)",
+                    show(value),
+                    if d.auto {
+                        "a number or \"auto\""
+                    } else {
+                        "a number"
+                    }
+                ),
+            ))
+        }
+    };
+    d.check_value(v)
+        .map_err(|e| out_of_range(e, "its fixed value"))?;
+    (d.set)(numerics, v);
+    Ok(())
 }
 
 fn out_of_range(e: crate::params::ParamError, at: &str) -> SpecError {
