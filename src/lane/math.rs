@@ -94,14 +94,29 @@ pub fn exp<const F: bool>(x: f32) -> f32 {
     exp_scale(exp_poly::<F>(r), k)
 }
 
+/// [`exp`] for −87 ≤ x ≤ 88 (a caller that bounds x itself, the stop
+/// hinge's floored argument): [`exp`] without its clamps, which do nothing
+/// there, so the same bits in two operations fewer on the critical path.
+#[inline(always)]
+pub fn exp_in_range<const F: bool>(x: f32) -> f32 {
+    let (k, r) = exp_reduce_in_range::<F>(x);
+    exp_scale(exp_poly::<F>(r), k)
+}
+
 /// [`exp`]'s first phase: x clamped and split as k·ln 2 + r (k an integer).
 #[inline(always)]
 pub fn exp_reduce<const F: bool>(x: f32) -> (i32, f32) {
+    let x = if x > 88.0 { 88.0 } else { x };
+    let x = if x < -87.0 { -87.0 } else { x };
+    exp_reduce_in_range::<F>(x)
+}
+
+/// [`exp_reduce`] of an x already in [−87, 88] (no clamps).
+#[inline(always)]
+pub fn exp_reduce_in_range<const F: bool>(x: f32) -> (i32, f32) {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
-    let x = if x > 88.0 { 88.0 } else { x };
-    let x = if x < -87.0 { -87.0 } else { x };
     let t = fma::<F>(x, LOG2E, ROUND);
     let n = t - ROUND;
     let k = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32); // the integer n

@@ -98,6 +98,13 @@ pub trait Lane:
         (self.sin(), self.cos())
     }
     fn exp(self) -> Self;
+    /// eˣ for a caller that keeps −87 ≤ x ≤ 88 itself (the stop hinge's
+    /// floored argument): [`Lane::exp`]'s value, in the packs without the
+    /// range clamps ([`math::exp_in_range`]).
+    #[inline(always)]
+    fn exp_in_range(self) -> Self {
+        self.exp()
+    }
     /// self·b + c. Unfused (two roundings, exactly `self * b + c`) for the
     /// scalars and unfused packs; one rounding for `Pack<N, true>` (the FMA
     /// levels), the only place the kernel's arithmetic differs between them.

@@ -225,6 +225,22 @@ impl<const N: usize, const F: bool> Lane for Pack<N, F> {
         }
         Pack(y)
     }
+    /// [`math::exp_in_range`], phased as [`Self::exp`].
+    #[inline(always)]
+    fn exp_in_range(self) -> Self {
+        if !Self::PHASES {
+            return Pack(map(self.0, math::exp_in_range::<F>));
+        }
+        let (mut k, mut r) = ([0i32; N], [0f32; N]);
+        for i in 0..N {
+            (k[i], r[i]) = math::exp_reduce_in_range::<F>(self.0[i]);
+        }
+        let mut y = [0f32; N];
+        for i in 0..N {
+            y[i] = math::exp_scale(math::exp_poly::<F>(r[i]), k[i]);
+        }
+        Pack(y)
+    }
     #[inline(always)]
     fn mul_add(self, b: Self, c: Self) -> Self {
         let mut r = [0f32; N];

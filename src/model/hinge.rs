@@ -70,7 +70,8 @@ pub fn torque<L: Lane>(p: &SimParams<L>, k: &StopPair<L>, stop: bool, psi: L) ->
     }
     let zero = L::c(0.0);
     let u = (psi.abs() - p.psi0) * p.inv_width;
-    let e = (-u.abs()).max(k.floor).exp();
+    // In [−floor, 0] (−18 or −38): the clamp-free exp, the same value.
+    let e = (-u.abs()).max(k.floor).exp_in_range();
     let beyond = zero.le(u);
     let num = L::select(beyond, e * k.one_minus_e2, e * e - k.e2);
     let den = L::select(beyond, e.mul_add(k.e2, L::c(1.0)), e + k.e2);
