@@ -185,6 +185,34 @@ mod tests {
         ln_1p_ratio_matches_f64::<true>();
     }
 
+    /// `exp_in_range` is `exp` bit for bit where the clamps do nothing
+    /// (x ∈ [−87, 88], here every 0.001 inside it, its ends and the stop
+    /// hinge's floor −18), scalar and in 8- and 16-lane packs (whole
+    /// function per lane at 8, phased at 16), both roundings.
+    #[test]
+    fn exp_in_range_is_exp_in_its_range() {
+        exp_in_range_is_exp::<false>();
+        exp_in_range_is_exp::<true>();
+    }
+
+    fn exp_in_range_is_exp<const F: bool>() {
+        use crate::lane::{Lane, Pack};
+        let xs: Vec<f32> = (-86_999..=87_999)
+            .map(|i| (i as f64 * 1e-3) as f32)
+            .chain([-18.0, -87.0, 88.0, 0.0, -0.0])
+            .collect();
+        for &x in &xs {
+            assert_eq!(exp_in_range::<F>(x).to_bits(), exp::<F>(x).to_bits(), "{x}");
+        }
+        for c in xs.chunks_exact(16) {
+            let p16 = Pack::<16, F>(c.try_into().unwrap());
+            let p8 = Pack::<8, F>(c[..8].try_into().unwrap());
+            assert_eq!(p16.exp_in_range(), p16.exp());
+            assert_eq!(p8.exp_in_range(), p8.exp());
+            assert_eq!(p8.exp().0[3].to_bits(), exp::<F>(c[3]).to_bits());
+        }
+    }
+
     fn sin_cos_match_f64<const F: bool>() {
         let mut worst: f64 = 0.0;
         for i in -200_000..=200_000 {

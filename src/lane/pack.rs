@@ -155,6 +155,25 @@ impl<const N: usize, const F: bool> Pack<N, F> {
     /// operations (+14–17 %); at 8 lanes (AVX2) the per-lane bodies are
     /// whole ymm operations and the phases came out partly scalar (−20 %).
     const PHASES: bool = N >= 16;
+
+    /// An exp: `whole` lane after lane, or where [`Self::PHASES`] its
+    /// first phase `reduce` over all lanes, then the polynomial and the
+    /// scaling (`whole` is `reduce`, [`math::exp_poly`], [`math::exp_scale`]).
+    #[inline(always)]
+    fn exp_by(self, whole: impl Fn(f32) -> f32, reduce: impl Fn(f32) -> (i32, f32)) -> Self {
+        if !Self::PHASES {
+            return Pack(map(self.0, whole));
+        }
+        let (mut k, mut r) = ([0i32; N], [0f32; N]);
+        for i in 0..N {
+            (k[i], r[i]) = reduce(self.0[i]);
+        }
+        let mut y = [0f32; N];
+        for i in 0..N {
+            y[i] = math::exp_scale(math::exp_poly::<F>(r[i]), k[i]);
+        }
+        Pack(y)
+    }
 }
 
 impl<const N: usize, const F: bool> Lane for Pack<N, F> {
@@ -212,34 +231,12 @@ impl<const N: usize, const F: bool> Lane for Pack<N, F> {
     /// [`math::exp`], phase by phase where [`Self::PHASES`] (the same bits).
     #[inline(always)]
     fn exp(self) -> Self {
-        if !Self::PHASES {
-            return Pack(map(self.0, math::exp::<F>));
-        }
-        let (mut k, mut r) = ([0i32; N], [0f32; N]);
-        for i in 0..N {
-            (k[i], r[i]) = math::exp_reduce::<F>(self.0[i]);
-        }
-        let mut y = [0f32; N];
-        for i in 0..N {
-            y[i] = math::exp_scale(math::exp_poly::<F>(r[i]), k[i]);
-        }
-        Pack(y)
+        self.exp_by(math::exp::<F>, math::exp_reduce::<F>)
     }
     /// [`math::exp_in_range`], phased as [`Self::exp`].
     #[inline(always)]
     fn exp_in_range(self) -> Self {
-        if !Self::PHASES {
-            return Pack(map(self.0, math::exp_in_range::<F>));
-        }
-        let (mut k, mut r) = ([0i32; N], [0f32; N]);
-        for i in 0..N {
-            (k[i], r[i]) = math::exp_reduce_in_range::<F>(self.0[i]);
-        }
-        let mut y = [0f32; N];
-        for i in 0..N {
-            y[i] = math::exp_scale(math::exp_poly::<F>(r[i]), k[i]);
-        }
-        Pack(y)
+        self.exp_by(math::exp_in_range::<F>, math::exp_reduce_in_range::<F>)
     }
     #[inline(always)]
     fn mul_add(self, b: Self, c: Self) -> Self {
