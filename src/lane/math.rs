@@ -94,14 +94,29 @@ pub fn exp<const F: bool>(x: f32) -> f32 {
     exp_scale(exp_poly::<F>(r), k)
 }
 
+/// [`exp`] for −87 ≤ x ≤ 88 (a caller that bounds x itself, the stop
+/// hinge's floored argument): [`exp`] without its clamps, which do nothing
+/// there, so the same bits in two operations fewer on the critical path.
+#[inline(always)]
+pub fn exp_in_range<const F: bool>(x: f32) -> f32 {
+    let (k, r) = exp_reduce_in_range::<F>(x);
+    exp_scale(exp_poly::<F>(r), k)
+}
+
 /// [`exp`]'s first phase: x clamped and split as k·ln 2 + r (k an integer).
 #[inline(always)]
 pub fn exp_reduce<const F: bool>(x: f32) -> (i32, f32) {
+    let x = if x > 88.0 { 88.0 } else { x };
+    let x = if x < -87.0 { -87.0 } else { x };
+    exp_reduce_in_range::<F>(x)
+}
+
+/// [`exp_reduce`] of an x already in [−87, 88] (no clamps).
+#[inline(always)]
+pub fn exp_reduce_in_range<const F: bool>(x: f32) -> (i32, f32) {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
-    let x = if x > 88.0 { 88.0 } else { x };
-    let x = if x < -87.0 { -87.0 } else { x };
     let t = fma::<F>(x, LOG2E, ROUND);
     let n = t - ROUND;
     let k = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32); // the integer n
@@ -168,6 +183,34 @@ mod tests {
         exp_matches_f64::<true>();
         ln_1p_ratio_matches_f64::<false>();
         ln_1p_ratio_matches_f64::<true>();
+    }
+
+    /// `exp_in_range` is `exp` bit for bit where the clamps do nothing
+    /// (x ∈ [−87, 88], here every 0.001 inside it, its ends and the stop
+    /// hinge's floor −18), scalar and in 8- and 16-lane packs (whole
+    /// function per lane at 8, phased at 16), both roundings.
+    #[test]
+    fn exp_in_range_is_exp_in_its_range() {
+        exp_in_range_is_exp::<false>();
+        exp_in_range_is_exp::<true>();
+    }
+
+    fn exp_in_range_is_exp<const F: bool>() {
+        use crate::lane::{Lane, Pack};
+        let xs: Vec<f32> = (-86_999..=87_999)
+            .map(|i| (i as f64 * 1e-3) as f32)
+            .chain([-18.0, -87.0, 88.0, 0.0, -0.0])
+            .collect();
+        for &x in &xs {
+            assert_eq!(exp_in_range::<F>(x).to_bits(), exp::<F>(x).to_bits(), "{x}");
+        }
+        for c in xs.chunks_exact(16) {
+            let p16 = Pack::<16, F>(c.try_into().unwrap());
+            let p8 = Pack::<8, F>(c[..8].try_into().unwrap());
+            assert_eq!(p16.exp_in_range(), p16.exp());
+            assert_eq!(p8.exp_in_range(), p8.exp());
+            assert_eq!(p8.exp().0[3].to_bits(), exp::<F>(c[3]).to_bits());
+        }
     }
 
     fn sin_cos_match_f64<const F: bool>() {
