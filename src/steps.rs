@@ -218,8 +218,7 @@ pub fn run_auto<E>(
     let mut out: Vec<Outcome> = vec![Outcome::none(); params.len()];
     let all: Vec<usize> = (0..params.len()).collect();
     let first = run_round(params, &all, init, &vec![FIRST; all.len()], num, &mut run)?;
-    let first_cycles: Vec<f64> = first.iter().map(|o| o.summary.cycles).collect();
-    let (mut climbing, mut fallback) = (Vec::new(), Vec::new());
+    let (mut climbing, mut fallback, mut fallback_cycles) = (Vec::new(), Vec::new(), Vec::new());
     for (i, o) in first.into_iter().enumerate() {
         match o.summary.status {
             Status::Ok => climbing.push(Climb {
@@ -229,7 +228,10 @@ pub fn run_auto<E>(
                 last: o,
                 history: Vec::new(),
             }),
-            Status::Diverged => fallback.push(i),
+            Status::Diverged => {
+                fallback.push(i);
+                fallback_cycles.push(o.summary.cycles);
+            }
             // Not periodic (never settled, or gave up) at the first rung:
             // final. Smaller steps do not make a chaotic or quasi-periodic
             // response periodic (module docs).
@@ -242,7 +244,6 @@ pub fn run_auto<E>(
         }
     }
     if !fallback.is_empty() {
-        let first_cycles: Vec<f64> = fallback.iter().map(|&i| first_cycles[i]).collect();
         let ys: Vec<State<f64>> = fallback
             .iter()
             .filter_map(|&i| init.get(i))
@@ -250,7 +251,7 @@ pub fn run_auto<E>(
             .collect();
         let rungs = vec![FALLBACK; fallback.len()];
         let rerun = run_round(params, &fallback, &ys, &rungs, num, &mut run)?;
-        for ((&i, o), before) in fallback.iter().zip(rerun).zip(first_cycles) {
+        for ((&i, o), before) in fallback.iter().zip(rerun).zip(fallback_cycles) {
             let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
             summary.cycles += before;
             out[i] = Outcome { summary, ..o };
