@@ -20,7 +20,7 @@ use std::time::Instant;
 use flapscape::compare::{error_scale, random_params};
 use flapscape::params::{Numerics, Params, Steps};
 use flapscape::reference::{run_batch, Precision};
-use flapscape::steps::estimated_fields;
+use flapscape::steps::{estimated_fields, DECIDING};
 use flapscape::summary::{Status, Summary};
 use flapscape::sweep::{grid::Grid, spec};
 use serde_json::{json, Value};
@@ -84,6 +84,29 @@ fn accuracy(params: &[Params], s: &[Summary], r: &[Summary]) -> Value {
     json!({"ok_both": ok, "outside_own_bar": outside, "worst_scaled": worst, "worst_field": worst_field})
 }
 
+/// Ok cells (in both) with a deciding field off the reference by more than
+/// `step_tol` of its scale beyond the reference's own (settling) bar: the
+/// accuracy `step_tol` asks for, judged alike at a fixed count and auto.
+fn beyond_tol(params: &[Params], s: &[Summary], r: &[Summary], tol: f64) -> usize {
+    params
+        .iter()
+        .zip(s)
+        .zip(r)
+        .filter(|((_, a), r)| {
+            a.status == Status::Ok && r.status == Status::Ok && a.period == r.period
+        })
+        .filter(|((p, a), r)| {
+            estimated_fields()
+                .filter(|(name, _)| DECIDING.contains(name))
+                .any(|(name, bar)| {
+                    let (f, e) = (Summary::field(name).unwrap(), Summary::field(bar).unwrap());
+                    let off = ((f.get)(a) - (f.get)(r)).abs();
+                    off > tol * error_scale(name, r, p.span) + (e.get)(r)
+                })
+        })
+        .count()
+}
+
 fn distribution(s: &[Summary]) -> BTreeMap<u32, usize> {
     let mut d = BTreeMap::new();
     for x in s {
@@ -110,12 +133,30 @@ fn case(name: &str, params: &[Params], tol: f64, accuracy_too: bool) -> Value {
     }
     let reference = run_batch(params, &with_steps(Steps::Fixed(4096), tol), Precision::F64);
     let auto64 = run_batch(params, &with_steps(Steps::Auto, tol), Precision::F64);
+    // Fixed counts against auto at the accuracy step_tol asks for: the
+    // wall time of each and its cells beyond step_tol of the reference.
+    let mut at_fixed = vec![json!({
+        "steps": "auto", "wall_s": t_auto, "beyond_step_tol": beyond_tol(params, &auto, &reference, tol),
+        "beyond_step_tol_f64": beyond_tol(params, &auto64, &reference, tol),
+    })];
+    for n in [128, 192, 256, 384, 512, 768, 1024] {
+        let (t, s) = if n == 256 {
+            (t_256, fixed.clone())
+        } else {
+            timed(params, &with_steps(Steps::Fixed(n), tol))
+        };
+        at_fixed.push(json!({
+            "steps": n, "wall_s": t, "wall_over_auto": t / t_auto,
+            "beyond_step_tol": beyond_tol(params, &s, &reference, tol),
+        }));
+    }
     json!({
         "case": name, "simulations": params.len(), "step_tol": tol,
         "wall_s": {"auto": t_auto, "fixed_256": t_256, "ratio": t_auto / t_256},
         "chosen_steps_f32_simd": distribution(&auto),
         "chosen_steps_f64": distribution(&auto64),
         "status": {"auto": counts(&auto), "fixed_256": counts(&fixed), "ref_4096_f64": counts(&reference)},
+        "equal_accuracy": at_fixed,
         "against_4096_f64": {
             "auto_f64": accuracy(params, &auto64, &reference),
             "auto_f32_simd": accuracy(params, &auto, &reference),

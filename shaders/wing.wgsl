@@ -91,12 +91,13 @@ struct Acc {
     phi_max: f32,
     phi_min: f32,
     psi_max: f32,
+    drag_kink: f32,
 }
 
 // What survives between dispatches (host: `SimState`, which is
 // rk4::Track<f32> and the status; twin: rk4::Track). Zeroed at chunk start
 // (status 0 = not started). The vec4 come first so the struct has no
-// implicit padding (416 bytes).
+// implicit padding (432 bytes).
 struct SimState {
     // (φ, ψ, φ̇, ψ̇).
     y: vec4<f32>,
@@ -127,12 +128,16 @@ struct SimState {
     // The smallest D_k at the last give-up mark, and cycles since it.
     mark_d: f32,
     since_mark: f32,
+    // D of the last cycle's last sample (twin: Track::drag_end).
+    drag_end: f32,
     // Largest and smallest cycle means in the window of (lift, drag_abs,
     // yaw, psi_abs, phi_pp).
     hi: array<f32, 5>,
     lo: array<f32, 5>,
     // 0 not started, 1 running, 2 finished (GPU only).
     status: u32,
+    // To a multiple of the vec4 alignment (host: `SimState::_pad`).
+    _pad: u32,
 }
 
 // The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order),
@@ -163,6 +168,8 @@ struct SimSummary {
     asymmetry: f32,
     // RK4 steps per cycle (twin: rk4::summarize).
     steps: f32,
+    // Kink bound of drag_abs (twin: rk4::kink).
+    drag_kink: f32,
     status: u32,
     // The state at the end of the last cycle and at its half phase θ = π
     // (arrays, not vec4: no padding after `status`).
@@ -426,6 +433,12 @@ fn error_bar(a: f32, b: f32, gain: vec2<f32>, spread: f32, scale: f32) -> f32 {
     return max(abs(b - a) * gain.x, spread) + ERR_FLOOR * abs(scale) * gain.y;
 }
 
+// The kink of |D| over a step whose end samples a, b do not have one sign:
+// |a − b| (times h/6 a bound on the trapezoid's error; twin: rk4::kink).
+fn kink(a: f32, b: f32) -> f32 {
+    return select(0.0, abs(a - b), a * b <= 0.0);
+}
+
 fn acc_new() -> Acc {
     var a: Acc;
     a.lift = 0.0;
@@ -438,6 +451,7 @@ fn acc_new() -> Acc {
     a.phi_max = -UNSET;
     a.phi_min = UNSET;
     a.psi_max = 0.0;
+    a.drag_kink = 0.0;
     return a;
 }
 
@@ -454,6 +468,7 @@ fn acc_add(s: Acc, c: Acc) -> Acc {
     o.phi_max = max(s.phi_max, c.phi_max);
     o.phi_min = min(s.phi_min, c.phi_min);
     o.psi_max = max(s.psi_max, c.psi_max);
+    o.drag_kink = s.drag_kink + c.drag_kink;
     return o;
 }
 
@@ -488,6 +503,7 @@ fn fresh_state(y0: vec4<f32>) -> SimState {
     s.status = STARTED;
     s.mark_d = NO_HISTORY;
     s.since_mark = 0.0;
+    s.drag_end = 0.0;
     for (var k = 0; k < 5; k++) {
         s.hi[k] = -UNSET;
         s.lo[k] = UNSET;
@@ -546,6 +562,7 @@ fn summarize(s: SimState, sig_now: vec4<f32>, y_half: vec4<f32>, dead: bool, p: 
     out.period = s.period;
     out.cycles = s.age;
     out.steps = p.steps;
+    out.drag_kink = (a.drag_kink + b.drag_kink) * inv_w * (1.0 / 6.0);
     out.status = select(1u, 0u, per <= job.periodic_tol && s.period != 0.0);
     // A summary with a non-finite field is never ok (every field, in
     // `Summary::FIELDS` order; twin: rk4::summarize).
@@ -555,7 +572,8 @@ fn summarize(s: SimState, sig_now: vec4<f32>, y_half: vec4<f32>, dead: bool, p: 
         && finite(out.power_aero) && finite(out.periodicity) && finite(out.lift_err)
         && finite(out.drag_abs_err) && finite(out.lift_to_drag_err) && finite(out.yaw_err)
         && finite(out.phi_pp_err) && finite(out.psi_abs_mean_err) && finite(out.settle_distance)
-        && finite(out.asymmetry) && finite(out.period) && finite(out.cycles) && finite(out.steps);
+        && finite(out.asymmetry) && finite(out.period) && finite(out.cycles) && finite(out.steps)
+        && finite(out.drag_kink);
     if (dead || !fin) {
         out.status = STATUS_DIVERGED;
     }
@@ -584,6 +602,7 @@ fn boundary(s: ptr<function, SimState>, acc: Acc, dead: bool, p: SimParams) -> B
     cyc.power_aero = acc.power_aero * ip;
     cyc.phi = acc.phi * ip;
     cyc.psi_abs = acc.psi_abs * ip;
+    cyc.drag_kink = acc.drag_kink * ip;
     let sig_now = vec4<f32>(cyc.lift, cyc.drag_abs, 2.0 * cyc.yaw_moment, cyc.phi_max - cyc.phi_min);
     let avg = s.mode == 1.0 && !dead;
     if (avg) {
@@ -690,6 +709,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         var dead = false;
         // The state at the drive's half phase θ = π (twin: rk4::cycle).
         var y_half = y;
+        // The drag of the last sample (twin: rk4::cycle_with).
+        var d_last = s.drag_end;
         for (var jj = 0u; jj < steps; jj++) {
             // Step size and phase from the step index (twin: rk4::step_table).
             let jf = f32(jj);
@@ -715,6 +736,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             acc.phi_max = max(acc.phi_max, y.x);
             acc.phi_min = min(acc.phi_min, y.x);
             acc.psi_max = max(acc.psi_max, abs(y.y));
+            // The step that ends at this sample (at jj = 0 the last cycle's last).
+            acc.drag_kink += wt * kink(d_last, k1.drag);
+            d_last = k1.drag;
             let k2 = eval(p, e2, y + (0.5 * h) * k1.dy, m_mid).dy;
             let k3 = eval(p, e2, y + (0.5 * h) * k2, m_mid).dy;
             let k4 = eval(p, e2, y + h * k3, m_end).dy;
@@ -726,6 +750,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
         s.y = y;
+        s.drag_end = d_last;
 
         let b = boundary(&s, acc, dead, p);
         if (b.finish) {

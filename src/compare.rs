@@ -123,7 +123,7 @@ pub fn random_params(n: usize, seed: u64) -> Vec<Params> {
 pub fn error_scale(name: &str, r: &Summary, span: f64) -> f64 {
     let tiny = 1e-30;
     match name.trim_end_matches("_err") {
-        "lift" | "drag_abs" => r.drag_abs.abs().max(tiny),
+        "lift" | "drag_abs" | "drag_kink" => r.drag_abs.abs().max(tiny),
         "yaw" => (r.drag_abs.abs() * span).max(tiny),
         "phi_pp" | "phi_mean" => r.phi_pp.abs().max(tiny),
         "power" | "power_aero" => r.power.abs().max(tiny),
@@ -135,7 +135,7 @@ pub fn error_scale(name: &str, r: &Summary, span: f64) -> f64 {
 /// A short description of each field's scale, for tables.
 pub fn scale_label(name: &str) -> &'static str {
     match name {
-        "lift" | "drag_abs" => "/drag_abs",
+        "lift" | "drag_abs" | "drag_kink" => "/drag_abs",
         "yaw" => "/(drag_abs*R)",
         "phi_pp" | "phi_mean" => "/phi_pp",
         "power" | "power_aero" => "/|power|",
@@ -475,6 +475,7 @@ mod tests {
             period: 1.0,
             cycles: 16.0,
             steps: 256.0,
+            drag_kink: 0.0,
             status: Status::Ok,
         };
         let x = Summary {

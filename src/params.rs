@@ -913,7 +913,7 @@ numerics_table! {
     steps: Steps {
         symbol: "N", value_name: "auto|N", integer: true, auto: true, default: None,
         range: Range::closed(8.0, 1.0e6),
-        doc: "RK4 steps per drive cycle: auto = each simulation climbs the ladder 32…1024 until its integration-error estimate meets step_tol, or a fixed count (MODEL.md §6: 256)",
+        doc: "RK4 steps per drive cycle: auto = each simulation climbs the ladder 32…2048 until its integration-error estimate meets step_tol, or a fixed count (MODEL.md §6: 256)",
         why: "fewer than 8 cannot resolve a split cycle; (transient + average)·steps ≤ 10⁹ per simulation",
     },
     transient: Transient {

@@ -63,7 +63,7 @@ use crate::params::{Numerics, Params, Steps};
 use crate::summary::{Status, Summary};
 
 /// The step counts a simulation may take.
-pub const LADDER: [u32; 10] = [32, 48, 64, 96, 128, 192, 256, 384, 512, 1024];
+pub const LADDER: [u32; 11] = [32, 48, 64, 96, 128, 192, 256, 384, 512, 1024, 2048];
 
 /// The ladder's top.
 pub const LADDER_TOP: u32 = LADDER[LADDER.len() - 1];
@@ -115,7 +115,12 @@ pub const DECIDING: [&str; 4] = ["lift", "drag_abs", "lift_to_drag", "yaw"];
 /// Δθ the larger phase step (a peak A·cos θ between two samples is missed
 /// by at most A·(Δθ/2)²/2 at either end; twice that, as the stroke is not
 /// a pure cosine); for psi_abs_mean the largest whole difference
-/// |fine − coarse| (not divided by r^p − 1).
+/// |fine − coarse| (not divided by r^p − 1); for drag_abs that plus the
+/// kink bound `drag_kink` of the fine run (what the trapezoid misses of
+/// |D| where D changes sign between samples: an O(N⁻²) error whose factor
+/// depends on where the zero falls, which no Richardson difference
+/// follows), and for lift_to_drag that plus the same bound relative to
+/// drag_abs.
 pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: f64) -> Vec<f64> {
     let n1 = crate::model::drive::first_part_steps(kappa, n_fine);
     let dtheta = std::f64::consts::PI / n1.min(n_fine - n1) as f64;
@@ -127,6 +132,11 @@ pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: 
             match name {
                 "phi_pp" => richardson_from(f, n_fine, past) + f.abs() * dtheta * dtheta / 4.0,
                 "psi_abs_mean" => past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
+                "drag_abs" => richardson_from(f, n_fine, past) + fine.drag_kink,
+                "lift_to_drag" => {
+                    let kink = f.abs() * fine.drag_kink / fine.drag_abs.abs();
+                    richardson_from(f, n_fine, past) + kink
+                }
                 _ => richardson_from(f, n_fine, past),
             }
         })

@@ -602,6 +602,64 @@ fn auto_agrees_with_4096_steps() {
     );
 }
 
+/// Where D crosses zero with a non-zero slope (added mass, rotational
+/// lift, a stiff stop, the rigid 1-DOF wing), |D| kinks between samples
+/// and drag_abs's trapezoid errs by O(N⁻²), by an amount that depends on
+/// where the zero falls (no Richardson difference follows it): on
+/// `validate`'s random domain, every hinge kind and model option, auto's
+/// drag_abs and lift_to_drag are within `step_tol` of their scale of f64
+/// at 4096 steps (beyond that run's own bar), and within both bars; the
+/// sample holds wings whose kink bound at 256 steps alone exceeds
+/// `step_tol`, where a Richardson estimate alone fell short by 2–30×
+/// (BENCHMARKS.md §9).
+#[test]
+fn drag_kinks_are_in_the_estimate() {
+    let params = random_params(160, 31);
+    let num = auto();
+    let got = run_batch(&params, &num, Precision::F64);
+    let today = run_batch(&params, &fixed(256), Precision::F64);
+    let reference = run_batch(&params, &fixed(4096), Precision::F64);
+    let kinked = params
+        .iter()
+        .zip(&today)
+        .filter(|(_, s)| s.status == Status::Ok && s.drag_kink > num.step_tol * s.drag_abs)
+        .count();
+    assert!(
+        kinked >= 10,
+        "only {kinked} wings with a kink bound above step_tol at 256 steps"
+    );
+    let mut ok = 0;
+    for ((p, a), r) in params.iter().zip(&got).zip(&reference) {
+        if a.status != Status::Ok || r.status != Status::Ok || a.period != r.period {
+            continue;
+        }
+        ok += 1;
+        for (name, bar) in [
+            ("drag_abs", "drag_abs_err"),
+            ("lift_to_drag", "lift_to_drag_err"),
+        ] {
+            let (f, e) = (Summary::field(name).unwrap(), Summary::field(bar).unwrap());
+            let off = ((f.get)(a) - (f.get)(r)).abs();
+            let scale = error_scale(name, r, p.span);
+            let what = format!(
+                "{name} off {:.2e} of scale at {} steps (kink {:.2e}, bars {:.2e} + {:.2e}), {p:?}",
+                off / scale,
+                a.steps,
+                a.drag_kink / a.drag_abs,
+                (e.get)(a) / scale,
+                (e.get)(r) / scale
+            );
+            assert!(off <= num.step_tol * scale + (e.get)(r), "{what}");
+            assert!(off <= (e.get)(a) + (e.get)(r), "{what}");
+        }
+    }
+    assert!(
+        ok >= params.len() * 3 / 4,
+        "only {ok} of {} ok",
+        params.len()
+    );
+}
+
 /// A wing whose estimate never meets a tolerance tighter than the ladder's
 /// top can reach is not_periodic with `steps` at the top, and the reason
 /// is told apart.

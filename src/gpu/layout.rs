@@ -69,7 +69,7 @@ pub type SimParams = crate::model::sim_params::SimParams<f32>;
 /// Sums over a cycle or over cycles of their means, and extrema: the Rust
 /// kernel's record in f32. Mirrors WGSL `Acc`.
 pub type Acc = crate::reference::rk4::CycleAcc<f32>;
-const _: () = assert!(size_of::<Acc>() == 40);
+const _: () = assert!(size_of::<Acc>() == 44);
 
 /// What survives between dispatches: the Rust kernel's per-lane
 /// [`Track`] in f32, then the GPU's own run status; the host writes it at
@@ -82,8 +82,10 @@ pub struct SimState {
     pub track: Track<f32>,
     /// 0 not started, 1 running, 2 finished.
     pub status: u32,
+    /// To the WGSL struct's size, a multiple of its vec4 alignment.
+    pub _pad: u32,
 }
-const _: () = assert!(size_of::<SimState>() == 416);
+const _: () = assert!(size_of::<SimState>() == 432);
 
 /// The MODEL.md §6 record as the kernel writes it: the summary table's
 /// [`Record<f32>`] (the fields in `Summary::FIELDS` order), then the status
@@ -343,6 +345,7 @@ mod tests {
     fn sim_state_matches_wgsl() {
         let mut members = Track::<f32>::offsets();
         members.push(("status", offset_of!(SimState, status)));
+        members.push(("_pad", offset_of!(SimState, _pad)));
         check("SimState", size_of::<SimState>(), &members);
         check("Acc", size_of::<Acc>(), &Acc::offsets());
         layout!(Control { finished });

@@ -142,6 +142,10 @@ cycle_acc! {
     phi_min: min from settle::UNSET,
     /// |ψ| ≥ 0: starts at 0.
     psi_max: max from 0.0,
+    /// Σ weight × [`kink`] over the steps whose samples change sign (the
+    /// summary's `drag_kink` is its mean over 6: the bound on what the
+    /// trapezoid rule of `drag_abs` misses there).
+    drag_kink: sum from 0.0,
 }
 
 impl<T: Lane> Default for CycleAcc<T> {
@@ -188,6 +192,25 @@ fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
             }
         })
         .collect()
+}
+
+/// The kink of |D| over one step whose end samples `a`, `b` do not have
+/// one sign: |a − b| (= |a| + |b|), else 0. Times h/6 it bounds the
+/// trapezoid rule's error on ∫|D| over that step. |D| kinks at every zero
+/// of D; where D crosses zero with slope m, a fraction s of a step after a
+/// sample, the trapezoid of |D| errs by m·h²·(s(1 − s) − 1/6)
+/// (Euler–Maclaurin across the jump 2m of |D|'s slope), between −m·h²/6
+/// and m·h²/12 as s varies, and |a − b| = m·h. So drag_abs errs by O(N⁻²)
+/// where D crosses zero with a non-zero slope, by an amount that depends on
+/// where the zero falls and not smoothly on N: no Richardson difference
+/// estimates it, this bounds it (to the curvature's O(h³)). Where D crosses
+/// with zero slope (D ∝ φ̇|φ̇| at a stroke reversal) |a − b| is O(h²) and
+/// so is the bound, O(N⁻³). The step loop weights it by the sample's
+/// trapezoid weight (h of the step before it, but at j = 0 and n₁, where
+/// it is (h₁ + h₂)/2, h₁ and h₂ differing by a step's rounding).
+#[inline(always)]
+pub fn kink<L: Lane>(a: L, b: L) -> L {
+    L::select((a * b).le(L::c(0.0)), (a - b).abs(), L::c(0.0))
 }
 
 /// y + a·k, component by component. Written out rather than as a loop over
@@ -297,6 +320,9 @@ lane_state! {
     /// The smallest Dₖ at the last give-up mark, and cycles since it.
     mark_d: L,
     since_mark: L,
+    /// D of the last cycle's last sample (mN; 0 before the first cycle),
+    /// for the kink bound of the step that ends the cycle.
+    drag_end: L,
     /// Largest and smallest cycle means in the window of (lift, drag_abs,
     /// yaw, psi_abs, phi_pp).
     hi: [L; 5],
@@ -339,6 +365,7 @@ impl<L: Lane> Track<L> {
             settle_distance: zero,
             mark_d: big,
             since_mark: zero,
+            drag_end: zero,
             hi: [L::c(-settle::UNSET); 5],
             lo: [L::c(settle::UNSET); 5],
         }
@@ -527,10 +554,11 @@ fn cycle_with<L: Lane, T: Terms>(
     terms: T,
     grid: &[StepConsts<L>],
     mut y: State<L>,
+    mut d_last: L,
     mut dead: L::Mask,
     window_t0: Option<f64>,
     observe: &mut impl FnMut(&Sample<L>),
-) -> (CycleAcc<L>, State<L>, State<L>, L::Mask) {
+) -> (CycleAcc<L>, State<L>, State<L>, L, L::Mask) {
     let half = L::c(0.5);
     let sixth = L::c(1.0 / 6.0);
     let two = L::c(2.0);
@@ -560,6 +588,9 @@ fn cycle_with<L: Lane, T: Terms>(
         acc.phi_max = acc.phi_max.max(y[0]);
         acc.phi_min = acc.phi_min.min(y[0]);
         acc.psi_max = acc.psi_max.max(y[1].abs());
+        // The step that ends at this sample (at j = 0 the last cycle's last).
+        acc.drag_kink = wt.mul_add(kink(d_last, l.drag), acc.drag_kink);
+        d_last = l.drag;
         if let Some(t0) = window_t0 {
             observe(&Sample {
                 t: t0 + p.step_start_time(j as u32),
@@ -601,7 +632,7 @@ fn cycle_with<L: Lane, T: Terms>(
             break;
         }
     }
-    (acc, y, y_half, dead)
+    (acc, y, y_half, d_last, dead)
 }
 
 /// [`cycle_with`] at the batch's terms: the default model's (with or
@@ -613,16 +644,17 @@ fn cycle<L: Lane>(
     w: &Wing<L>,
     grid: &[StepConsts<L>],
     y: State<L>,
+    d_last: L,
     dead: L::Mask,
     window_t0: Option<f64>,
     observe: &mut impl FnMut(&Sample<L>),
-) -> (CycleAcc<L>, State<L>, State<L>, L::Mask) {
+) -> (CycleAcc<L>, State<L>, State<L>, L, L::Mask) {
     if Plain::<true>::fits(w) {
-        cycle_with(w, Plain::<true>, grid, y, dead, window_t0, observe)
+        cycle_with(w, Plain::<true>, grid, y, d_last, dead, window_t0, observe)
     } else if Plain::<false>::fits(w) {
-        cycle_with(w, Plain::<false>, grid, y, dead, window_t0, observe)
+        cycle_with(w, Plain::<false>, grid, y, d_last, dead, window_t0, observe)
     } else {
-        cycle_with(w, AnyTerms, grid, y, dead, window_t0, observe)
+        cycle_with(w, AnyTerms, grid, y, d_last, dead, window_t0, observe)
     }
 }
 
@@ -697,15 +729,16 @@ pub fn integrate<L: Lane>(
     loop {
         let observing = lanes.sim[0] == 0 && lanes.live[0] && t.mode.lane(0) == 1.0;
         let window_t0 = t.cnt.lane(0) / w.p.inv_period.lane(0);
-        let (acc, y, y_half, now_dead) = cycle(
+        let (acc, y, y_half, d_end, now_dead) = cycle(
             &w,
             &grid,
             t.y,
+            t.drag_end,
             dead,
             observing.then_some(window_t0),
             &mut observe,
         );
-        (t.y, dead) = (y, now_dead);
+        (t.y, t.drag_end, dead) = (y, d_end, now_dead);
         let b = t.boundary(&acc, dead, &w.p, &rules);
 
         let mut refill = false;
@@ -829,6 +862,7 @@ fn summarize<'a, L: Lane>(
         period: t.period,
         cycles: t.age,
         steps: L::c(num.steps.most() as f64),
+        drag_kink: (a.drag_kink + b.drag_kink) * inv_w * L::c(1.0 / 6.0),
     };
     let mut finite = !dead;
     for c in rec.values() {
@@ -963,4 +997,65 @@ pub fn trace(
     let mut summary = chosen.unwrap_or(summary);
     summary.steps = fixed.steps.most() as f64;
     summary
+}
+
+#[cfg(test)]
+mod tests {
+    use super::kink;
+    use std::f64::consts::PI;
+
+    /// ∫₀^2π |sin θ + c| dθ, |c| < 1: D < 0 between π + asin c and 2π − asin c.
+    fn exact(c: f64) -> f64 {
+        2.0 * PI * c + 4.0 * (1.0 - c * c).sqrt() - 2.0 * c * (PI - 2.0 * c.asin())
+    }
+
+    /// The periodic trapezoid rule of |D| for D = sin θ + c, a drag that
+    /// crosses zero twice a cycle with slope m = √(1 − c²), errs by at
+    /// most what [`kink`] sums over the steps whose samples change sign
+    /// (to the curvature's O(h³)) at every N and wherever the zeros fall
+    /// between samples (the phase); the sum is 2·m·h²/6 (up to twice that
+    /// where a sample falls on a zero), which the error reaches at c = 0
+    /// (elsewhere the two zeros' errors partly cancel).
+    #[test]
+    fn kink_bounds_the_trapezoid_error_of_an_absolute_value() {
+        for c in [0.0f64, 0.3, -0.6] {
+            let m = (1.0 - c * c).sqrt();
+            for n in [32usize, 64, 128, 256] {
+                let h = 2.0 * PI / n as f64;
+                let mut largest = 0.0f64;
+                for k in 0..16 {
+                    let phase = k as f64 / 16.0 * h;
+                    let d: Vec<f64> = (0..n).map(|j| (j as f64 * h + phase).sin() + c).collect();
+                    let trapezoid: f64 = d.iter().map(|x| x.abs() * h).sum();
+                    let bound: f64 = (0..n).map(|j| h / 6.0 * kink(d[j], d[(j + 1) % n])).sum();
+                    let err = (trapezoid - exact(c)).abs();
+                    let curvature = h.powi(3);
+                    assert!(
+                        err <= bound + curvature,
+                        "c {c} N {n} phase {phase}: error {err:e} > bound {bound:e}"
+                    );
+                    // (A sample on a zero counts on both steps beside it.)
+                    let two_kinks = 2.0 * m * h * h / 6.0;
+                    assert!(
+                        bound >= two_kinks - curvature && bound <= 2.0 * two_kinks + curvature,
+                        "{bound:e} against {two_kinks:e}"
+                    );
+                    largest = largest.max(err);
+                }
+                if c == 0.0 {
+                    // Both zeros at the same place between samples: at a
+                    // sample the error is the bound (there counted twice).
+                    assert!(
+                        largest >= 0.99 * 2.0 * m * h * h / 6.0,
+                        "N {n}: largest {largest:e}"
+                    );
+                }
+            }
+        }
+        // Samples of one sign: nothing missed; a sample on the zero counts.
+        assert_eq!(kink(1.0f64, 2.0), 0.0);
+        assert_eq!(kink(-1.0f64, -2.0), 0.0);
+        assert_eq!(kink(0.0f64, -2.0), 2.0);
+        assert_eq!(kink(1.0f64, -3.0), 4.0);
+    }
 }
