@@ -433,10 +433,15 @@ fn error_bar(a: f32, b: f32, gain: vec2<f32>, spread: f32, scale: f32) -> f32 {
     return max(abs(b - a) * gain.x, spread) + ERR_FLOOR * abs(scale) * gain.y;
 }
 
-// The kink of |D| over a step whose end samples a, b do not have one sign:
-// |a − b| (times h/6 a bound on the trapezoid's error; twin: rk4::kink).
+// The trapezoid's error on ∫|D| over a step whose end samples a, b do not
+// have one sign, over the step's length (twin: rk4::kink).
 fn kink(a: f32, b: f32) -> f32 {
-    return select(0.0, abs(a - b), a * b <= 0.0);
+    let x = abs(a);
+    let y = abs(b);
+    let sum = x + y;
+    let e = abs(x * y / max(sum, TINY) - (1.0 / 6.0) * sum);
+    // A zero on a sample counts once, on the step that ends there.
+    return select(0.0, e, a * b < 0.0 || b == 0.0);
 }
 
 fn acc_new() -> Acc {
@@ -562,7 +567,7 @@ fn summarize(s: SimState, sig_now: vec4<f32>, y_half: vec4<f32>, dead: bool, p: 
     out.period = s.period;
     out.cycles = s.age;
     out.steps = p.steps;
-    out.drag_kink = (a.drag_kink + b.drag_kink) * inv_w * (1.0 / 6.0);
+    out.drag_kink = (a.drag_kink + b.drag_kink) * inv_w;
     out.status = select(1u, 0u, per <= job.periodic_tol && s.period != 0.0);
     // A summary with a non-finite field is never ok (every field, in
     // `Summary::FIELDS` order; twin: rk4::summarize).

@@ -143,8 +143,8 @@ cycle_acc! {
     /// |ψ| ≥ 0: starts at 0.
     psi_max: max from 0.0,
     /// Σ weight × [`kink`] over the steps whose samples change sign (the
-    /// summary's `drag_kink` is its mean over 6: the bound on what the
-    /// trapezoid rule of `drag_abs` misses there).
+    /// summary's `drag_kink` is its mean: what the trapezoid rule of
+    /// `drag_abs` misses there).
     drag_kink: sum from 0.0,
 }
 
@@ -194,23 +194,30 @@ fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
         .collect()
 }
 
-/// The kink of |D| over one step whose end samples `a`, `b` do not have
-/// one sign: |a − b| (= |a| + |b|), else 0. Times h/6 it bounds the
-/// trapezoid rule's error on ∫|D| over that step. |D| kinks at every zero
-/// of D; where D crosses zero with slope m, a fraction s of a step after a
-/// sample, the trapezoid of |D| errs by m·h²·(s(1 − s) − 1/6)
-/// (Euler–Maclaurin across the jump 2m of |D|'s slope), between −m·h²/6
-/// and m·h²/12 as s varies, and |a − b| = m·h. So drag_abs errs by O(N⁻²)
-/// where D crosses zero with a non-zero slope, by an amount that depends on
-/// where the zero falls and not smoothly on N: no Richardson difference
-/// estimates it, this bounds it (to the curvature's O(h³)). Where D crosses
-/// with zero slope (D ∝ φ̇|φ̇| at a stroke reversal) |a − b| is O(h²) and
-/// so is the bound, O(N⁻³). The step loop weights it by the sample's
-/// trapezoid weight (h of the step before it, but at j = 0 and n₁, where
-/// it is (h₁ + h₂)/2, h₁ and h₂ differing by a step's rounding).
+/// The trapezoid rule's error on ∫|D| over one step whose end samples
+/// `a`, `b` do not have one sign, per unit step length squared over the
+/// step (times the step h it is the error; 0 where they have one sign).
+/// |D| kinks at every zero of D; where D crosses zero with slope m, a
+/// fraction s of a step after a sample, the trapezoid of |D| errs by
+/// m·h²·(s(1 − s) − 1/6) (Euler–Maclaurin across the jump 2m of |D|'s
+/// slope, to the curvature's O(h³)), between −m·h²/6 and m·h²/12 as s
+/// varies. With D linear between the samples m·h = |a| + |b| and s =
+/// |a|/(|a| + |b|), so that error is h·(|a||b|/(|a| + |b|) − (|a| + |b|)/6);
+/// this is its magnitude over h. So drag_abs errs by O(N⁻²) where D crosses
+/// zero with a non-zero slope, by an amount that depends on where the zero
+/// falls and not smoothly on N: no Richardson difference follows it. Where
+/// D crosses with zero slope (D ∝ φ̇|φ̇| at a stroke reversal) it is O(h²)
+/// over h, O(N⁻³) in all. The step loop weights it by the sample's
+/// trapezoid weight (h of the step before it, but at j = 0 and n₁, where it
+/// is (h₁ + h₂)/2, h₁ and h₂ differing by a step's rounding).
 #[inline(always)]
 pub fn kink<L: Lane>(a: L, b: L) -> L {
-    L::select((a * b).le(L::c(0.0)), (a - b).abs(), L::c(0.0))
+    let (x, y) = (a.abs(), b.abs());
+    let sum = x + y;
+    let e = (x * y / sum.max(L::c(settle::TINY)) - L::c(1.0 / 6.0) * sum).abs();
+    // A zero on a sample counts once, on the step that ends there.
+    let zero = L::c(0.0);
+    L::select((a * b).lt(zero) | b.eq(zero), e, zero)
 }
 
 /// y + a·k, component by component. Written out rather than as a loop over
@@ -862,7 +869,7 @@ fn summarize<'a, L: Lane>(
         period: t.period,
         cycles: t.age,
         steps: L::c(num.steps.most() as f64),
-        drag_kink: (a.drag_kink + b.drag_kink) * inv_w * L::c(1.0 / 6.0),
+        drag_kink: (a.drag_kink + b.drag_kink) * inv_w,
     };
     let mut finite = !dead;
     for c in rec.values() {
@@ -1013,49 +1020,51 @@ mod tests {
     /// crosses zero twice a cycle with slope m = √(1 − c²), errs by at
     /// most what [`kink`] sums over the steps whose samples change sign
     /// (to the curvature's O(h³)) at every N and wherever the zeros fall
-    /// between samples (the phase); the sum is 2·m·h²/6 (up to twice that
-    /// where a sample falls on a zero), which the error reaches at c = 0
-    /// (elsewhere the two zeros' errors partly cancel).
+    /// between samples (the phase); the sum is at most 2·m·h²/6, and it is
+    /// the error at c = 0, where both zeros fall alike (elsewhere their
+    /// errors partly cancel).
     #[test]
     fn kink_bounds_the_trapezoid_error_of_an_absolute_value() {
         for c in [0.0f64, 0.3, -0.6] {
             let m = (1.0 - c * c).sqrt();
             for n in [32usize, 64, 128, 256] {
                 let h = 2.0 * PI / n as f64;
-                let mut largest = 0.0f64;
                 for k in 0..16 {
                     let phase = k as f64 / 16.0 * h;
                     let d: Vec<f64> = (0..n).map(|j| (j as f64 * h + phase).sin() + c).collect();
                     let trapezoid: f64 = d.iter().map(|x| x.abs() * h).sum();
-                    let bound: f64 = (0..n).map(|j| h / 6.0 * kink(d[j], d[(j + 1) % n])).sum();
+                    let bound: f64 = (0..n).map(|j| h * kink(d[j], d[(j + 1) % n])).sum();
                     let err = (trapezoid - exact(c)).abs();
                     let curvature = h.powi(3);
                     assert!(
                         err <= bound + curvature,
                         "c {c} N {n} phase {phase}: error {err:e} > bound {bound:e}"
                     );
-                    // (A sample on a zero counts on both steps beside it.)
+                    // At most m·h²/6 a zero.
                     let two_kinks = 2.0 * m * h * h / 6.0;
                     assert!(
-                        bound >= two_kinks - curvature && bound <= 2.0 * two_kinks + curvature,
+                        bound <= two_kinks + curvature,
                         "{bound:e} against {two_kinks:e}"
                     );
-                    largest = largest.max(err);
-                }
-                if c == 0.0 {
-                    // Both zeros at the same place between samples: at a
-                    // sample the error is the bound (there counted twice).
-                    assert!(
-                        largest >= 0.99 * 2.0 * m * h * h / 6.0,
-                        "N {n}: largest {largest:e}"
-                    );
+                    if c == 0.0 {
+                        // Both zeros at the same s: their errors add, and
+                        // the estimate is the error to O(h³).
+                        assert!(
+                            (bound - err).abs() <= curvature,
+                            "N {n}: {bound:e} against {err:e}"
+                        );
+                    }
                 }
             }
         }
-        // Samples of one sign: nothing missed; a sample on the zero counts.
+        // Samples of one sign: nothing missed; a zero on a sample counts
+        // on the step that ends there.
         assert_eq!(kink(1.0f64, 2.0), 0.0);
         assert_eq!(kink(-1.0f64, -2.0), 0.0);
-        assert_eq!(kink(0.0f64, -2.0), 2.0);
-        assert_eq!(kink(1.0f64, -3.0), 4.0);
+        assert_eq!(kink(0.0f64, -2.0), 0.0);
+        assert!((kink(-2.0f64, 0.0) - 2.0 / 6.0).abs() < 1e-15);
+        // s = 1/4: |3/4 − 4/6|.
+        assert!((kink(1.0f64, -3.0) - (0.75 - 4.0 / 6.0)).abs() < 1e-15);
+        assert_eq!(kink(0.0f64, 0.0), 0.0);
     }
 }
