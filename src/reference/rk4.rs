@@ -549,10 +549,11 @@ impl<L: Lane> Track<L> {
     }
 }
 
-/// One drive cycle of RK4 steps from `y` (WGSL: the step loop of `main`):
-/// the cycle's sums, the state at its end, the state at the drive's half
-/// phase (θ = π, after n₁ steps), and `dead` with the lanes that diverged
-/// in it. `observe` sees lane 0's samples when `window_t0` (the
+/// One drive cycle of RK4 steps from `y` (WGSL: the step loop of `main`),
+/// `d_last` the drag of the sample before it (the last cycle's last): the
+/// cycle's sums, the state at its end, the state at the drive's half phase
+/// (θ = π, after n₁ steps), this cycle's last drag, and `dead` with the
+/// lanes that diverged in it. `observe` sees lane 0's samples when `window_t0` (the
 /// time since the window started) is given. `terms`: which optional terms
 /// the evaluations compute ([`cycle`] picks them per batch).
 #[inline(always)]
@@ -560,8 +561,7 @@ fn cycle_with<L: Lane, T: Terms>(
     w: &Wing<L>,
     terms: T,
     grid: &[StepConsts<L>],
-    mut y: State<L>,
-    mut d_last: L,
+    (mut y, mut d_last): (State<L>, L),
     mut dead: L::Mask,
     window_t0: Option<f64>,
     observe: &mut impl FnMut(&Sample<L>),
@@ -657,11 +657,27 @@ fn cycle<L: Lane>(
     observe: &mut impl FnMut(&Sample<L>),
 ) -> (CycleAcc<L>, State<L>, State<L>, L, L::Mask) {
     if Plain::<true>::fits(w) {
-        cycle_with(w, Plain::<true>, grid, y, d_last, dead, window_t0, observe)
+        cycle_with(
+            w,
+            Plain::<true>,
+            grid,
+            (y, d_last),
+            dead,
+            window_t0,
+            observe,
+        )
     } else if Plain::<false>::fits(w) {
-        cycle_with(w, Plain::<false>, grid, y, d_last, dead, window_t0, observe)
+        cycle_with(
+            w,
+            Plain::<false>,
+            grid,
+            (y, d_last),
+            dead,
+            window_t0,
+            observe,
+        )
     } else {
-        cycle_with(w, AnyTerms, grid, y, d_last, dead, window_t0, observe)
+        cycle_with(w, AnyTerms, grid, (y, d_last), dead, window_t0, observe)
     }
 }
 
