@@ -168,7 +168,7 @@ struct SimSummary {
     asymmetry: f32,
     // RK4 steps per cycle (twin: rk4::summarize).
     steps: f32,
-    // Kink bound of drag_abs (twin: rk4::kink).
+    // Kink error of drag_abs (twin: rk4::kink).
     drag_kink: f32,
     status: u32,
     // The state at the end of the last cycle and at its half phase θ = π

@@ -116,11 +116,10 @@ pub const DECIDING: [&str; 4] = ["lift", "drag_abs", "lift_to_drag", "yaw"];
 /// by at most A·(Δθ/2)²/2 at either end; twice that, as the stroke is not
 /// a pure cosine); for psi_abs_mean the largest whole difference
 /// |fine − coarse| (not divided by r^p − 1); for drag_abs that plus the
-/// kink bound `drag_kink` of the fine run (what the trapezoid misses of
-/// |D| where D changes sign between samples: an O(N⁻²) error whose factor
-/// depends on where the zero falls, which no Richardson difference
-/// follows), and for lift_to_drag that plus the same bound relative to
-/// drag_abs.
+/// kink error `drag_kink` of the fine run (the trapezoid's leading error on
+/// |D| at the zeros of D: O(N⁻²) with a factor that depends on where the
+/// zero falls, which no Richardson difference follows), and for
+/// lift_to_drag that plus the same error relative to drag_abs.
 pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: f64) -> Vec<f64> {
     let n1 = crate::model::drive::first_part_steps(kappa, n_fine);
     let dtheta = std::f64::consts::PI / n1.min(n_fine - n1) as f64;

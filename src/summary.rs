@@ -269,13 +269,13 @@ summary_fields! {
     /// RK4 steps per drive cycle of the run reported: the fixed count, or
     /// the one `steps: "auto"` chose (see [`crate::steps`]).
     steps: "1", "RK4 steps per cycle", Steps;
-    /// Kink bound of `drag_abs` (mN): the window mean of what the
-    /// trapezoid rule misses of |D| where D changes sign between two
-    /// samples (`rk4::kink`), the leading part of drag_abs's integration
-    /// error where D crosses zero with a non-zero slope (it falls as N⁻²).
-    /// `steps: "auto"` adds it to the integration estimate of drag_abs
-    /// and lift_to_drag.
-    drag_kink: "mN", "kink bound of the mean drag", WindowMean;
+    /// Kink error of `drag_abs` (mN): the window mean of the trapezoid
+    /// rule's leading error on |D| at each zero of D, from where the zero
+    /// falls between two samples (`rk4::kink`): drag_abs's integration
+    /// error where D crosses zero with a non-zero slope (it falls as N⁻²,
+    /// not smoothly). `steps: "auto"` adds it to the integration estimate
+    /// of drag_abs and lift_to_drag.
+    drag_kink: "mN", "trapezoid kink error of drag", WindowMean;
 }
 
 // SAFETY: `Record<f32>` is `repr(C)` with only `f32` fields (no padding), so

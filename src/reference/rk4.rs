@@ -195,8 +195,8 @@ fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
 }
 
 /// The trapezoid rule's error on ∫|D| over one step whose end samples
-/// `a`, `b` do not have one sign, per unit step length squared over the
-/// step (times the step h it is the error; 0 where they have one sign).
+/// `a`, `b` do not have one sign, divided by the step's length h (0 where
+/// they have one sign).
 /// |D| kinks at every zero of D; where D crosses zero with slope m, a
 /// fraction s of a step after a sample, the trapezoid of |D| errs by
 /// m·h²·(s(1 − s) − 1/6) (Euler–Maclaurin across the jump 2m of |D|'s
@@ -328,7 +328,7 @@ lane_state! {
     mark_d: L,
     since_mark: L,
     /// D of the last cycle's last sample (mN; 0 before the first cycle),
-    /// for the kink bound of the step that ends the cycle.
+    /// for the kink of the step that ends the cycle ([`kink`]).
     drag_end: L,
     /// Largest and smallest cycle means in the window of (lift, drag_abs,
     /// yaw, psi_abs, phi_pp).
