@@ -12,7 +12,11 @@
 //! three each), the distribution of chosen step counts, and accuracy of
 //! f64 auto and f32-SIMD auto against f64 at 4096 steps with the same
 //! (auto) settling: ok cells off by more than their own error bar (the
-//! reference's bar added). Prints one JSON object.
+//! reference's bar added). With accuracy (not `--time-only`), also fixed
+//! counts 128…1024 timed beside auto, each with its ok cells off by more
+//! than `step_tol` of scale beyond the reference's bar (`equal_accuracy`:
+//! the fixed count as accurate as auto, BENCHMARKS.md §9). Prints one JSON
+//! object.
 
 use std::collections::BTreeMap;
 use std::time::Instant;

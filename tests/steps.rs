@@ -609,9 +609,9 @@ fn auto_agrees_with_4096_steps() {
 /// `validate`'s random domain, every hinge kind and model option, auto's
 /// drag_abs and lift_to_drag are within `step_tol` of their scale of f64
 /// at 4096 steps (beyond that run's own bar), and within both bars; the
-/// sample holds wings whose kink bound at 256 steps alone exceeds
-/// `step_tol`, where a Richardson estimate alone fell short by 2–30×
-/// (BENCHMARKS.md §9).
+/// sample holds wings whose kink error `drag_kink` at 256 steps alone
+/// exceeds `step_tol`, where a Richardson estimate alone fell short by
+/// 2–30× (BENCHMARKS.md §9).
 #[test]
 fn drag_kinks_are_in_the_estimate() {
     let params = random_params(160, 31);
