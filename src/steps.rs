@@ -12,20 +12,23 @@
 //!    numerics say, then its window): the cheap transient;
 //! 2. a simulation that ended `ok` runs again at [`PROBE`] (64), started
 //!    from the state it ended in (a warm start: its transient is a couple
-//!    of cycles, the orbits of neighbouring rungs being close). With S_f
-//!    the new summary at N_f and S_c each earlier one at N_c, r = N_f/N_c,
-//!    the integration error of S_f is estimated field by field as the
-//!    largest e = s·|S_f − S_c| / (r^p − 1) over the earlier rungs
-//!    ([`estimate`], [`richardson_from`]), with the order p = [`ORDER`]
-//!    and a safety factor s = [`SAFETY`];
-//! 3. where e of every [`DECIDING`] field (lift, drag_abs, L/D, yaw) is
-//!    within `step_tol` of its scale ([`crate::compare::error_scale`]:
-//!    forces relative to drag_abs, yaw to drag_abs·R, L/D absolute), that
-//!    run is the result: its `steps` is N_f and the estimate is added to
-//!    each error bar (`*_err`; phi_pp's and psi_abs_mean's are bounds, see
-//!    [`estimate`]); else the simulation jumps, warm, to the rung the
-//!    estimate predicts ([`predict`]: N·(e/allowance)^(1/p), at most
-//!    [`MAX_JUMP`] × N) and is judged again;
+//!    of cycles, the orbits of neighbouring rungs being close), averaging
+//!    at most [`PROBE_AVERAGE`] (2) cycles: the probe is a partner for the
+//!    estimate, never an ok result. With S_f the new summary at N_f and
+//!    S_c each earlier one at N_c, r = N_f/N_c, the integration error of
+//!    S_f is estimated field by field as the largest e = s·|S_f − S_c| /
+//!    (r^p − 1) over the earlier rungs ([`estimate`], [`richardson_from`]),
+//!    with the order p = [`ORDER`] and a safety factor s = [`SAFETY`]
+//!    (drag_abs and L/D add the trapezoid's kink error, `drag_kink`);
+//! 3. after the probe, where e of every [`DECIDING`] field (lift,
+//!    drag_abs, L/D, yaw) is within `step_tol` of its scale
+//!    ([`crate::compare::error_scale`]: forces relative to drag_abs, yaw
+//!    to drag_abs·R, L/D absolute), that run is the result: its `steps` is
+//!    N_f and the estimate is added to each error bar (`*_err`; phi_pp's
+//!    and psi_abs_mean's are bounds, see [`estimate`]); else (and always
+//!    after the probe) the simulation jumps, warm, to the rung the estimate
+//!    predicts ([`predict`]: its Richardson part falling as N^−p, its kink
+//!    part as N⁻²; at most [`MAX_JUMP`] × N) and is judged again;
 //! 4. past the ladder's top the simulation is `not_periodic` (its bars
 //!    hold the estimate, which exceeds `step_tol`, and `steps` is the top:
 //!    [`ladder_exhausted`] tells it apart);
@@ -74,9 +77,19 @@ pub const FIRST: usize = 0;
 /// The rung every simulation that was ok at [`FIRST`] runs next (warm).
 pub const PROBE: usize = 2;
 
+/// The most cycles the probe averages (`average` if that is fewer): its
+/// summary is only a partner for the estimate of the rungs after it, never
+/// an ok result (an estimate that meets `step_tol` there still climbs, to
+/// the next rung), so its window need not be `average`'s. Measured: on the
+/// design map this takes auto's work from 0.635 to 0.605 of `--steps
+/// 256`'s, with the same cells within their bars (BENCHMARKS.md §9).
+pub const PROBE_AVERAGE: u32 = 2;
+
 /// The largest ratio between a rung and the one before it that a
-/// simulation jumps (see [`predict`]).
-pub const MAX_JUMP: f64 = 3.0;
+/// simulation jumps (see [`predict`]): 4, so that the probe at 64 reaches
+/// 256, where the most wings of the design map meet `step_tol` (at 3 they
+/// stopped at 192 first, and 43 % of them climbed again).
+pub const MAX_JUMP: f64 = 4.0;
 
 /// The rung a simulation that diverged at [`FIRST`] reruns at, from rest.
 pub const FALLBACK: usize = 6;
@@ -131,15 +144,21 @@ pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: 
             match name {
                 "phi_pp" => richardson_from(f, n_fine, past) + f.abs() * dtheta * dtheta / 4.0,
                 "psi_abs_mean" => past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
-                "drag_abs" => richardson_from(f, n_fine, past) + fine.drag_kink,
-                "lift_to_drag" => {
-                    let kink = f.abs() * fine.drag_kink / fine.drag_abs.abs();
-                    richardson_from(f, n_fine, past) + kink
-                }
-                _ => richardson_from(f, n_fine, past),
+                _ => richardson_from(f, n_fine, past) + kink_part(name, fine),
             }
         })
         .collect()
+}
+
+/// The kink error of `s` in field `name`'s unit (a part of its
+/// [`estimate`]): `drag_kink` for drag_abs, the same relative to drag_abs
+/// for lift_to_drag, 0 for the other fields.
+fn kink_part(name: &str, s: &Summary) -> f64 {
+    match name {
+        "drag_abs" => s.drag_kink,
+        "lift_to_drag" => s.lift_to_drag.abs() * s.drag_kink / s.drag_abs.abs(),
+        _ => 0.0,
+    }
 }
 
 /// The integration error of a value computed at `n_fine` steps per cycle
@@ -269,10 +288,19 @@ pub fn run_auto<E>(
     // Every climbing simulation's next rung is PROBE first, then the one
     // its last estimate predicts.
     let mut next: Vec<usize> = vec![PROBE; climbing.len()];
+    let mut probing = true;
     while !climbing.is_empty() {
         let idx: Vec<usize> = climbing.iter().map(|c| c.i).collect();
         let starts: Vec<State<f64>> = climbing.iter().map(|c| c.last.state).collect();
-        let fine = run_round(params, &idx, &starts, &next, num, &mut run)?;
+        let round_num = Numerics {
+            average: if probing {
+                num.average.min(PROBE_AVERAGE)
+            } else {
+                num.average
+            },
+            ..*num
+        };
+        let fine = run_round(params, &idx, &starts, &next, &round_num, &mut run)?;
         let (mut still, mut rungs) = (Vec::new(), Vec::new());
         for ((mut c, f), &rung) in climbing.into_iter().zip(fine).zip(&next) {
             let p = &params[c.i];
@@ -281,7 +309,7 @@ pub fn run_auto<E>(
             c.history.push((LADDER[c.rung], c.last.summary));
             let est = estimate(&f.summary, nf, &c.history, p.kappa);
             let s = &f.summary;
-            if s.status != Status::Ok || meets(&est, s, p.span, num.step_tol) {
+            if s.status != Status::Ok || (!probing && meets(&est, s, p.span, num.step_tol)) {
                 let mut summary = with_estimate(f.summary, &est, nf);
                 summary.cycles = c.cycles;
                 out[c.i] = Outcome { summary, ..f };
@@ -291,12 +319,13 @@ pub fn run_auto<E>(
                 summary.cycles = c.cycles;
                 out[c.i] = Outcome { summary, ..f };
             } else {
-                rungs.push(predict(rung, worst_ratio(&est, s, p.span, num.step_tol)));
+                rungs.push(predict(rung, &shortfall(&est, s, p.span, num.step_tol)));
                 still.push(Climb { rung, last: f, ..c });
             }
         }
         climbing = still;
         next = rungs;
+        probing = false;
     }
     Ok(out)
 }
@@ -338,28 +367,69 @@ fn run_round<E>(
     )
 }
 
-/// The largest ratio of a [`DECIDING`] field's estimate to its allowance
-/// `tol`·scale (≤ 1: the estimate meets `step_tol`).
-fn worst_ratio(est: &[f64], s: &Summary, span: f64, tol: f64) -> f64 {
+/// Each [`DECIDING`] field's estimate as a fraction of its allowance
+/// `tol`·scale, in two parts: the kink error ([`kink_part`], falling as
+/// N⁻²) and the rest (the Richardson estimate, falling as N^−[`ORDER`]).
+fn shortfall(est: &[f64], s: &Summary, span: f64, tol: f64) -> Vec<(f64, f64)> {
     estimated_fields()
         .zip(est)
         .filter(|((name, _), _)| DECIDING.contains(name))
-        .map(|((name, _), &e)| e / (tol * crate::compare::error_scale(name, s, span)))
-        .fold(0.0, f64::max)
+        .map(|((name, _), &e)| {
+            let allowance = tol * crate::compare::error_scale(name, s, span);
+            let kink = kink_part(name, s).min(e);
+            ((e - kink) / allowance, kink / allowance)
+        })
+        .collect()
 }
 
-/// The rung after `rung` for an estimate `worst` times its allowance:
-/// with the error falling as N^−[`ORDER`], the count that meets it is
-/// N·worst^(1/p); the smallest rung at or above that, at least the next
-/// one and at most [`MAX_JUMP`] × N (the estimate of the jumped-to rung
-/// extrapolates from N, and the order is only measured, not known).
-pub fn predict(rung: usize, worst: f64) -> usize {
+/// The rung after `rung` for estimates `parts` (per field: the Richardson
+/// part and the kink part, each a fraction of the field's allowance, see
+/// [`shortfall`]): with the first falling as N^−[`ORDER`] and the second
+/// as N⁻², the smallest rung N' where every field's r·(N/N')^p +
+/// k·(N/N')² ≤ 1, at least the next one and at most [`MAX_JUMP`] × N (the
+/// estimate of the jumped-to rung extrapolates from N, and the order is
+/// only measured, not known).
+pub fn predict(rung: usize, parts: &[(f64, f64)]) -> usize {
     let n = LADDER[rung] as f64;
-    let want = n * worst.max(1.0).powf(1.0 / ORDER);
+    let meets_at = |m: u32| {
+        let f = n / m as f64;
+        parts
+            .iter()
+            .all(|&(r, k)| r * f.powf(ORDER) + k * f * f <= 1.0)
+    };
     let cap = n * MAX_JUMP;
     let mut r = rung + 1;
-    while r + 1 < LADDER.len() && (LADDER[r] as f64) < want && (LADDER[r + 1] as f64) <= cap {
+    while r + 1 < LADDER.len() && !meets_at(LADDER[r]) && (LADDER[r + 1] as f64) <= cap {
         r += 1;
     }
     r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{predict, LADDER, MAX_JUMP, PROBE};
+
+    fn rung(n: u32) -> usize {
+        LADDER.iter().position(|&m| m == n).expect("a rung")
+    }
+
+    /// From the probe (64): an estimate that meets goes to the next rung;
+    /// a Richardson part 5× its allowance needs N' ≥ 64·5^(1/3) ≈ 109
+    /// (128), a kink part 5× needs N' ≥ 64·√5 ≈ 143 (192); both parts
+    /// together need more than either; and no jump goes past MAX_JUMP × 64.
+    #[test]
+    fn predict_follows_each_part_at_its_own_order() {
+        assert_eq!(LADDER[PROBE], 64);
+        assert_eq!(predict(PROBE, &[(0.5, 0.2)]), rung(96));
+        assert_eq!(predict(PROBE, &[(5.0, 0.0)]), rung(128));
+        assert_eq!(predict(PROBE, &[(0.0, 5.0)]), rung(192));
+        assert_eq!(predict(PROBE, &[(5.0, 0.0), (0.0, 5.0)]), rung(192));
+        assert_eq!(predict(PROBE, &[(4.0, 4.0)]), rung(192));
+        assert_eq!(
+            predict(PROBE, &[(1e6, 1e6)]),
+            rung((MAX_JUMP * 64.0) as u32)
+        );
+        // The top: nothing above it.
+        assert_eq!(predict(LADDER.len() - 2, &[(1e6, 0.0)]), LADDER.len() - 1);
+    }
 }

@@ -560,8 +560,9 @@ fn outside_bars(params: &[Params], got: &[Summary], reference: &[Summary]) -> (u
 }
 
 /// `steps: "auto"` against f64 runs at 4096 steps with the same settling,
-/// on random linear and stop hinges: each chosen count is on the ladder,
-/// every ok cell's lift, drag and yaw are within 1e-4 of their scale, and
+/// on random linear and stop hinges: each chosen count is on the ladder
+/// and no ok cell's is the first rung's or the probe's (their windows are
+/// not the result's), every ok cell's lift, drag and yaw are within 1e-4 of their scale, and
 /// auto has no more fields outside their error bars (which now hold the
 /// integration-error estimate) than `--steps 256` has outside its own.
 #[test]
@@ -582,6 +583,11 @@ fn auto_agrees_with_4096_steps() {
             continue;
         }
         ok += 1;
+        assert!(
+            a.steps > LADDER[PROBE] as f64,
+            "an ok result at {} steps",
+            a.steps
+        );
         for name in ["lift", "drag_abs", "yaw"] {
             let f = Summary::field(name).unwrap();
             let off = ((f.get)(a) - (f.get)(r)).abs() / error_scale(name, r, p.span);
