@@ -64,6 +64,7 @@ use crate::backend::Outcome;
 use crate::model::dynamics::State;
 use crate::params::{Numerics, Params, Steps};
 use crate::summary::{Status, Summary};
+use rayon::prelude::*;
 
 /// The step counts a simulation may take.
 pub const LADDER: [u32; 11] = [32, 48, 64, 96, 128, 192, 256, 384, 512, 1024, 2048];
@@ -301,26 +302,25 @@ pub fn run_auto<E>(
             ..*num
         };
         let fine = run_round(params, &idx, &starts, &next, &round_num, &mut run)?;
+        // Judged in parallel: a few microseconds a simulation, which in
+        // turn took 8 % of auto's wall time on the design map.
+        let judged: Vec<Judged> = climbing
+            .into_par_iter()
+            .zip(fine)
+            .zip(next)
+            .map(|((c, f), rung)| {
+                let p = &params[c.i];
+                judge(c, f, rung, p, num, probing)
+            })
+            .collect();
         let (mut still, mut rungs) = (Vec::new(), Vec::new());
-        for ((mut c, f), &rung) in climbing.into_iter().zip(fine).zip(&next) {
-            let p = &params[c.i];
-            let nf = LADDER[rung];
-            c.cycles += f.summary.cycles;
-            c.history.push((LADDER[c.rung], c.last.summary));
-            let est = estimate(&f.summary, nf, &c.history, p.kappa);
-            let s = &f.summary;
-            if s.status != Status::Ok || (!probing && meets(&est, s, p.span, num.step_tol)) {
-                let mut summary = with_estimate(f.summary, &est, nf);
-                summary.cycles = c.cycles;
-                out[c.i] = Outcome { summary, ..f };
-            } else if rung + 1 == LADDER.len() {
-                let mut summary = with_estimate(f.summary, &est, nf);
-                summary.status = Status::NotPeriodic;
-                summary.cycles = c.cycles;
-                out[c.i] = Outcome { summary, ..f };
-            } else {
-                rungs.push(predict(rung, &shortfall(&est, s, p.span, num.step_tol)));
-                still.push(Climb { rung, last: f, ..c });
+        for j in judged {
+            match j {
+                Judged::Final(i, o) => out[i] = o,
+                Judged::Climb(c, rung) => {
+                    still.push(c);
+                    rungs.push(rung);
+                }
             }
         }
         climbing = still;
@@ -328,6 +328,43 @@ pub fn run_auto<E>(
         probing = false;
     }
     Ok(out)
+}
+
+/// What a rung's run made of a climbing simulation: its result (index and
+/// outcome), or the climb with the rung it runs next.
+enum Judged {
+    Final(usize, Outcome),
+    Climb(Climb, usize),
+}
+
+/// Judge `c`'s run `f` at `rung` (module docs, steps 2–4): the estimate
+/// from every earlier rung, then the result (not ok, or the estimate meets
+/// `step_tol` after the probe), `not_periodic` past the ladder's top, or
+/// the rung [`predict`] gives.
+fn judge(
+    mut c: Climb,
+    f: Outcome,
+    rung: usize,
+    p: &Params,
+    num: &Numerics,
+    probing: bool,
+) -> Judged {
+    let nf = LADDER[rung];
+    c.cycles += f.summary.cycles;
+    c.history.push((LADDER[c.rung], c.last.summary));
+    let est = estimate(&f.summary, nf, &c.history, p.kappa);
+    let s = &f.summary;
+    let done = s.status != Status::Ok || (!probing && meets(&est, s, p.span, num.step_tol));
+    if done || rung + 1 == LADDER.len() {
+        let mut summary = with_estimate(f.summary, &est, nf);
+        if !done {
+            summary.status = Status::NotPeriodic;
+        }
+        summary.cycles = c.cycles;
+        return Judged::Final(c.i, Outcome { summary, ..f });
+    }
+    let next = predict(rung, &shortfall(&est, s, p.span, num.step_tol));
+    Judged::Climb(Climb { rung, last: f, ..c }, next)
 }
 
 /// A simulation on its way up the ladder: its index, the rung it ran at
