@@ -741,8 +741,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             acc.phi_max = max(acc.phi_max, y.x);
             acc.phi_min = min(acc.phi_min, y.x);
             acc.psi_max = max(acc.psi_max, abs(y.y));
-            // The step that ends at this sample (at jj = 0 the last cycle's last).
-            acc.drag_kink += wt * kink(d_last, k1.drag);
+            // The step that ends at this sample (at jj = 0 the last cycle's
+            // last); only added mass makes D cross zero with a slope (twin:
+            // rk4::cycle_with).
+            if (p.am_v2 != 0.0) {
+                acc.drag_kink += wt * kink(d_last, k1.drag);
+            }
             d_last = k1.drag;
             let k2 = eval(p, e2, y + (0.5 * h) * k1.dy, m_mid).dy;
             let k3 = eval(p, e2, y + (0.5 * h) * k2, m_mid).dy;

@@ -273,8 +273,10 @@ summary_fields! {
     /// rule's leading error on |D| at each zero of D, from where the zero
     /// falls between two samples (`rk4::kink`): drag_abs's integration
     /// error where D crosses zero with a non-zero slope (it falls as N⁻²,
-    /// not smoothly). `steps: "auto"` adds it to the integration estimate
-    /// of drag_abs and lift_to_drag.
+    /// not smoothly), which only added mass makes it do: without it
+    /// D = q·C_D·S₂ vanishes with φ̇, where |D| ∝ φ̇² is smooth, and this
+    /// is 0. `steps: "auto"` adds it to the integration estimate of
+    /// drag_abs and lift_to_drag.
     drag_kink: "mN", "trapezoid kink error of drag", WindowMean;
 }
 

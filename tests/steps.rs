@@ -608,16 +608,17 @@ fn auto_agrees_with_4096_steps() {
     );
 }
 
-/// Where D crosses zero with a non-zero slope (added mass, rotational
-/// lift, a stiff stop, the rigid 1-DOF wing), |D| kinks between samples
-/// and drag_abs's trapezoid errs by O(N⁻²), by an amount that depends on
-/// where the zero falls (no Richardson difference follows it): on
-/// `validate`'s random domain, every hinge kind and model option, auto's
-/// drag_abs and lift_to_drag are within `step_tol` of their scale of f64
-/// at 4096 steps (beyond that run's own bar), and within both bars; the
-/// sample holds wings whose kink error `drag_kink` at 256 steps alone
-/// exceeds `step_tol`, where a Richardson estimate alone fell short by
-/// 2–30× (BENCHMARKS.md §9).
+/// Where D crosses zero with a non-zero slope (added mass: without it D =
+/// q·C_D·S₂ vanishes only with φ̇, where |D| ∝ φ̇² is smooth), |D| kinks
+/// between samples and drag_abs's trapezoid errs by O(N⁻²), by an amount
+/// that depends on where the zero falls (no Richardson difference follows
+/// it): on `validate`'s random domain, every hinge kind and model option,
+/// auto's drag_abs and lift_to_drag are within `step_tol` of their scale of
+/// f64 at 4096 steps (beyond that run's own bar), and within both bars,
+/// with and without added mass; the sample holds wings whose kink error
+/// `drag_kink` at 256 steps alone exceeds `step_tol`, where a Richardson
+/// estimate alone fell short by 2–30× (BENCHMARKS.md §9), and `drag_kink`
+/// is 0 on every wing without added mass.
 #[test]
 fn drag_kinks_are_in_the_estimate() {
     let params = random_params(160, 31);
@@ -634,6 +635,15 @@ fn drag_kinks_are_in_the_estimate() {
         kinked >= 10,
         "only {kinked} wings with a kink bound above step_tol at 256 steps"
     );
+    for (p, s) in params.iter().zip(&today).filter(|(_, s)| s.status == Status::Ok) {
+        assert!(
+            p.added_mass || s.drag_kink == 0.0,
+            "drag_kink {:.2e} without added mass, {p:?}",
+            s.drag_kink
+        );
+    }
+    let plain = params.iter().zip(&got).filter(|(p, s)| !p.added_mass && s.status == Status::Ok);
+    assert!(plain.count() >= params.len() / 2, "too few ok wings without added mass");
     let mut ok = 0;
     for ((p, a), r) in params.iter().zip(&got).zip(&reference) {
         if a.status != Status::Ok || r.status != Status::Ok || a.period != r.period {

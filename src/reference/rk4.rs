@@ -205,11 +205,16 @@ fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
 /// |a|/(|a| + |b|), so that error is h·(|a||b|/(|a| + |b|) − (|a| + |b|)/6);
 /// this is its magnitude over h. So drag_abs errs by O(N⁻²) where D crosses
 /// zero with a non-zero slope, by an amount that depends on where the zero
-/// falls and not smoothly on N: no Richardson difference follows it. Where
-/// D crosses with zero slope (D ∝ φ̇|φ̇| at a stroke reversal) it is O(h²)
-/// over h, O(N⁻³) in all. The step loop weights it by the sample's
-/// trapezoid weight (h of the step before it, but at j = 0 and n₁, where it
-/// is (h₁ + h₂)/2, h₁ and h₂ differing by a step's rounding).
+/// falls and not smoothly on N: no Richardson difference follows it. Only
+/// added mass makes D cross zero with a slope. Without it D = q·C_D(ψ)·S₂
+/// with C_D > 0 (MODEL.md §5) vanishes only where φ̇ does, and there
+/// |D| ∝ φ̇²·C_D is smooth: no kink, and the linear model of the crossing
+/// would report a spurious O(h³) (measured on the design map: 6–14× the
+/// whole drag_abs error at 128–256 steps, which drove auto to 256 where 96–128
+/// met `step_tol`). So the step loop sums it on added-mass lanes only,
+/// weighted by the sample's trapezoid weight (h of the step before it, but
+/// at j = 0 and n₁, where it is (h₁ + h₂)/2, h₁ and h₂ differing by a
+/// step's rounding), and `drag_kink` is 0 elsewhere.
 #[inline(always)]
 pub fn kink<L: Lane>(a: L, b: L) -> L {
     let (x, y) = (a.abs(), b.abs());
@@ -595,8 +600,14 @@ fn cycle_with<L: Lane, T: Terms>(
         acc.phi_max = acc.phi_max.max(y[0]);
         acc.phi_min = acc.phi_min.min(y[0]);
         acc.psi_max = acc.psi_max.max(y[1].abs());
-        // The step that ends at this sample (at j = 0 the last cycle's last).
-        acc.drag_kink = wt.mul_add(kink(d_last, l.drag), acc.drag_kink);
+        // The step that ends at this sample (at j = 0 the last cycle's
+        // last). Only added mass makes D cross zero with a slope: without
+        // it D = q·C_D·S₂ with C_D > 0, whose zeros are φ̇'s, where
+        // |D| ∝ φ̇² is smooth (no kink, [`kink`]).
+        if terms.needs(w).added_mass {
+            let k = L::select(w.added_mass, kink(d_last, l.drag), L::c(0.0));
+            acc.drag_kink = wt.mul_add(k, acc.drag_kink);
+        }
         d_last = l.drag;
         if let Some(t0) = window_t0 {
             observe(&Sample {
