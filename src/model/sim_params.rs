@@ -43,6 +43,15 @@ macro_rules! sim_params {
             }
         }
 
+        impl<L: Lane> SimParams<L> {
+            /// Lane `i` becomes simulation `sim`, rounded as in
+            /// [`SimParams::gather`] (a refilled lane; the others keep theirs).
+            #[inline(always)]
+            pub fn set_lane(&mut self, i: usize, sim: &SimParams<f64>) {
+                $( self.$f.set_lane(i, <L::One as Lane>::c(sim.$f)); )*
+            }
+        }
+
         impl SimParams<f32> {
             /// (field name, byte offset) in storage order, for the naga test.
             pub fn offsets() -> Vec<(&'static str, usize)> {

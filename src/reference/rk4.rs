@@ -53,9 +53,12 @@ pub struct Sample<T> {
 }
 
 /// `a` in the lanes of `m`, else `b`: a lane value, an array of them, or a
-/// record of them (what `Track::merge` does field by field).
+/// record of them; and one lane copied (what `Track::reset` does field by
+/// field).
 pub trait Select<L: Lane>: Copy {
     fn pick(m: L::Mask, a: Self, b: Self) -> Self;
+    /// Lane `i` of `from` into lane `i` of `self`, the other lanes kept.
+    fn copy_lane(&mut self, i: usize, from: &Self);
 }
 
 impl<L: Lane> Select<L> for L {
@@ -63,12 +66,23 @@ impl<L: Lane> Select<L> for L {
     fn pick(m: L::Mask, a: L, b: L) -> L {
         <L as Lane>::select(m, a, b)
     }
+    #[inline(always)]
+    fn copy_lane(&mut self, i: usize, from: &Self) {
+        // Exact: every element type is an f64 subset.
+        self.set_lane(i, <L::One as Lane>::c(from.lane(i)));
+    }
 }
 
 impl<L: Lane, T: Select<L>, const N: usize> Select<L> for [T; N] {
     #[inline(always)]
     fn pick(m: L::Mask, a: Self, b: Self) -> Self {
         std::array::from_fn(|k| T::pick(m, a[k], b[k]))
+    }
+    #[inline(always)]
+    fn copy_lane(&mut self, i: usize, from: &Self) {
+        for (x, f) in self.iter_mut().zip(from) {
+            x.copy_lane(i, f);
+        }
     }
 }
 
@@ -110,6 +124,10 @@ macro_rules! cycle_acc {
             #[inline(always)]
             fn pick(m: T::Mask, a: Self, b: Self) -> Self {
                 CycleAcc { $($f: <T as Lane>::select(m, a.$f, b.$f),)* }
+            }
+            #[inline(always)]
+            fn copy_lane(&mut self, i: usize, from: &Self) {
+                $( self.$f.copy_lane(i, &from.$f); )*
             }
         }
 
@@ -169,20 +187,44 @@ struct StepConsts<L> {
 /// fewer.
 #[inline(always)]
 fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
+    step_consts(p, &drive_cosines(p, steps)).collect()
+}
+
+/// cos θ at the middle and the end of each step of a cycle of `steps`
+/// steps, n₁ of them in the first part: a function of n₁ and N alone (θ's
+/// step is π/n₁, then π/(N − n₁)), so refilled lanes share it by n₁.
+#[inline(always)]
+fn drive_cosines<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<(L, L)> {
     let half = L::c(0.5);
     let pi = L::c(std::f64::consts::PI);
-    let half_h12 = half * (p.h1 + p.h2);
     (0..steps)
         .map(|j| {
             let jf = L::c(j as f64);
             let first = jf.lt(p.n1);
-            let h = L::select(first, p.h1, p.h2);
             let dtheta = L::select(first, p.dtheta1, p.dtheta2);
             let theta0 = L::select(first, jf * p.dtheta1, pi + (jf - p.n1) * p.dtheta2);
+            ((theta0 + half * dtheta).cos(), (theta0 + dtheta).cos())
+        })
+        .collect()
+}
+
+/// The step table of `p`, step by step, from its [`drive_cosines`].
+#[inline(always)]
+fn step_consts<'a, L: Lane>(
+    p: &'a SimParams<L>,
+    cosines: &'a [(L, L)],
+) -> impl Iterator<Item = StepConsts<L>> + 'a {
+    let half_h12 = L::c(0.5) * (p.h1 + p.h2);
+    cosines
+        .iter()
+        .enumerate()
+        .map(move |(j, &(c_mid, c_end))| {
+            let jf = L::c(j as f64);
+            let h = L::select(jf.lt(p.n1), p.h1, p.h2);
             StepConsts {
                 h,
-                m_mid: p.mmax * (theta0 + half * dtheta).cos(),
-                m_end: p.mmax * (theta0 + dtheta).cos(),
+                m_mid: p.mmax * c_mid,
+                m_end: p.mmax * c_end,
                 // Periodic trapezoid weight of the sample at the step start.
                 wt: if j == 0 {
                     half_h12
@@ -191,7 +233,6 @@ fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
                 },
             }
         })
-        .collect()
 }
 
 /// The trapezoid rule's error on ∫|D| over one step whose end samples
@@ -267,7 +308,7 @@ pub fn periodicity<T: Lane>(prev: [T; 4], last: [T; 4], span: T) -> T {
 macro_rules! lane_state {
     ($( $(#[doc = $doc:literal])* $f:ident: $t:ty ),* $(,)?) => {
         /// Per-lane bookkeeping of the cycle loop (one value per lane; a
-        /// refilled lane is reset with [`Track::merge`]). One record for the
+        /// refilled lane is reset with [`Track::reset`]). One record for the
         /// Rust kernel and the GPU: `Track<f32>` is WGSL `SimState` but its
         /// last member (`gpu::layout::SimState`; the naga test checks it
         /// member by member). The vectors come first, so the WGSL struct
@@ -279,10 +320,11 @@ macro_rules! lane_state {
         }
 
         impl<L: Lane> Track<L> {
-            /// `a` in the lanes of `m`, else `b`.
+            /// Lane `i` becomes `fresh`'s (a refilled lane), the others
+            /// kept: one lane's elements, not a select over every lane.
             #[inline(always)]
-            fn merge(m: L::Mask, a: &Self, b: &Self) -> Self {
-                Track { $($f: <$t as Select<L>>::pick(m, a.$f, b.$f),)* }
+            fn reset(&mut self, i: usize, fresh: &Self) {
+                $( <$t as Select<L>>::copy_lane(&mut self.$f, i, &fresh.$f); )*
             }
         }
 
@@ -749,12 +791,12 @@ pub fn integrate<L: Lane>(
     let rules = Rules::<L>::new(num);
     let fresh = Track::<L>::start(num);
     let mut lanes = Lanes::new(L::LANES, sims.len());
-    let wing = |lane_sim: &[usize]| {
-        let gathered: Vec<SimParams<f64>> = lane_sim.iter().map(|&i| sims[i]).collect();
-        Wing::new(SimParams::gather::<L>(&gathered))
-    };
-    let mut w = wing(&lanes.sim);
+    let gathered: Vec<SimParams<f64>> = lanes.sim.iter().map(|&i| sims[i]).collect();
+    let mut w = Wing::new(SimParams::gather::<L>(&gathered));
     let mut grid = step_table(&w.p, steps);
+    // Each first-part length n₁'s drive cosines, one lane wide, for the
+    // refilled lanes' step-table columns (a batch has few distinct n₁).
+    let mut cosines: Vec<Option<Vec<(L::One, L::One)>>> = vec![None; steps as usize + 1];
     let mut t = fresh;
     for i in (0..L::LANES).filter(|&i| lanes.live[i]) {
         t.warm(i, init.get(lanes.sim[i]));
@@ -796,23 +838,31 @@ pub fn integrate<L: Lane>(
             break;
         }
         if refill {
-            // The finished lanes start their new simulation from rest; their
-            // step-table columns are computed one lane wide (`L::One`, the
-            // same element arithmetic), not the whole table again.
-            w = wing(&lanes.sim);
-            for i in (0..L::LANES).filter(|&i| lanes.live[i] && b.finish.lane(i)) {
-                let one = SimParams::gather::<L::One>(&[sims[lanes.sim[i]]]);
-                for (g, c) in grid.iter_mut().zip(step_table(&one, steps)) {
+            // The finished lanes start their new simulation from rest (a
+            // retired one too, so that it idles in a transient): their
+            // state, parameters and step-table columns are set one lane wide
+            // (`L::One`, the same element arithmetic), not by selects over
+            // the whole vector (measured: those were a third of a 32-step
+            // run's time), the drive's cosines shared by n₁.
+            let mut p = w.p;
+            for i in (0..L::LANES).filter(|&i| b.finish.lane(i)) {
+                t.reset(i, &fresh);
+                if !lanes.live[i] {
+                    continue;
+                }
+                let sim = &sims[lanes.sim[i]];
+                p.set_lane(i, sim);
+                t.warm(i, init.get(lanes.sim[i]));
+                let one = SimParams::gather::<L::One>(std::slice::from_ref(sim));
+                let unit = cosines[sim.n1 as usize].get_or_insert_with(|| drive_cosines(&one, steps));
+                for (g, c) in grid.iter_mut().zip(step_consts(&one, unit)) {
                     g.h.set_lane(i, c.h);
                     g.m_mid.set_lane(i, c.m_mid);
                     g.m_end.set_lane(i, c.m_end);
                     g.wt.set_lane(i, c.wt);
                 }
             }
-            t = Track::merge(b.finish, &fresh, &t);
-            for i in (0..L::LANES).filter(|&i| lanes.live[i] && b.finish.lane(i)) {
-                t.warm(i, init.get(lanes.sim[i]));
-            }
+            w = Wing::new(p);
             dead = dead & !b.finish;
         }
     }
