@@ -635,15 +635,25 @@ fn drag_kinks_are_in_the_estimate() {
         kinked >= 10,
         "only {kinked} wings with a kink bound above step_tol at 256 steps"
     );
-    for (p, s) in params.iter().zip(&today).filter(|(_, s)| s.status == Status::Ok) {
+    for (p, s) in params
+        .iter()
+        .zip(&today)
+        .filter(|(_, s)| s.status == Status::Ok)
+    {
         assert!(
             p.added_mass || s.drag_kink == 0.0,
             "drag_kink {:.2e} without added mass, {p:?}",
             s.drag_kink
         );
     }
-    let plain = params.iter().zip(&got).filter(|(p, s)| !p.added_mass && s.status == Status::Ok);
-    assert!(plain.count() >= params.len() / 2, "too few ok wings without added mass");
+    let plain = params
+        .iter()
+        .zip(&got)
+        .filter(|(p, s)| !p.added_mass && s.status == Status::Ok);
+    assert!(
+        plain.count() >= params.len() / 2,
+        "too few ok wings without added mass"
+    );
     let mut ok = 0;
     for ((p, a), r) in params.iter().zip(&got).zip(&reference) {
         if a.status != Status::Ok || r.status != Status::Ok || a.period != r.period {

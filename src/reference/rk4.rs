@@ -190,11 +190,14 @@ fn step_table<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<StepConsts<L>> {
     step_consts(p, &drive_cosines(p, steps)).collect()
 }
 
-/// cos θ at the middle and the end of each step of a cycle of `steps`
-/// steps, n₁ of them in the first part: a function of n₁ and N alone (θ's
-/// step is π/n₁, then π/(N − n₁)), so refilled lanes share it by n₁.
+/// cos θ at the middle and the end of each step of a cycle.
+type DriveCosines<L> = Vec<(L, L)>;
+
+/// The [`DriveCosines`] of a cycle of `steps` steps, n₁ of them in the
+/// first part: a function of n₁ and N alone (θ's step is π/n₁, then
+/// π/(N − n₁)), so refilled lanes share them by n₁.
 #[inline(always)]
-fn drive_cosines<L: Lane>(p: &SimParams<L>, steps: u32) -> Vec<(L, L)> {
+fn drive_cosines<L: Lane>(p: &SimParams<L>, steps: u32) -> DriveCosines<L> {
     let half = L::c(0.5);
     let pi = L::c(std::f64::consts::PI);
     (0..steps)
@@ -215,24 +218,21 @@ fn step_consts<'a, L: Lane>(
     cosines: &'a [(L, L)],
 ) -> impl Iterator<Item = StepConsts<L>> + 'a {
     let half_h12 = L::c(0.5) * (p.h1 + p.h2);
-    cosines
-        .iter()
-        .enumerate()
-        .map(move |(j, &(c_mid, c_end))| {
-            let jf = L::c(j as f64);
-            let h = L::select(jf.lt(p.n1), p.h1, p.h2);
-            StepConsts {
-                h,
-                m_mid: p.mmax * c_mid,
-                m_end: p.mmax * c_end,
-                // Periodic trapezoid weight of the sample at the step start.
-                wt: if j == 0 {
-                    half_h12
-                } else {
-                    L::select(jf.eq(p.n1), half_h12, h)
-                },
-            }
-        })
+    cosines.iter().enumerate().map(move |(j, &(c_mid, c_end))| {
+        let jf = L::c(j as f64);
+        let h = L::select(jf.lt(p.n1), p.h1, p.h2);
+        StepConsts {
+            h,
+            m_mid: p.mmax * c_mid,
+            m_end: p.mmax * c_end,
+            // Periodic trapezoid weight of the sample at the step start.
+            wt: if j == 0 {
+                half_h12
+            } else {
+                L::select(jf.eq(p.n1), half_h12, h)
+            },
+        }
+    })
 }
 
 /// The trapezoid rule's error on ∫|D| over one step whose end samples
@@ -796,7 +796,7 @@ pub fn integrate<L: Lane>(
     let mut grid = step_table(&w.p, steps);
     // Each first-part length n₁'s drive cosines, one lane wide, for the
     // refilled lanes' step-table columns (a batch has few distinct n₁).
-    let mut cosines: Vec<Option<Vec<(L::One, L::One)>>> = vec![None; steps as usize + 1];
+    let mut cosines: Vec<Option<DriveCosines<L::One>>> = vec![None; steps as usize + 1];
     let mut t = fresh;
     for i in (0..L::LANES).filter(|&i| lanes.live[i]) {
         t.warm(i, init.get(lanes.sim[i]));
@@ -854,7 +854,8 @@ pub fn integrate<L: Lane>(
                 p.set_lane(i, sim);
                 t.warm(i, init.get(lanes.sim[i]));
                 let one = SimParams::gather::<L::One>(std::slice::from_ref(sim));
-                let unit = cosines[sim.n1 as usize].get_or_insert_with(|| drive_cosines(&one, steps));
+                let unit =
+                    cosines[sim.n1 as usize].get_or_insert_with(|| drive_cosines(&one, steps));
                 for (g, c) in grid.iter_mut().zip(step_consts(&one, unit)) {
                     g.h.set_lane(i, c.h);
                     g.m_mid.set_lane(i, c.m_mid);
