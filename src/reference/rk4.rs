@@ -842,8 +842,9 @@ pub fn integrate<L: Lane>(
             // retired one too, so that it idles in a transient): their
             // state, parameters and step-table columns are set one lane wide
             // (`L::One`, the same element arithmetic), not by selects over
-            // the whole vector (measured: those were a third of a 32-step
-            // run's time), the drive's cosines shared by n₁.
+            // the whole vector and a re-gather of every lane (measured: a
+            // fifth of a 32-step run's time), the drive's cosines shared by
+            // n₁.
             let mut p = w.p;
             for i in (0..L::LANES).filter(|&i| b.finish.lane(i)) {
                 t.reset(i, &fresh);
