@@ -88,8 +88,9 @@ pub const PROBE_AVERAGE: u32 = 2;
 
 /// The largest ratio between a rung and the one before it that a
 /// simulation jumps (see [`predict`]): 4, so that the probe at 64 reaches
-/// 256, where the most wings of the design map meet `step_tol` (at 3 they
-/// stopped at 192 first, and 43 % of them climbed again).
+/// 256 (at 3, when the kink term still counted on every wing and most of
+/// the design map met `step_tol` only at 256, wings stopped at 192 first
+/// and 43 % of them climbed again; now most meet it at 128–192).
 pub const MAX_JUMP: f64 = 4.0;
 
 /// The rung a simulation that diverged at [`FIRST`] reruns at, from rest.
