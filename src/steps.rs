@@ -25,7 +25,9 @@
 //!    ([`crate::compare::error_scale`]: forces relative to drag_abs, yaw
 //!    to drag_abs·R, L/D absolute), that run is the result: its `steps` is
 //!    N_f and the estimate is added to each error bar (`*_err`; phi_pp's
-//!    and psi_abs_mean's are bounds, see [`estimate`]); else (and always
+//!    and psi_abs_mean's are bounds, see [`estimate`]), a deciding field's
+//!    at least the allowance it met ([`at_least_allowed`]: the estimate
+//!    decides, the tolerance is what auto guarantees); else (and always
 //!    after the probe) the simulation jumps, warm, to the rung the estimate
 //!    predicts ([`predict`]: its Richardson part falling as N^−p, its kink
 //!    part as N⁻²; at most [`MAX_JUMP`] × N) and is judged again;
@@ -33,8 +35,11 @@
 //!    hold the estimate, which exceeds `step_tol`, and `steps` is the top:
 //!    [`ladder_exhausted`] tells it apart);
 //! 5. a simulation that diverged at the first rung runs once more from
-//!    rest at [`FALLBACK`] (256), and that result is final (a divergence
-//!    that is a step-size artefact is gone there); one that was not
+//!    rest at [`FALLBACK`] (256) (a divergence that is a step-size
+//!    artefact is gone there): not ok there, that result is final; ok, it
+//!    climbs on from 384 as in steps 3–4, the 256-step run its estimate's
+//!    first partner (so that its bars, too, hold the integration error);
+//!    one that was not
 //!    periodic at the first rung (never settled, or gave up) is final as it
 //!    is: a chaotic or quasi-periodic response is not made periodic by
 //!    smaller steps (measured: the status counts at 32 steps equal those
@@ -130,7 +135,11 @@ pub const DECIDING: [&str; 4] = ["lift", "drag_abs", "lift_to_drag", "yaw"];
 /// Δθ the larger phase step (a peak A·cos θ between two samples is missed
 /// by at most A·(Δθ/2)²/2 at either end; twice that, as the stroke is not
 /// a pure cosine); for psi_abs_mean the largest whole difference
-/// |fine − coarse| (not divided by r^p − 1); for drag_abs that plus the
+/// |fine − coarse| (not divided by r^p − 1) times [`SAFETY`] (its error is
+/// mostly the trapezoid's at the zeros of ψ, where |ψ| kinks: O(N⁻²) times
+/// s(1 − s), s where the zero falls in its step, so a coarser rung's can
+/// be close to the fine one's; measured: without the factor one random
+/// cell in 944 was outside its bar, BENCHMARKS.md §9); for drag_abs that plus the
 /// kink error `drag_kink` of the fine run (the trapezoid's leading error on
 /// |D| at the zeros of D: O(N⁻²) with a factor that depends on where the
 /// zero falls, which no Richardson difference follows), and for
@@ -145,7 +154,7 @@ pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: 
             let past = history.iter().map(|(n, c)| (*n, get(c)));
             match name {
                 "phi_pp" => richardson_from(f, n_fine, past) + f.abs() * dtheta * dtheta / 4.0,
-                "psi_abs_mean" => past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
+                "psi_abs_mean" => SAFETY * past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
                 _ => richardson_from(f, n_fine, past) + kink_part(name, fine),
             }
         })
@@ -189,13 +198,38 @@ pub fn richardson(fine: f64, coarse: f64, n_fine: u32, n_coarse: u32) -> f64 {
     SAFETY * (fine - coarse).abs() / (r.powf(ORDER) - 1.0)
 }
 
-/// Whether the estimate of every [`DECIDING`] field is within `tol` of
-/// its scale.
+/// What `step_tol` = `tol` allows field `name` of `s` (span in mm):
+/// `tol` of its scale ([`crate::compare::error_scale`]).
+fn allowance(name: &str, s: &Summary, span: f64, tol: f64) -> f64 {
+    tol * crate::compare::error_scale(name, s, span)
+}
+
+/// Whether the estimate of every [`DECIDING`] field is within its
+/// [`allowance`].
 pub fn meets(est: &[f64], s: &Summary, span: f64, tol: f64) -> bool {
     estimated_fields()
         .zip(est)
         .filter(|((name, _), _)| DECIDING.contains(name))
-        .all(|((name, _), &e)| e <= tol * crate::compare::error_scale(name, s, span))
+        .all(|((name, _), &e)| e <= allowance(name, s, span, tol))
+}
+
+/// The integration error an ok result's bars hold: `est`, with each
+/// [`DECIDING`] field's at least its [`allowance`] (which the estimate
+/// met). The estimate decides the step count, but it is no bound: the
+/// error of a mean at N steps is not a smooth function of N (module
+/// docs), and where two rungs' errors happen to be alike their difference
+/// is small. Measured on the design map and on `validate`'s random domain
+/// in f64 (BENCHMARKS.md §9): the estimate alone left 4 and 3 cells of
+/// about 1000 each with yaw outside its bar (by up to 1.6×), while every
+/// ok cell's error was within its allowance.
+pub fn at_least_allowed(est: &[f64], s: &Summary, span: f64, tol: f64) -> Vec<f64> {
+    estimated_fields()
+        .zip(est)
+        .map(|((name, _), &e)| match DECIDING.contains(&name) {
+            true => e.max(allowance(name, s, span, tol)),
+            false => e,
+        })
+        .collect()
 }
 
 /// `s` with `est` added to its error bars and `steps` set.
@@ -273,6 +307,7 @@ pub fn run_auto<E>(
             }
         }
     }
+    climb(params, climbing, PROBE, true, num, &mut run, &mut out)?;
     if !fallback.is_empty() {
         let ys: Vec<State<f64>> = fallback
             .iter()
@@ -281,16 +316,54 @@ pub fn run_auto<E>(
             .collect();
         let rungs = vec![FALLBACK; fallback.len()];
         let rerun = run_round(params, &fallback, &ys, &rungs, num, &mut run)?;
+        let mut climbing = Vec::new();
         for ((&i, o), before) in fallback.iter().zip(rerun).zip(fallback_cycles) {
-            let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
-            summary.cycles += before;
-            out[i] = Outcome { summary, ..o };
+            let cycles = before + o.summary.cycles;
+            if o.summary.status == Status::Ok {
+                let history = Vec::new();
+                let rung = FALLBACK;
+                climbing.push(Climb {
+                    i,
+                    rung,
+                    cycles,
+                    last: o,
+                    history,
+                });
+            } else {
+                let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
+                summary.cycles = cycles;
+                out[i] = Outcome { summary, ..o };
+            }
         }
+        // Ok at the fallback: its run is the first partner of the
+        // estimate, which the next rung's run is judged by.
+        climb(
+            params,
+            climbing,
+            FALLBACK + 1,
+            false,
+            num,
+            &mut run,
+            &mut out,
+        )?;
     }
-    // Every climbing simulation's next rung is PROBE first, then the one
-    // its last estimate predicts.
-    let mut next: Vec<usize> = vec![PROBE; climbing.len()];
-    let mut probing = true;
+    Ok(out)
+}
+
+/// Run the `climbing` simulations up the ladder (module docs, steps 2–4),
+/// each next at `first` (then at the rung its estimate predicts) until
+/// judged final, into `out`. With `probing`, the run at `first` is the
+/// probe (its window at most [`PROBE_AVERAGE`] cycles, never a result).
+fn climb<E>(
+    params: &[Params],
+    mut climbing: Vec<Climb>,
+    first: usize,
+    mut probing: bool,
+    num: &Numerics,
+    run: &mut impl FnMut(&[Params], &[State<f64>], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
+    out: &mut [Outcome],
+) -> Result<(), E> {
+    let mut next: Vec<usize> = vec![first; climbing.len()];
     while !climbing.is_empty() {
         let idx: Vec<usize> = climbing.iter().map(|c| c.i).collect();
         let starts: Vec<State<f64>> = climbing.iter().map(|c| c.last.state).collect();
@@ -302,7 +375,7 @@ pub fn run_auto<E>(
             },
             ..*num
         };
-        let fine = run_round(params, &idx, &starts, &next, &round_num, &mut run)?;
+        let fine = run_round(params, &idx, &starts, &next, &round_num, run)?;
         // Judged in parallel: a few microseconds a simulation, which in
         // turn took 8 % of auto's wall time on the design map.
         let judged: Vec<Judged> = climbing
@@ -328,7 +401,7 @@ pub fn run_auto<E>(
         next = rungs;
         probing = false;
     }
-    Ok(out)
+    Ok(())
 }
 
 /// What a rung's run made of a climbing simulation: its result (index and
@@ -357,7 +430,11 @@ fn judge(
     let s = &f.summary;
     let done = s.status != Status::Ok || (!probing && meets(&est, s, p.span, num.step_tol));
     if done || rung + 1 == LADDER.len() {
-        let mut summary = with_estimate(f.summary, &est, nf);
+        let bars = match done && s.status == Status::Ok {
+            true => at_least_allowed(&est, s, p.span, num.step_tol),
+            false => est,
+        };
+        let mut summary = with_estimate(f.summary, &bars, nf);
         if !done {
             summary.status = Status::NotPeriodic;
         }
@@ -413,9 +490,9 @@ fn shortfall(est: &[f64], s: &Summary, span: f64, tol: f64) -> Vec<(f64, f64)> {
         .zip(est)
         .filter(|((name, _), _)| DECIDING.contains(name))
         .map(|((name, _), &e)| {
-            let allowance = tol * crate::compare::error_scale(name, s, span);
+            let allowed = allowance(name, s, span, tol);
             let kink = kink_part(name, s).min(e);
-            ((e - kink) / allowance, kink / allowance)
+            ((e - kink) / allowed, kink / allowed)
         })
         .collect()
 }

@@ -4,7 +4,7 @@
 
 use flapscape::arith::SimdLevel;
 use flapscape::compare::{error_scale, random_params};
-use flapscape::params::{HingeKind, Numerics, Params, Steps};
+use flapscape::params::{CopModel, HingeKind, Numerics, Params, Steps};
 use flapscape::reference::{run_batch, run_batch_at, simulate, Precision};
 use flapscape::steps::{
     estimated_fields, richardson, richardson_from, FIRST, LADDER, LADDER_TOP, MAX_JUMP, PROBE,
@@ -563,8 +563,9 @@ fn outside_bars(params: &[Params], got: &[Summary], reference: &[Summary]) -> (u
 /// on random linear and stop hinges: each chosen count is on the ladder
 /// and no ok cell's is the first rung's or the probe's (their windows are
 /// not the result's), every ok cell's lift, drag and yaw are within 1e-4 of their scale, and
-/// auto has no more fields outside their error bars (which now hold the
-/// integration-error estimate) than `--steps 256` has outside its own.
+/// no field of any ok cell is outside the two error bars (auto's hold the
+/// integration error, at least the allowance the estimate met; `--steps
+/// 256`'s, which hold only the settling, leave many outside).
 #[test]
 fn auto_agrees_with_4096_steps() {
     let params: Vec<Params> = random_params(96, 20)
@@ -602,9 +603,10 @@ fn auto_agrees_with_4096_steps() {
     let (n_auto, auto_report) = outside_bars(&params, &got, &reference);
     let (n_today, today_report) = outside_bars(&params, &today, &reference);
     println!("auto: {n_auto} outside\n{auto_report}\n256: {n_today} outside\n{today_report}");
+    assert_eq!(n_auto, 0, "outside their bars:\n{auto_report}");
     assert!(
-        n_auto <= n_today,
-        "auto {n_auto} > 256 {n_today}:\n{auto_report}"
+        n_today > 0,
+        "256 steps' bars should miss the integration error"
     );
 }
 
@@ -684,6 +686,33 @@ fn drag_kinks_are_in_the_estimate() {
         "only {ok} of {} ok",
         params.len()
     );
+}
+
+/// A wing that diverges at 32 steps (a light, slow linear hinge with a
+/// moving centre of pressure, from `validate`'s random domain) but not at
+/// the 256-step fallback climbs on from there: its result is above 256
+/// steps, with the integration error in its bars, and every field is
+/// within the two bars of f64 at 4096 steps (its phi_pp was not, when the
+/// fallback's run was final with settling-only bars).
+#[test]
+fn a_fallback_climbs_on_from_256_steps() {
+    let p = Params {
+        freq: 0.0659,
+        kappa: 0.56,
+        k0: 0.4116,
+        crd: 0.8,
+        hinge: HingeKind::Linear,
+        cop: CopModel::Moving,
+        ..Params::default()
+    };
+    let first = run_batch(&[p], &fixed(LADDER[0]), Precision::F64);
+    assert_eq!(first[0].status, Status::Diverged, "{:?}", first[0]);
+    let got = run_batch(&[p], &auto(), Precision::F64);
+    let reference = run_batch(&[p], &fixed(4096), Precision::F64);
+    assert_eq!(got[0].status, Status::Ok, "{:?}", got[0]);
+    assert!(got[0].steps > 256.0, "{} steps", got[0].steps);
+    let (n, report) = outside_bars(&[p], &got, &reference);
+    assert_eq!(n, 0, "{report}");
 }
 
 /// A wing whose estimate never meets a tolerance tighter than the ladder's
