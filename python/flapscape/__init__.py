@@ -79,6 +79,8 @@ def _to_xarray(rec: Dict[str, Any]) -> xr.Dataset:
         data = v["data"]
         if "flag_values" in attrs:  # a coded variable (edge): int8, as stored
             data = np.where(np.isnan(data), -128, data).astype(np.int8)
+        elif v.get("dtype") == "float32":  # an f32 sweep's summary field, as stored
+            data = data.astype(np.float32)
         data_vars[v["name"]] = xr.Variable(dims, data, attrs)
     data_vars["status"] = xr.Variable(dims, rec["status"], json.loads(rec["status_attrs"]))
     return xr.Dataset(data_vars, coords=coords, attrs=json.loads(rec["attrs"]))

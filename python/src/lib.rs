@@ -233,10 +233,7 @@ fn record<'py>(py: Python<'py>, ds: Dataset) -> PyResult<Bound<'py, PyDict>> {
     for (name, v) in ds.vars {
         let x = PyDict::new(py);
         x.set_item("name", name)?;
-        x.set_item(
-            "attrs",
-            json_text(&store::var_attrs(&v)),
-        )?;
+        x.set_item("attrs", json_text(&store::var_attrs(&v)))?;
         x.set_item("data", v.data.into_pyarray(py))?;
         vars.append(x)?;
     }
@@ -468,9 +465,29 @@ fn read<'py>(py: Python<'py>, path: PathBuf, group: String) -> PyResult<Bound<'p
                 path.display()
             )));
         }
-        store::read(&path, &group).map_err(Failure::store)
+        let ds = store::read(&path, &group).map_err(Failure::store)?;
+        let types = store::stored_types(&path, &group).map_err(Failure::store)?;
+        Ok((ds, types))
     })?;
-    record(py, ds)
+    let (ds, types) = ds;
+    let out = record(py, ds)?;
+    stored_dtypes(&out, &types)?;
+    Ok(out)
+}
+
+/// Each variable of a record read from a store gets `dtype`, the name of
+/// the type it is stored in (`float32` for an f32 sweep's summary fields),
+/// so that the Python side gives it back as xarray's `open_zarr` does.
+fn stored_dtypes(rec: &Bound<'_, PyDict>, types: &[(String, store::Elem)]) -> PyResult<()> {
+    let vars = item::<Bound<'_, PyList>>(rec, "vars")?;
+    for v in vars.iter() {
+        let v = v.cast_into::<PyDict>()?;
+        let name: String = item(&v, "name")?;
+        if let Some((_, e)) = types.iter().find(|(n, _)| *n == name) {
+            v.set_item("dtype", e.name())?;
+        }
+    }
+    Ok(())
 }
 
 /// Every group of the store in `path` (`""` the sweep).

@@ -740,6 +740,53 @@ fn known_groups(dir: &Path) -> String {
     }
 }
 
+/// The variables a group's attributes list (`flapscape_variables`).
+fn variable_names(attrs: &serde_json::Map<String, Value>) -> Vec<String> {
+    match attrs.get(ATTR_VARIABLES).and_then(Value::as_array) {
+        Some(v) => v
+            .iter()
+            .filter_map(|x| x.as_str().map(str::to_string))
+            .collect(),
+        None => Vec::new(),
+    }
+}
+
+/// Variable `name`'s `zarr.json` (at `vnode`) and the element type it is
+/// stored in.
+fn variable_meta(dir: &Path, vnode: &str, name: &str) -> Result<(Value, Elem), StoreError> {
+    let vmeta = read_meta(dir, vnode)?.ok_or_else(|| StoreError::Corrupt {
+        path: meta_path(dir, vnode),
+        msg: format!("variable `{name}` is listed but has no array"),
+    })?;
+    let elem = elem_of(&vmeta).ok_or_else(|| StoreError::Corrupt {
+        path: meta_path(dir, vnode),
+        msg: format!(
+            "variable `{name}` has data type {}; flapscape stores float64, float32 or int8",
+            vmeta.get("data_type").unwrap_or(&Value::Null)
+        ),
+    })?;
+    Ok((vmeta, elem))
+}
+
+/// The element type each variable of group `group` of the store in `dir`
+/// is stored in, by name ([`read`] gives every one as f64; the Python
+/// package gives them back in their stored type, as xarray's `open_zarr`
+/// does).
+pub fn stored_types(dir: &Path, group: &str) -> Result<Vec<(String, Elem)>, StoreError> {
+    let node = node_path(group)?;
+    let attrs = read_meta(dir, &node)?
+        .as_ref()
+        .map(attrs_of)
+        .unwrap_or_default();
+    variable_names(&attrs)
+        .into_iter()
+        .map(|name| {
+            let (_, elem) = variable_meta(dir, &child(&node, &name), &name)?;
+            Ok((name, elem))
+        })
+        .collect()
+}
+
 /// Read group `group` of the store in `dir` (`""` the sweep, `"rigid"`,
 /// `"reduced"`, `"reduced/operating_point"`, …) into a [`Dataset`]. A group
 /// not marked finished is refused; so is one whose chunk files (data,
@@ -789,28 +836,11 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
         path: meta_path(dir, &snode),
         msg: e.to_string(),
     })?;
-    let var_names: Vec<String> = match attrs.get(ATTR_VARIABLES).and_then(Value::as_array) {
-        Some(v) => v
-            .iter()
-            .filter_map(|x| x.as_str().map(str::to_string))
-            .collect(),
-        None => Vec::new(),
-    };
-    for name in var_names {
+    for name in variable_names(&attrs) {
         let vnode = child(&node, &name);
-        let vmeta = read_meta(dir, &vnode)?.ok_or_else(|| StoreError::Corrupt {
-            path: meta_path(dir, &vnode),
-            msg: format!("variable `{name}` is listed but has no array"),
-        })?;
+        let (vmeta, elem) = variable_meta(dir, &vnode, &name)?;
         let va = attrs_of(&vmeta);
         let text = |k: &str| va.get(k).and_then(Value::as_str).unwrap_or("").to_string();
-        let elem = elem_of(&vmeta).ok_or_else(|| StoreError::Corrupt {
-            path: meta_path(dir, &vnode),
-            msg: format!(
-                "variable `{name}` has data type {}; flapscape stores float64, float32 or int8",
-                vmeta.get("data_type").unwrap_or(&Value::Null)
-            ),
-        })?;
         let a = g.open(&vnode)?;
         let data = read_as_f64(&a, dir, &vnode, elem)?;
         ds.insert(

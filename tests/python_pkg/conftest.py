@@ -23,12 +23,12 @@ def cli(*args, ok=True):
     return done
 
 
-def cli_store(tmp, spec, name="cli"):
-    """`flapscape sweep SPEC --out DIR --backend cpu` (f64)."""
+def cli_store(tmp, spec, name="cli", precision="f64"):
+    """`flapscape sweep SPEC --out DIR --backend cpu --precision PRECISION`."""
     path = tmp / f"{name}.json"
     path.write_text(json.dumps(spec))
     store = tmp / name
-    cli("sweep", path, "--out", store, "--backend", "cpu", "--precision", "f64")
+    cli("sweep", path, "--out", store, "--backend", "cpu", "--precision", precision)
     return store
 
 

@@ -72,6 +72,16 @@ def test_open_equals_xarray_open_zarr(cli_run):
         assert_same(got, open_zarr(cli_run, group or None), set())
 
 
+def test_open_keeps_an_f32_stores_types(tmp_path):
+    """A sweep in f32 stores its summary fields as float32 (the lanes'
+    values exactly); open gives them back as float32, as xarray does."""
+    store = cli_store(tmp_path, SPEC, "f32", precision="f32")
+    for group in ["", "rigid"]:
+        got = flapscape.open(store, group)
+        assert got["yaw"].dtype == np.float32, group
+        assert_same(got, open_zarr(store, group or None), set())
+
+
 def test_open_tree_has_every_group(cli_run):
     tree = flapscape.open(cli_run, None)
     assert set(tree.groups) >= {"/", "/rigid", "/reduced", "/reduced/operating_point"}
