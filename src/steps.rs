@@ -320,14 +320,12 @@ pub fn run_auto<E>(
         for ((&i, o), before) in fallback.iter().zip(rerun).zip(fallback_cycles) {
             let cycles = before + o.summary.cycles;
             if o.summary.status == Status::Ok {
-                let history = Vec::new();
-                let rung = FALLBACK;
                 climbing.push(Climb {
                     i,
-                    rung,
+                    rung: FALLBACK,
                     cycles,
                     last: o,
-                    history,
+                    history: Vec::new(),
                 });
             } else {
                 let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);

@@ -465,9 +465,7 @@ fn read<'py>(py: Python<'py>, path: PathBuf, group: String) -> PyResult<Bound<'p
                 path.display()
             )));
         }
-        let ds = store::read(&path, &group).map_err(Failure::store)?;
-        let types = store::stored_types(&path, &group).map_err(Failure::store)?;
-        Ok((ds, types))
+        store::read_with_types(&path, &group).map_err(Failure::store)
     })?;
     let (ds, types) = ds;
     let out = record(py, ds)?;

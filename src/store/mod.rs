@@ -768,25 +768,6 @@ fn variable_meta(dir: &Path, vnode: &str, name: &str) -> Result<(Value, Elem), S
     Ok((vmeta, elem))
 }
 
-/// The element type each variable of group `group` of the store in `dir`
-/// is stored in, by name ([`read`] gives every one as f64; the Python
-/// package gives them back in their stored type, as xarray's `open_zarr`
-/// does).
-pub fn stored_types(dir: &Path, group: &str) -> Result<Vec<(String, Elem)>, StoreError> {
-    let node = node_path(group)?;
-    let attrs = read_meta(dir, &node)?
-        .as_ref()
-        .map(attrs_of)
-        .unwrap_or_default();
-    variable_names(&attrs)
-        .into_iter()
-        .map(|name| {
-            let (_, elem) = variable_meta(dir, &child(&node, &name), &name)?;
-            Ok((name, elem))
-        })
-        .collect()
-}
-
 /// Read group `group` of the store in `dir` (`""` the sweep, `"rigid"`,
 /// `"reduced"`, `"reduced/operating_point"`, …) into a [`Dataset`]. A group
 /// not marked finished is refused; so is one whose chunk files (data,
@@ -794,6 +775,16 @@ pub fn stored_types(dir: &Path, group: &str) -> Result<Vec<(String, Elem)>, Stor
 /// [`manifest`] lists, naming the file and the command that repairs it.
 /// Every chunk is then decoded and its crc32c checked.
 pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
+    read_with_types(dir, group).map(|(ds, _)| ds)
+}
+
+/// [`read`], and the element type each variable is stored in, by name
+/// (the dataset holds every one as f64; the Python package gives them back
+/// in their stored type, as xarray's `open_zarr` does).
+pub fn read_with_types(
+    dir: &Path,
+    group: &str,
+) -> Result<(Dataset, Vec<(String, Elem)>), StoreError> {
     let node = node_path(group)?;
     let meta = read_meta(dir, &node)?;
     if !is_group(&meta) {
@@ -836,9 +827,11 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
         path: meta_path(dir, &snode),
         msg: e.to_string(),
     })?;
+    let mut types = Vec::new();
     for name in variable_names(&attrs) {
         let vnode = child(&node, &name);
         let (vmeta, elem) = variable_meta(dir, &vnode, &name)?;
+        types.push((name.clone(), elem));
         let va = attrs_of(&vmeta);
         let text = |k: &str| va.get(k).and_then(Value::as_str).unwrap_or("").to_string();
         let a = g.open(&vnode)?;
@@ -862,7 +855,7 @@ pub fn read(dir: &Path, group: &str) -> Result<Dataset, StoreError> {
         attrs.shift_remove(k);
     }
     ds.attrs = attrs;
-    Ok(ds)
+    Ok((ds, types))
 }
 
 /// Names of the arrays directly in group `node`.
