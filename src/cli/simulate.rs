@@ -317,7 +317,7 @@ fn write_status(
     }
     let integration = match num.steps {
         Steps::Fixed(_) => ",",
-        Steps::Auto => ", the integration-error estimate of auto steps and",
+        Steps::Auto => ", the integration-error estimate of auto steps (at least step_tol of the scale for lift, drag, L/D and yaw) and",
     };
     writeln!(
         out,
