@@ -52,20 +52,14 @@ pub struct Sample<T> {
     pub loads: Loads<T>,
 }
 
-/// `a` in the lanes of `m`, else `b`: a lane value, an array of them, or a
-/// record of them; and one lane copied (what `Track::reset` does field by
-/// field).
-pub trait Select<L: Lane>: Copy {
-    fn pick(m: L::Mask, a: Self, b: Self) -> Self;
+/// One lane of a lane value, an array of them, or a record of them copied
+/// (what `Track::reset` does field by field).
+pub trait CopyLane<L: Lane>: Copy {
     /// Lane `i` of `from` into lane `i` of `self`, the other lanes kept.
     fn copy_lane(&mut self, i: usize, from: &Self);
 }
 
-impl<L: Lane> Select<L> for L {
-    #[inline(always)]
-    fn pick(m: L::Mask, a: L, b: L) -> L {
-        <L as Lane>::select(m, a, b)
-    }
+impl<L: Lane> CopyLane<L> for L {
     #[inline(always)]
     fn copy_lane(&mut self, i: usize, from: &Self) {
         // Exact: every element type is an f64 subset.
@@ -73,11 +67,7 @@ impl<L: Lane> Select<L> for L {
     }
 }
 
-impl<L: Lane, T: Select<L>, const N: usize> Select<L> for [T; N] {
-    #[inline(always)]
-    fn pick(m: L::Mask, a: Self, b: Self) -> Self {
-        std::array::from_fn(|k| T::pick(m, a[k], b[k]))
-    }
+impl<L: Lane, T: CopyLane<L>, const N: usize> CopyLane<L> for [T; N] {
     #[inline(always)]
     fn copy_lane(&mut self, i: usize, from: &Self) {
         for (x, f) in self.iter_mut().zip(from) {
@@ -120,11 +110,7 @@ macro_rules! cycle_acc {
             }
         }
 
-        impl<T: Lane> Select<T> for CycleAcc<T> {
-            #[inline(always)]
-            fn pick(m: T::Mask, a: Self, b: Self) -> Self {
-                CycleAcc { $($f: <T as Lane>::select(m, a.$f, b.$f),)* }
-            }
+        impl<T: Lane> CopyLane<T> for CycleAcc<T> {
             #[inline(always)]
             fn copy_lane(&mut self, i: usize, from: &Self) {
                 $( self.$f.copy_lane(i, &from.$f); )*
@@ -324,7 +310,7 @@ macro_rules! lane_state {
             /// kept: one lane's elements, not a select over every lane.
             #[inline(always)]
             fn reset(&mut self, i: usize, fresh: &Self) {
-                $( <$t as Select<L>>::copy_lane(&mut self.$f, i, &fresh.$f); )*
+                $( <$t as CopyLane<L>>::copy_lane(&mut self.$f, i, &fresh.$f); )*
             }
         }
 
