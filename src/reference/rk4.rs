@@ -252,6 +252,18 @@ pub fn kink<L: Lane>(a: L, b: L) -> L {
     L::select((a * b).lt(zero) | b.eq(zero), e, zero)
 }
 
+/// `[f(0), f(1), f(2), f(3)]`, written out: over arrays of lane values
+/// `std::array::from_fn`'s loop (and a `for` over k) is vectorised *across*
+/// k, with gathers of one lane at a stride of one lane vector (measured:
+/// the cycle boundary's four such loops took a fifth of a 32-step run at
+/// 16 lanes); written out, each k is whole lane vectors.
+#[inline(always)]
+fn four<T>(mut f: impl FnMut(usize) -> T) -> [T; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+const _: () = assert!(MAX_PERIOD == 4, "the boundary's `four` is one per period");
+
 /// y + a·k, component by component. Written out rather than as a loop over
 /// the four components: a loop invites the compiler to vectorise *across*
 /// them (gathers with a stride of one lane vector) instead of within lanes.
@@ -521,11 +533,16 @@ impl<L: Lane> Track<L> {
         let in_a = t.cnt.lt(t.half);
         t.a = t.a.add(avg & in_a, &cyc);
         t.b = t.b.add(avg & !in_a, &cyc);
-        let spread_of = [cyc.lift, cyc.drag_abs, sig_now[2], cyc.psi_abs, sig_now[3]];
-        for (k, v) in spread_of.into_iter().enumerate() {
+        // Written out, not a loop over k (see [`four`]).
+        let mut spread = |k: usize, v: L| {
             t.hi[k] = L::select(avg, t.hi[k].max(v), t.hi[k]);
             t.lo[k] = L::select(avg, t.lo[k].min(v), t.lo[k]);
-        }
+        };
+        spread(0, cyc.lift);
+        spread(1, cyc.drag_abs);
+        spread(2, sig_now[2]);
+        spread(3, cyc.psi_abs);
+        spread(4, sig_now[3]);
         t.cnt += L::select(avg, one, zero);
         t.y_mid = select4(avg & t.cnt.eq(t.half), y, t.y_mid);
         t.age += one;
@@ -533,11 +550,11 @@ impl<L: Lane> Track<L> {
 
         let transient = t.mode.eq(zero) & !dead;
         let inv_omega = one / (two * pi * p.inv_period);
-        let d: [L; MAX_PERIOD] = std::array::from_fn(|k| {
+        let d: [L; MAX_PERIOD] = four(|k| {
             let dk = settle::distance(&y, &t.hist[k], inv_omega);
             L::select(t.age.lt(L::c((k + 1) as f64)), big, dk)
         });
-        let back: [L; MAX_PERIOD] = std::array::from_fn(|k| t.dist[k][k]);
+        let back: [L; MAX_PERIOD] = four(|k| t.dist[k][k]);
         let c = settle::check(d, back, r.tol);
         let (start, period) = match r.fixed {
             None => {
@@ -566,7 +583,7 @@ impl<L: Lane> Track<L> {
         // The change of each cycle mean over the settled period, as far as
         // the contraction says is still to come.
         let sig_back = t.period_back(c.period);
-        let tail: [L; 4] = std::array::from_fn(|f| (sig_now[f] - sig_back[f]).abs() * c.gain);
+        let tail: [L; 4] = four(|f| (sig_now[f] - sig_back[f]).abs() * c.gain);
         t.tail = select4(start, tail, t.tail);
         Boundary { sig_now, finish, d }
     }
@@ -576,7 +593,7 @@ impl<L: Lane> Track<L> {
     #[inline(always)]
     fn push_history(&mut self, b: &Boundary<L>) {
         let (t, d) = (self, &b.d);
-        t.dist = std::array::from_fn(|k| [d[k], t.dist[k][0], t.dist[k][1], t.dist[k][2]]);
+        t.dist = four(|k| [d[k], t.dist[k][0], t.dist[k][1], t.dist[k][2]]);
         t.hist = [t.y, t.hist[0], t.hist[1], t.hist[2]];
         t.sig = [b.sig_now, t.sig[0], t.sig[1], t.sig[2]];
     }
