@@ -119,17 +119,56 @@ pub fn random_params(n: usize, seed: u64) -> Vec<Params> {
         .collect()
 }
 
+/// What a field's error is measured against ([`error_scale`]), resolved
+/// once from its name where it is asked for often (the auto ladder judges
+/// every simulation at every rung).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scale {
+    /// |drag_abs| (forces).
+    Drag,
+    /// |drag_abs|·R (yaw, a torque).
+    DragSpan,
+    /// |phi_pp|.
+    PhiPp,
+    /// |power|.
+    Power,
+    /// max(|cycles|, 1).
+    Cycles,
+    /// 1 (absolute).
+    One,
+}
+
+impl Scale {
+    /// The scale of field `name` (or its bar, `name_err`).
+    pub fn of(name: &str) -> Scale {
+        match name.trim_end_matches("_err") {
+            "lift" | "drag_abs" | "drag_kink" => Scale::Drag,
+            "yaw" => Scale::DragSpan,
+            "phi_pp" | "phi_mean" => Scale::PhiPp,
+            "power" | "power_aero" => Scale::Power,
+            "cycles" => Scale::Cycles,
+            _ => Scale::One,
+        }
+    }
+
+    /// Its value for reference summary `r` and span (mm).
+    #[inline]
+    pub fn value(self, r: &Summary, span: f64) -> f64 {
+        let tiny = 1e-30;
+        match self {
+            Scale::Drag => r.drag_abs.abs().max(tiny),
+            Scale::DragSpan => (r.drag_abs.abs() * span).max(tiny),
+            Scale::PhiPp => r.phi_pp.abs().max(tiny),
+            Scale::Power => r.power.abs().max(tiny),
+            Scale::Cycles => r.cycles.abs().max(1.0),
+            Scale::One => 1.0,
+        }
+    }
+}
+
 /// The scale of field `name`'s error for reference summary `r` and span (mm).
 pub fn error_scale(name: &str, r: &Summary, span: f64) -> f64 {
-    let tiny = 1e-30;
-    match name.trim_end_matches("_err") {
-        "lift" | "drag_abs" | "drag_kink" => r.drag_abs.abs().max(tiny),
-        "yaw" => (r.drag_abs.abs() * span).max(tiny),
-        "phi_pp" | "phi_mean" => r.phi_pp.abs().max(tiny),
-        "power" | "power_aero" => r.power.abs().max(tiny),
-        "cycles" => r.cycles.abs().max(1.0),
-        _ => 1.0,
-    }
+    Scale::of(name).value(r, span)
 }
 
 /// A short description of each field's scale, for tables.

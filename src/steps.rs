@@ -66,10 +66,12 @@
 //! count) and the GPU share it.
 
 use crate::backend::Outcome;
+use crate::compare::Scale;
 use crate::model::dynamics::State;
 use crate::params::{Numerics, Params, Steps};
-use crate::summary::{Status, Summary};
+use crate::summary::{Field, Status, Summary};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// The step counts a simulation may take.
 pub const LADDER: [u32; 11] = [32, 48, 64, 96, 128, 192, 256, 384, 512, 1024, 2048];
@@ -147,29 +149,92 @@ pub const DECIDING: [&str; 4] = ["lift", "drag_abs", "lift_to_drag", "yaw"];
 pub fn estimate(fine: &Summary, n_fine: u32, history: &[(u32, Summary)], kappa: f64) -> Vec<f64> {
     let n1 = crate::model::drive::first_part_steps(kappa, n_fine);
     let dtheta = std::f64::consts::PI / n1.min(n_fine - n1) as f64;
-    estimated_fields()
-        .map(|(name, _)| {
-            let get = Summary::field(name).expect("a field").get;
+    table()
+        .iter()
+        .map(|e| {
+            let get = e.value.get;
             let f = get(fine);
             let past = history.iter().map(|(n, c)| (*n, get(c)));
-            match name {
-                "phi_pp" => richardson_from(f, n_fine, past) + f.abs() * dtheta * dtheta / 4.0,
-                "psi_abs_mean" => SAFETY * past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
-                _ => richardson_from(f, n_fine, past) + kink_part(name, fine),
+            match e.form {
+                Form::PhiPp => richardson_from(f, n_fine, past) + f.abs() * dtheta * dtheta / 4.0,
+                Form::PsiAbs => SAFETY * past.map(|(_, c)| (f - c).abs()).fold(0.0, f64::max),
+                Form::Mean => richardson_from(f, n_fine, past) + e.kink.part(fine),
             }
         })
         .collect()
 }
 
-/// The kink error of `s` in field `name`'s unit (a part of its
-/// [`estimate`]): `drag_kink` for drag_abs, the same relative to drag_abs
-/// for lift_to_drag, 0 for the other fields.
-fn kink_part(name: &str, s: &Summary) -> f64 {
-    match name {
-        "drag_abs" => s.drag_kink,
-        "lift_to_drag" => s.lift_to_drag.abs() * s.drag_kink / s.drag_abs.abs(),
-        _ => 0.0,
+/// One field of [`estimated_fields`] as the ladder reads it, resolved once
+/// from the names (the ladder judges every simulation at every rung; by
+/// name, the look-ups took a tenth of an auto sweep's CPU time).
+struct Estimated {
+    value: &'static Field,
+    bar: &'static Field,
+    form: Form,
+    kink: Kink,
+    /// One of [`DECIDING`].
+    deciding: bool,
+    scale: Scale,
+}
+
+/// How a field's estimate is formed ([`estimate`]).
+#[derive(Clone, Copy)]
+enum Form {
+    /// A smooth mean: [`richardson_from`] (and its [`Kink`] part).
+    Mean,
+    /// phi_pp: that plus the sampling bound of its extrema.
+    PhiPp,
+    /// psi_abs_mean: the largest whole difference × [`SAFETY`].
+    PsiAbs,
+}
+
+/// The kink error of a field, in its unit (a part of its [`estimate`]):
+/// `drag_kink` for drag_abs, the same relative to drag_abs for
+/// lift_to_drag, none for the other fields.
+#[derive(Clone, Copy)]
+enum Kink {
+    None,
+    Drag,
+    LiftToDrag,
+}
+
+impl Kink {
+    fn of(name: &str) -> Kink {
+        match name {
+            "drag_abs" => Kink::Drag,
+            "lift_to_drag" => Kink::LiftToDrag,
+            _ => Kink::None,
+        }
     }
+
+    fn part(self, s: &Summary) -> f64 {
+        match self {
+            Kink::Drag => s.drag_kink,
+            Kink::LiftToDrag => s.lift_to_drag.abs() * s.drag_kink / s.drag_abs.abs(),
+            Kink::None => 0.0,
+        }
+    }
+}
+
+/// The [`Estimated`] of every field of [`estimated_fields`], in its order.
+fn table() -> &'static [Estimated] {
+    static TABLE: OnceLock<Vec<Estimated>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        estimated_fields()
+            .map(|(name, bar)| Estimated {
+                value: Summary::field(name).expect("an estimated field is a summary field"),
+                bar: Summary::field(bar).expect("its bar is a summary field"),
+                form: match name {
+                    "phi_pp" => Form::PhiPp,
+                    "psi_abs_mean" => Form::PsiAbs,
+                    _ => Form::Mean,
+                },
+                kink: Kink::of(name),
+                deciding: DECIDING.contains(&name),
+                scale: Scale::of(name),
+            })
+            .collect()
+    })
 }
 
 /// The integration error of a value computed at `n_fine` steps per cycle
@@ -194,23 +259,38 @@ pub fn richardson_from(
 /// from the same value at `n_coarse` (< `n_fine`): |fine − coarse| /
 /// (r^p − 1) × [`SAFETY`], r = n_fine/n_coarse, p = [`ORDER`].
 pub fn richardson(fine: f64, coarse: f64, n_fine: u32, n_coarse: u32) -> f64 {
-    let r = n_fine as f64 / n_coarse as f64;
-    SAFETY * (fine - coarse).abs() / (r.powf(ORDER) - 1.0)
+    SAFETY * (fine - coarse).abs() / gain_minus_one(n_fine, n_coarse)
 }
 
-/// What `step_tol` = `tol` allows field `name` of `s` (span in mm):
-/// `tol` of its scale ([`crate::compare::error_scale`]).
-fn allowance(name: &str, s: &Summary, span: f64, tol: f64) -> f64 {
-    tol * crate::compare::error_scale(name, s, span)
+/// (n_fine/n_coarse)^p − 1 of [`richardson`], p = [`ORDER`]: from a table
+/// for two rungs of the [`LADDER`] (a `powf` per field and earlier rung
+/// was a hundredth of an auto sweep's CPU time), the same number.
+fn gain_minus_one(n_fine: u32, n_coarse: u32) -> f64 {
+    let of = |n_fine: u32, n_coarse: u32| (n_fine as f64 / n_coarse as f64).powf(ORDER) - 1.0;
+    static TABLE: OnceLock<[[f64; LADDER.len()]; LADDER.len()]> = OnceLock::new();
+    let rung = |n: u32| LADDER.iter().position(|&r| r == n);
+    match (rung(n_fine), rung(n_coarse)) {
+        (Some(f), Some(c)) => TABLE.get_or_init(|| {
+            std::array::from_fn(|f| std::array::from_fn(|c| of(LADDER[f], LADDER[c])))
+        })[f][c],
+        _ => of(n_fine, n_coarse),
+    }
+}
+
+/// What `step_tol` = `tol` allows field `e` of `s` (span in mm): `tol`
+/// of its scale ([`crate::compare::error_scale`]).
+fn allowance(e: &Estimated, s: &Summary, span: f64, tol: f64) -> f64 {
+    tol * e.scale.value(s, span)
 }
 
 /// Whether the estimate of every [`DECIDING`] field is within its
 /// [`allowance`].
 pub fn meets(est: &[f64], s: &Summary, span: f64, tol: f64) -> bool {
-    estimated_fields()
+    table()
+        .iter()
         .zip(est)
-        .filter(|((name, _), _)| DECIDING.contains(name))
-        .all(|((name, _), &e)| e <= allowance(name, s, span, tol))
+        .filter(|(e, _)| e.deciding)
+        .all(|(e, &x)| x <= allowance(e, s, span, tol))
 }
 
 /// The integration error an ok result's bars hold: `est`, with each
@@ -223,21 +303,21 @@ pub fn meets(est: &[f64], s: &Summary, span: f64, tol: f64) -> bool {
 /// about 1000 each with yaw outside its bar (by up to 1.6×), while every
 /// ok cell's error was within its allowance.
 pub fn at_least_allowed(est: &[f64], s: &Summary, span: f64, tol: f64) -> Vec<f64> {
-    estimated_fields()
+    table()
+        .iter()
         .zip(est)
-        .map(|((name, _), &e)| match DECIDING.contains(&name) {
-            true => e.max(allowance(name, s, span, tol)),
-            false => e,
+        .map(|(e, &x)| match e.deciding {
+            true => x.max(allowance(e, s, span, tol)),
+            false => x,
         })
         .collect()
 }
 
 /// `s` with `est` added to its error bars and `steps` set.
 fn with_estimate(mut s: Summary, est: &[f64], steps: u32) -> Summary {
-    for ((_, bar), &e) in estimated_fields().zip(est) {
-        let f = Summary::field(bar).expect("a bar");
-        let v = (f.get)(&s) + e;
-        (f.set)(&mut s, v);
+    for (e, &x) in table().iter().zip(est) {
+        let v = (e.bar.get)(&s) + x;
+        (e.bar.set)(&mut s, v);
     }
     s.steps = steps as f64;
     s
@@ -481,16 +561,17 @@ fn run_round<E>(
 }
 
 /// Each [`DECIDING`] field's estimate as a fraction of its allowance
-/// `tol`·scale, in two parts: the kink error ([`kink_part`], falling as
+/// `tol`·scale, in two parts: the kink error ([`Kink`], falling as
 /// N⁻²) and the rest (the Richardson estimate, falling as N^−[`ORDER`]).
 fn shortfall(est: &[f64], s: &Summary, span: f64, tol: f64) -> Vec<(f64, f64)> {
-    estimated_fields()
+    table()
+        .iter()
         .zip(est)
-        .filter(|((name, _), _)| DECIDING.contains(name))
-        .map(|((name, _), &e)| {
-            let allowed = allowance(name, s, span, tol);
-            let kink = kink_part(name, s).min(e);
-            ((e - kink) / allowed, kink / allowed)
+        .filter(|(e, _)| e.deciding)
+        .map(|(e, &x)| {
+            let allowed = allowance(e, s, span, tol);
+            let kink = e.kink.part(s).min(x);
+            ((x - kink) / allowed, kink / allowed)
         })
         .collect()
 }

@@ -49,6 +49,10 @@ pub struct Wing<L: Lane> {
 }
 
 impl<L: Lane> Wing<L> {
+    /// Inlined into the SIMD level's `#[target_feature]` function (a
+    /// refill builds one): outlined, it is baseline code (measured: 1.8 %
+    /// of an auto sweep, its fused packs calling a software `fmaf`).
+    #[inline(always)]
     pub fn new(p: SimParams<L>) -> Wing<L> {
         let zero = L::c(0.0);
         let no_offset = p.root_offset.eq(zero);

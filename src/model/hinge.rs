@@ -47,6 +47,10 @@ pub struct StopPair<L> {
 }
 
 impl<L: Lane> StopPair<L> {
+    /// Inlined (with [`Wing::new`](crate::model::dynamics::Wing::new)) into
+    /// the SIMD level's `#[target_feature]` function: an outlined copy is
+    /// baseline code, whose fused packs call a software `fmaf`.
+    #[inline(always)]
     pub fn new(p: &SimParams<L>) -> StopPair<L> {
         let floor = L::c(-exp_floor(L::EPS));
         let e = (-(p.psi0 * p.inv_width)).max(floor).exp();
