@@ -443,6 +443,7 @@ fn climb<E>(
 ) -> Result<(), E> {
     let mut next: Vec<usize> = vec![first; climbing.len()];
     while !climbing.is_empty() {
+        (climbing, next) = longest_first(climbing, next);
         let idx: Vec<usize> = climbing.iter().map(|c| c.i).collect();
         let starts: Vec<State<f64>> = climbing.iter().map(|c| c.last.state).collect();
         let round_num = Numerics {
@@ -480,6 +481,18 @@ fn climb<E>(
         probing = false;
     }
     Ok(())
+}
+
+/// `climbing` (with each one's next rung, `next`) ordered by the cycles its
+/// last rung took, most first: the batch runners pack a round in the order
+/// they are given (within a step count and kernel class), so simulations of
+/// like length share a vector and the lanes of one finish together (a lane
+/// whose simulation is done and whose vector has none left idles until the
+/// vector's last one ends). The results do not depend on the order.
+fn longest_first(climbing: Vec<Climb>, next: Vec<usize>) -> (Vec<Climb>, Vec<usize>) {
+    let mut both: Vec<(Climb, usize)> = climbing.into_iter().zip(next).collect();
+    both.sort_by(|(a, _), (b, _)| b.last.summary.cycles.total_cmp(&a.last.summary.cycles));
+    both.into_iter().unzip()
 }
 
 /// What a rung's run made of a climbing simulation: its result (index and
