@@ -443,9 +443,10 @@ fn climb<E>(
 ) -> Result<(), E> {
     let mut next: Vec<usize> = vec![first; climbing.len()];
     while !climbing.is_empty() {
-        (climbing, next) = longest_first(climbing, next);
-        let idx: Vec<usize> = climbing.iter().map(|c| c.i).collect();
-        let starts: Vec<State<f64>> = climbing.iter().map(|c| c.last.state).collect();
+        let order = longest_first(&climbing);
+        let idx: Vec<usize> = order.iter().map(|&j| climbing[j].i).collect();
+        let starts: Vec<State<f64>> = order.iter().map(|&j| climbing[j].last.state).collect();
+        let rungs: Vec<usize> = order.iter().map(|&j| next[j]).collect();
         let round_num = Numerics {
             average: if probing {
                 num.average.min(PROBE_AVERAGE)
@@ -454,7 +455,10 @@ fn climb<E>(
             },
             ..*num
         };
-        let fine = run_round(params, &idx, &starts, &next, &round_num, run)?;
+        let fine = back_in_order(
+            run_round(params, &idx, &starts, &rungs, &round_num, run)?,
+            &order,
+        );
         // Judged in parallel: a few microseconds a simulation, which in
         // turn took 8 % of auto's wall time on the design map.
         let judged: Vec<Judged> = climbing
@@ -483,16 +487,29 @@ fn climb<E>(
     Ok(())
 }
 
-/// `climbing` (with each one's next rung, `next`) ordered by the cycles its
-/// last rung took, most first: the batch runners pack a round in the order
-/// they are given (within a step count and kernel class), so simulations of
-/// like length share a vector and the lanes of one finish together (a lane
-/// whose simulation is done and whose vector has none left idles until the
+/// The order in which a round runs `climbing`: by the cycles its last rung
+/// took, most first. The batch runners pack a round in the order they are
+/// given (within a step count and kernel class), so simulations of like
+/// length share a vector and the lanes of one finish together (a lane whose
+/// simulation is done and whose vector has none left idles until the
 /// vector's last one ends). The results do not depend on the order.
-fn longest_first(climbing: Vec<Climb>, next: Vec<usize>) -> (Vec<Climb>, Vec<usize>) {
-    let mut both: Vec<(Climb, usize)> = climbing.into_iter().zip(next).collect();
-    both.sort_by(|(a, _), (b, _)| b.last.summary.cycles.total_cmp(&a.last.summary.cycles));
-    both.into_iter().unzip()
+fn longest_first(climbing: &[Climb]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..climbing.len()).collect();
+    order.sort_by(|&a, &b| {
+        let cycles = |j: usize| climbing[j].last.summary.cycles;
+        cycles(b).total_cmp(&cycles(a))
+    });
+    order
+}
+
+/// A round's outcomes `ran` (in `order`, see [`longest_first`]) back in the
+/// order of the climbing simulations.
+fn back_in_order(ran: Vec<Outcome>, order: &[usize]) -> Vec<Outcome> {
+    let mut out = vec![Outcome::none(); ran.len()];
+    for (&j, o) in order.iter().zip(ran) {
+        out[j] = o;
+    }
+    out
 }
 
 /// What a rung's run made of a climbing simulation: its result (index and
