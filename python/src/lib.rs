@@ -415,6 +415,9 @@ fn run_sweep<'py>(
         let s = parse_spec(&text)?;
         let choice = choice.or(s.backend).unwrap_or(BackendChoice::Auto);
         let mut inner = open_backend(choice, precision)?;
+        // The type a store of this run keeps its summary fields in (float32
+        // for f32 arithmetic): an in-memory sweep is given back in it too.
+        let elem = store::summary_elem(inner.arithmetic());
         let ticker = Ticker::new(progress);
         let total = std::cell::Cell::new(0u64);
         let mut stop = |done: u64| ticker.borrow_mut().tick(done, total.get(), false);
@@ -435,7 +438,7 @@ fn run_sweep<'py>(
                 };
                 sweep::run(&s, dir, &mut b, &opts, &mut report).map(|_| None)
             }
-            None => sweep::memory::run(&s, &mut b, chunk, &mut report).map(Some),
+            None => sweep::memory::run(&s, &mut b, chunk, &mut report).map(|m| Some((m, elem))),
         };
         let mut t = ticker.borrow_mut();
         match r {
@@ -447,9 +450,18 @@ fn run_sweep<'py>(
         }
     })?;
     match memory {
-        Some(m) => {
-            let rigid = m.rigid.map(|r| record(py, r)).transpose()?;
-            Ok(Some((record(py, m.sweep)?, rigid)))
+        Some((m, elem)) => {
+            let types: Vec<(String, store::Elem)> = flapscape::summary::Summary::FIELDS
+                .iter()
+                .map(|f| (f.name.to_string(), elem))
+                .collect();
+            let typed = |ds| {
+                let rec = record(py, ds)?;
+                stored_dtypes(&rec, &types)?;
+                Ok::<_, PyErr>(rec)
+            };
+            let rigid = m.rigid.map(typed).transpose()?;
+            Ok(Some((typed(m.sweep)?, rigid)))
         }
         None => Ok(None),
     }
@@ -473,9 +485,10 @@ fn read<'py>(py: Python<'py>, path: PathBuf, group: String) -> PyResult<Bound<'p
     Ok(out)
 }
 
-/// Each variable of a record read from a store gets `dtype`, the name of
-/// the type it is stored in (`float32` for an f32 sweep's summary fields),
-/// so that the Python side gives it back as xarray's `open_zarr` does.
+/// Each variable of a record read from a store (or computed in memory)
+/// gets `dtype`, the name of the type it is stored in (`float32` for an f32
+/// sweep's summary fields), so that the Python side gives it back as
+/// xarray's `open_zarr` does.
 fn stored_dtypes(rec: &Bound<'_, PyDict>, types: &[(String, store::Elem)]) -> PyResult<()> {
     let vars = item::<Bound<'_, PyList>>(rec, "vars")?;
     for v in vars.iter() {

@@ -82,6 +82,17 @@ def test_open_keeps_an_f32_stores_types(tmp_path):
         assert_same(got, open_zarr(store, group or None), set())
 
 
+def test_an_in_memory_f32_sweep_has_the_stores_types(tmp_path):
+    """In memory, an f32 sweep (and its rigid twins) gives back what its
+    store would: the summary fields as float32, the same values."""
+    store = cli_store(tmp_path, SPEC, "f32", precision="f32")
+    ds = flapscape.sweep(SPEC, backend="cpu", precision="f32", progress=False)
+    assert ds["yaw"].dtype == np.float32
+    assert_same(ds, open_zarr(store), RUN_ATTRS | {"backend", "backends"})
+    rigid = flapscape._RIGID[ds.attrs["identity"]]
+    assert_same(rigid, open_zarr(store, "rigid"), RUN_ATTRS | {"backend", "backends"})
+
+
 def test_open_tree_has_every_group(cli_run):
     tree = flapscape.open(cli_run, None)
     assert set(tree.groups) >= {"/", "/rigid", "/reduced", "/reduced/operating_point"}
