@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use super::rk4::{fixed_from, simulate_from, Outcome};
+use super::rk4::{fixed_from, simulate_from, Outcome, Queue, Sims};
 use super::simd::{integrate_lanes, SimdLevel};
 pub use crate::arith::Precision;
 use crate::model::dynamics::State;
@@ -10,14 +10,6 @@ use crate::model::sim_params::SimParams;
 use crate::params::kernel_class_order;
 use crate::params::{Numerics, Params, Steps};
 use crate::summary::Summary;
-
-/// Simulations per rayon task of the SIMD path: enough for lanes that
-/// finish early to be refilled (up to 64 vectors), few enough that every
-/// thread gets several tasks.
-pub fn lane_batch(n: usize, lanes: usize) -> usize {
-    let per_task = n.div_ceil(4 * rayon::current_num_threads().max(1));
-    per_task.div_ceil(lanes).clamp(1, 64) * lanes
-}
 
 /// One simulation, one at a time: the f64 reference for `F64`, the scalar
 /// f32 twin otherwise; steps fixed or auto.
@@ -116,32 +108,64 @@ fn run_steps_from(
             .map(|(i, p)| run_scalar_fixed(p, init.get(i).copied(), &at(steps[i]), precision))
             .collect();
     }
-    // The chunks of lane work: runs of one step count in packing order,
-    // cut into lane batches.
+    // One queue per step count, in packing order. Every thread runs a lane
+    // kernel on each queue in turn, taking simulations until it is empty:
+    // the threads leave a step count within one simulation's length of
+    // each other, and a vector drains (its lanes idle as they retire) once
+    // per step count and thread, not once per chunk.
     let order = kernel_class_order(params, steps);
-    let batch = lane_batch(params.len(), level.lanes());
-    let chunks: Vec<&[usize]> = order
+    let runs: Vec<StepRun> = order
         .chunk_by(|&a, &b| steps[a] == steps[b])
-        .flat_map(|run| run.chunks(batch))
+        .map(|run| StepRun::new(run, params, init, steps[run[0]]))
         .collect();
-    let done: Vec<Vec<Outcome>> = chunks
-        .par_iter()
-        .map(|chunk| {
-            let n = steps[chunk[0]];
-            let sims: Vec<SimParams<f64>> = chunk
-                .iter()
-                .map(|&i| SimParams::new(&params[i], n))
-                .collect();
-            let warm: Vec<State<f64>> =
-                chunk.iter().filter_map(|&i| init.get(i)).copied().collect();
-            integrate_lanes(level, &sims, &warm, &at(n))
+    let ran: Vec<Vec<(usize, Outcome)>> = (0..rayon::current_num_threads())
+        .into_par_iter()
+        .map(|_| {
+            let mut got = Vec::new();
+            for run in &runs {
+                let mut emit = |j: usize, o| got.push((run.index[j], o));
+                integrate_lanes(level, run, &run.queue, &run.warm, &at(run.n), &mut emit);
+            }
+            got
         })
         .collect();
     let mut out = vec![Outcome::none(); params.len()];
-    for (chunk, results) in chunks.iter().zip(done) {
-        for (&i, o) in chunk.iter().zip(results) {
-            out[i] = o;
-        }
+    for (i, o) in ran.into_iter().flatten() {
+        out[i] = o;
     }
     out
+}
+
+/// The simulations of one step count, in packing order, and the queue the
+/// threads take them from.
+struct StepRun<'a> {
+    /// Steps per cycle.
+    n: u32,
+    params: &'a [Params],
+    /// Their indices in the batch.
+    index: &'a [usize],
+    /// Their start states (empty: from rest).
+    warm: Vec<State<f64>>,
+    queue: Queue,
+}
+
+impl<'a> StepRun<'a> {
+    fn new(index: &'a [usize], params: &'a [Params], init: &[State<f64>], n: u32) -> StepRun<'a> {
+        StepRun {
+            n,
+            params,
+            index,
+            warm: index.iter().filter_map(|&i| init.get(i)).copied().collect(),
+            queue: Queue::new(index.len()),
+        }
+    }
+}
+
+impl Sims for StepRun<'_> {
+    fn count(&self) -> usize {
+        self.index.len()
+    }
+    fn get(&self, i: usize) -> SimParams<f64> {
+        SimParams::new(&self.params[self.index[i]], self.n)
+    }
 }

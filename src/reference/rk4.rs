@@ -40,6 +40,7 @@ use crate::model::dynamics::{eval_with, AnyTerms, Loads, Plain, State, Terms, Wi
 use crate::model::sim_params::SimParams;
 use crate::params::{Numerics, Params, Steps, Transient};
 use crate::summary::{Record, Status, Summary};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One sample of the averaged cycles, handed to a trace observer.
 #[derive(Clone, Copy, Debug)]
@@ -737,64 +738,120 @@ fn cycle<L: Lane>(
     }
 }
 
-/// Which simulation each lane runs: lane i runs `sim[i]`, `live[i]` until
-/// it finished and no simulation was left to refill it.
-struct Lanes {
-    sim: Vec<usize>,
-    live: Vec<bool>,
-    next: usize,
+/// The simulations of a batch that no lane has taken yet: lane kernels on
+/// several threads share one queue, each lane taking the next index when
+/// it frees, so the threads run out of work together (at most one
+/// simulation's length apart) instead of each at the end of its own chunk.
+#[derive(Debug)]
+pub struct Queue {
+    next: AtomicUsize,
     total: usize,
 }
 
-impl Lanes {
-    fn new(lanes: usize, total: usize) -> Lanes {
-        Lanes {
-            sim: (0..lanes).map(|i| i.min(total - 1)).collect(),
-            live: (0..lanes).map(|i| i < total).collect(),
-            next: lanes.min(total),
+impl Queue {
+    /// Simulations 0..`total`, in order.
+    pub fn new(total: usize) -> Queue {
+        Queue {
+            next: AtomicUsize::new(0),
             total,
         }
     }
 
+    /// The next simulation, or None when every one has been taken.
+    fn take(&self) -> Option<usize> {
+        // Relaxed: the index is all that is shared (the simulations are
+        // read-only), and each is handed out once.
+        let i = self.next.fetch_add(1, Ordering::Relaxed);
+        (i < self.total).then_some(i)
+    }
+}
+
+/// The simulations a lane kernel may run, by index: built parameter
+/// records, or a batch's [`Params`] built one at a time as lanes take them
+/// (a record is twice a `Params`; built all at once, a round of the
+/// ladder's took a fresh allocation the size of its outcomes).
+pub trait Sims: Sync {
+    /// How many there are.
+    fn count(&self) -> usize;
+    /// Simulation `i`'s record.
+    fn get(&self, i: usize) -> SimParams<f64>;
+}
+
+impl Sims for [SimParams<f64>] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn get(&self, i: usize) -> SimParams<f64> {
+        self[i]
+    }
+}
+
+/// Which simulation each lane runs: lane i runs `sim[i]`, `live[i]` until
+/// it finished and the queue had no simulation left to refill it.
+struct Lanes<'q> {
+    sim: Vec<usize>,
+    live: Vec<bool>,
+    queue: &'q Queue,
+}
+
+impl<'q> Lanes<'q> {
+    /// Each lane takes a simulation from `queue`; lanes it cannot fill run
+    /// lane 0's (their results are never read). None: the queue was empty.
+    fn new(lanes: usize, queue: &'q Queue) -> Option<Lanes<'q>> {
+        let taken: Vec<Option<usize>> = (0..lanes).map(|_| queue.take()).collect();
+        let first = taken[0]?;
+        Some(Lanes {
+            sim: taken.iter().map(|s| s.unwrap_or(first)).collect(),
+            live: taken.iter().map(Option::is_some).collect(),
+            queue,
+        })
+    }
+
     /// Lane `i` finished: give it the next simulation (true) or retire it.
     fn refill(&mut self, i: usize) -> bool {
-        if self.next < self.total {
-            self.sim[i] = self.next;
-            self.next += 1;
-            true
-        } else {
-            self.live[i] = false;
-            false
+        match self.queue.take() {
+            Some(s) => {
+                self.sim[i] = s;
+                true
+            }
+            None => {
+                self.live[i] = false;
+                false
+            }
         }
     }
 }
 
-/// Integrate every simulation of `sims` from rest (or, where `init` is not
-/// empty, simulation i from the state `init[i]` at its cycle start: a warm
-/// start) until it has finished (settled and averaged, capped, or diverged)
-/// and hand its [`Outcome`] (summary, final state, the last cycle's
-/// half-phase state) to `emit(index, outcome)`, `L::LANES` at a time with
-/// refilling, at the fixed `num.steps` (auto is resolved above the kernel
+/// Integrate the simulations of `sims` that this kernel takes from `queue`
+/// (every one, where no other thread shares it) from rest (or, where
+/// `init` is not empty, simulation i from the state `init[i]` at its cycle
+/// start: a warm start) until each has finished (settled and averaged,
+/// capped, or diverged) and hand its [`Outcome`] (summary, final state, the
+/// last cycle's half-phase state) to `emit(index, outcome)`, `L::LANES` at a
+/// time with refilling, at the fixed `num.steps` (auto is resolved above the kernel
 /// by [`crate::steps::run_auto`]; given auto, the ladder's top).
 /// `observe` sees every sample of the first simulation's
 /// averaged cycles (pass `|_| {}` when no trace is wanted). Each pass of the
 /// loop is wing.wgsl `main`'s: [`cycle`], [`Track::boundary`], the
 /// finished lanes' summaries, [`Track::push_history`].
 #[inline(always)]
-pub fn integrate<L: Lane>(
-    sims: &[SimParams<f64>],
+pub fn integrate<L: Lane, S: Sims + ?Sized>(
+    sims: &S,
+    queue: &Queue,
     num: &Numerics,
     init: &[State<f64>],
     mut emit: impl FnMut(usize, Outcome),
     mut observe: impl FnMut(&Sample<L>),
 ) {
-    assert!(!sims.is_empty());
-    assert!(init.is_empty() || init.len() == sims.len());
+    assert_eq!(queue.total, sims.count());
+    assert!(init.is_empty() || init.len() == sims.count());
+    let Some(mut lanes) = Lanes::new(L::LANES, queue) else {
+        return;
+    };
     let steps = num.steps.most();
     let rules = Rules::<L>::new(num);
     let fresh = Track::<L>::start(num);
-    let mut lanes = Lanes::new(L::LANES, sims.len());
-    let gathered: Vec<SimParams<f64>> = lanes.sim.iter().map(|&i| sims[i]).collect();
+    let gathered: Vec<SimParams<f64>> = lanes.sim.iter().map(|&i| sims.get(i)).collect();
     let mut w = Wing::new(SimParams::gather::<L>(&gathered));
     let mut grid = step_table(&w.p, steps);
     // Each first-part length n₁'s drive cosines, one lane wide, for the
@@ -854,7 +911,7 @@ pub fn integrate<L: Lane>(
                 if !lanes.live[i] {
                     continue;
                 }
-                let sim = &sims[lanes.sim[i]];
+                let sim = &sims.get(lanes.sim[i]);
                 p.set_lane(i, sim);
                 t.warm(i, init.get(lanes.sim[i]));
                 let one = SimParams::gather::<L::One>(std::slice::from_ref(sim));
@@ -1011,7 +1068,7 @@ pub(crate) fn fixed_from<T: Lane<Mask = bool>>(
 ) -> Outcome {
     let sims = [SimParams::new(p, num.steps.most())];
     let mut out = Outcome::none();
-    integrate::<T>(&sims, num, init, |_, o| out = o, |_| {});
+    integrate::<T, _>(&sims[..], &Queue::new(1), num, init, |_, o| out = o, |_| {});
     out
 }
 
@@ -1048,8 +1105,9 @@ pub fn trace(
         let sims = [SimParams::new(p, num.steps.most())];
         let f = |x: T| x.lane(0);
         let mut summary = Summary::diverged();
-        integrate::<T>(
-            &sims,
+        integrate::<T, _>(
+            &sims[..],
+            &Queue::new(1),
             num,
             &[],
             |_, o| summary = o.summary,
@@ -1090,8 +1148,61 @@ pub fn trace(
 
 #[cfg(test)]
 mod tests {
-    use super::kink;
+    use super::{integrate, kink, Queue};
+    use crate::lane::Pack;
+    use crate::model::sim_params::SimParams;
+    use crate::params::{Numerics, Steps};
     use std::f64::consts::PI;
+
+    /// Lane kernels on several threads sharing one [`Queue`] run every
+    /// simulation once, with the bits one kernel alone gives it: a lane's
+    /// result does not depend on which vector, lane or thread ran it.
+    #[test]
+    fn kernels_sharing_a_queue_run_each_simulation_once_with_the_same_bits() {
+        let num = Numerics {
+            steps: Steps::Fixed(48),
+            ..Numerics::default()
+        };
+        let sims: Vec<SimParams<f64>> = crate::compare::random_params(203, 11)
+            .iter()
+            .map(|p| SimParams::new(p, 48))
+            .collect();
+        let alone = {
+            let mut out = vec![None; sims.len()];
+            let queue = Queue::new(sims.len());
+            integrate::<Pack<4, false>, _>(
+                &sims[..],
+                &queue,
+                &num,
+                &[],
+                |i, o| out[i] = Some(o),
+                |_| {},
+            );
+            out
+        };
+        let queue = Queue::new(sims.len());
+        let shared: Vec<Vec<(usize, super::Outcome)>> = std::thread::scope(|scope| {
+            let kernels: Vec<_> = (0..3)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut got = Vec::new();
+                        let emit = |i, o| got.push((i, o));
+                        integrate::<Pack<4, false>, _>(&sims[..], &queue, &num, &[], emit, |_| {});
+                        got
+                    })
+                })
+                .collect();
+            kernels.into_iter().map(|k| k.join().unwrap()).collect()
+        });
+        let mut seen = vec![0; sims.len()];
+        for (i, o) in shared.into_iter().flatten() {
+            seen[i] += 1;
+            let a = alone[i].as_ref().expect("run alone");
+            assert_eq!(format!("{:?}", a), format!("{:?}", o), "simulation {i}");
+        }
+        assert!(seen.iter().all(|&n| n == 1), "{seen:?}");
+        assert!(alone.iter().all(Option::is_some));
+    }
 
     /// ∫₀^2π |sin θ + c| dθ, |c| < 1: D < 0 between π + asin c and 2π − asin c.
     fn exact(c: f64) -> f64 {

@@ -11,7 +11,6 @@
 //! the backend's arithmetic).
 
 use crate::lane::Pack;
-use crate::model::sim_params::SimParams;
 use crate::params::Numerics;
 
 use super::rk4::Outcome;
@@ -19,68 +18,96 @@ use crate::model::dynamics::State;
 
 pub use crate::arith::SimdLevel;
 
-use super::rk4::integrate;
+use super::rk4::{integrate, Queue, Sims};
 
-/// The lane kernel on `sims`, `N` at a time with refilling, inlined into
-/// its caller so it is compiled with the caller's target features.
+/// The lane kernel on the simulations of `sims` it takes from `queue`, `N`
+/// at a time with refilling, inlined into its caller so it is compiled
+/// with the caller's target features.
 #[inline(always)]
 fn lanes<const N: usize, const F: bool>(
-    sims: &[SimParams<f64>],
+    sims: &dyn Sims,
+    queue: &Queue,
     init: &[State<f64>],
     num: &Numerics,
-) -> Vec<Outcome> {
-    let mut out = vec![Outcome::none(); sims.len()];
-    integrate::<Pack<N, F>>(sims, num, init, |i, o| out[i] = o, |_| {});
-    out
+    emit: &mut dyn FnMut(usize, Outcome),
+) {
+    integrate::<Pack<N, F>, _>(sims, queue, num, init, emit, |_| {});
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-fn lanes_avx512(sims: &[SimParams<f64>], init: &[State<f64>], num: &Numerics) -> Vec<Outcome> {
-    lanes::<16, true>(sims, init, num)
+fn lanes_avx512(
+    sims: &dyn Sims,
+    queue: &Queue,
+    init: &[State<f64>],
+    num: &Numerics,
+    emit: &mut dyn FnMut(usize, Outcome),
+) {
+    lanes::<16, true>(sims, queue, init, num, emit)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn lanes_avx2(sims: &[SimParams<f64>], init: &[State<f64>], num: &Numerics) -> Vec<Outcome> {
-    lanes::<8, true>(sims, init, num)
-}
-
-fn lanes_sse(sims: &[SimParams<f64>], init: &[State<f64>], num: &Numerics) -> Vec<Outcome> {
-    lanes::<4, false>(sims, init, num)
-}
-
-fn lanes_scalar(sims: &[SimParams<f64>], init: &[State<f64>], num: &Numerics) -> Vec<Outcome> {
-    lanes::<1, false>(sims, init, num)
-}
-
-/// Integrate `sims` (paper coefficients) `level.lanes()` at a time side by
-/// side at `level`, a finished lane taking the next simulation, and return
-/// their summaries in order.
-///
-/// Panics when `level` is not [`supported`](SimdLevel::supported) or
-/// `sims` is empty (callers check both).
-pub fn integrate_lanes(
-    level: SimdLevel,
-    sims: &[SimParams<f64>],
+fn lanes_avx2(
+    sims: &dyn Sims,
+    queue: &Queue,
     init: &[State<f64>],
     num: &Numerics,
-) -> Vec<Outcome> {
+    emit: &mut dyn FnMut(usize, Outcome),
+) {
+    lanes::<8, true>(sims, queue, init, num, emit)
+}
+
+fn lanes_sse(
+    sims: &dyn Sims,
+    queue: &Queue,
+    init: &[State<f64>],
+    num: &Numerics,
+    emit: &mut dyn FnMut(usize, Outcome),
+) {
+    lanes::<4, false>(sims, queue, init, num, emit)
+}
+
+fn lanes_scalar(
+    sims: &dyn Sims,
+    queue: &Queue,
+    init: &[State<f64>],
+    num: &Numerics,
+    emit: &mut dyn FnMut(usize, Outcome),
+) {
+    lanes::<1, false>(sims, queue, init, num, emit)
+}
+
+/// Integrate the simulations of `sims` (paper coefficients) this kernel
+/// takes from `queue`, `level.lanes()` at a time side by side at `level`, a
+/// finished lane taking the next one, each one's index and outcome to
+/// `emit` as it finishes. Threads that share the queue share its
+/// simulations.
+///
+/// Panics when `level` is not [`supported`](SimdLevel::supported)
+/// (callers check).
+pub fn integrate_lanes(
+    level: SimdLevel,
+    sims: &dyn Sims,
+    queue: &Queue,
+    init: &[State<f64>],
+    num: &Numerics,
+    emit: &mut dyn FnMut(usize, Outcome),
+) {
     assert!(
         level.supported(),
         "SIMD level {} not supported",
         level.name()
     );
-    assert!(!sims.is_empty());
     match level {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the CPU supports the features (checked above).
-        SimdLevel::Avx512 => unsafe { lanes_avx512(sims, init, num) },
+        SimdLevel::Avx512 => unsafe { lanes_avx512(sims, queue, init, num, emit) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
-        SimdLevel::Avx2 => unsafe { lanes_avx2(sims, init, num) },
-        SimdLevel::Sse => lanes_sse(sims, init, num),
-        SimdLevel::Scalar => lanes_scalar(sims, init, num),
+        SimdLevel::Avx2 => unsafe { lanes_avx2(sims, queue, init, num, emit) },
+        SimdLevel::Sse => lanes_sse(sims, queue, init, num, emit),
+        SimdLevel::Scalar => lanes_scalar(sims, queue, init, num, emit),
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("checked by supported()"),
     }
