@@ -365,13 +365,7 @@ pub fn run_auto<E>(
     let (mut climbing, mut fallback, mut fallback_cycles) = (Vec::new(), Vec::new(), Vec::new());
     for (i, o) in first.into_iter().enumerate() {
         match o.summary.status {
-            Status::Ok => climbing.push(Climb {
-                i,
-                rung: FIRST,
-                cycles: o.summary.cycles,
-                last: o,
-                history: Vec::new(),
-            }),
+            Status::Ok => climbing.push(Climb::from(i, FIRST, o.summary.cycles, &o)),
             Status::Diverged => {
                 fallback.push(i);
                 fallback_cycles.push(o.summary.cycles);
@@ -400,13 +394,7 @@ pub fn run_auto<E>(
         for ((&i, o), before) in fallback.iter().zip(rerun).zip(fallback_cycles) {
             let cycles = before + o.summary.cycles;
             if o.summary.status == Status::Ok {
-                climbing.push(Climb {
-                    i,
-                    rung: FALLBACK,
-                    cycles,
-                    last: o,
-                    history: Vec::new(),
-                });
+                climbing.push(Climb::from(i, FALLBACK, cycles, &o));
             } else {
                 let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
                 summary.cycles = cycles;
@@ -445,7 +433,7 @@ fn climb<E>(
     while !climbing.is_empty() {
         let order = longest_first(&climbing);
         let idx: Vec<usize> = order.iter().map(|&j| climbing[j].i).collect();
-        let starts: Vec<State<f64>> = order.iter().map(|&j| climbing[j].last.state).collect();
+        let starts: Vec<State<f64>> = order.iter().map(|&j| climbing[j].start).collect();
         let rungs: Vec<usize> = order.iter().map(|&j| next[j]).collect();
         let round_num = Numerics {
             average: if probing {
@@ -496,7 +484,7 @@ fn climb<E>(
 fn longest_first(climbing: &[Climb]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..climbing.len()).collect();
     order.sort_by(|&a, &b| {
-        let cycles = |j: usize| climbing[j].last.summary.cycles;
+        let cycles = |j: usize| climbing[j].last_cycles;
         cycles(b).total_cmp(&cycles(a))
     });
     order
@@ -533,7 +521,6 @@ fn judge(
 ) -> Judged {
     let nf = LADDER[rung];
     c.cycles += f.summary.cycles;
-    c.history.push((LADDER[c.rung], c.last.summary));
     let est = estimate(&f.summary, nf, &c.history, p.kappa);
     let s = &f.summary;
     let done = s.status != Status::Ok || (!probing && meets(&est, s, p.span, num.step_tol));
@@ -550,20 +537,43 @@ fn judge(
         return Judged::Final(c.i, Outcome { summary, ..f });
     }
     let next = predict(rung, &shortfall(&est, s, p.span, num.step_tol));
-    Judged::Climb(Climb { rung, last: f, ..c }, next)
+    c.history.push((nf, f.summary));
+    let c = Climb {
+        last_cycles: f.summary.cycles,
+        start: f.state,
+        ..c
+    };
+    Judged::Climb(c, next)
 }
 
-/// A simulation on its way up the ladder: its index, the rung it ran at
-/// last and that run's outcome.
+/// A simulation on its way up the ladder: its index, and what the next
+/// rung needs of the runs so far (the record is moved
+/// at every round, so it holds the start state and the cycles, not the
+/// whole outcome).
 struct Climb {
     i: usize,
-    rung: usize,
     /// Cycles integrated at every rung so far, this one's included.
     cycles: f64,
-    last: Outcome,
-    /// Every earlier rung's count and summary ([`estimate`] takes the
-    /// largest over them).
+    /// Cycles the last rung took (the order of the next round, [`longest_first`]).
+    last_cycles: f64,
+    /// The state the last rung ended in: the next one's start.
+    start: State<f64>,
+    /// Every rung's count and summary so far, the last one's included
+    /// ([`estimate`] takes the largest over them).
     history: Vec<(u32, Summary)>,
+}
+
+impl Climb {
+    /// Simulation `i`, ok at `rung` with outcome `o` after `cycles` in all.
+    fn from(i: usize, rung: usize, cycles: f64, o: &Outcome) -> Climb {
+        Climb {
+            i,
+            cycles,
+            last_cycles: o.summary.cycles,
+            start: o.state,
+            history: vec![(LADDER[rung], o.summary)],
+        }
+    }
 }
 
 /// Run the simulations `idx` of `params` at the ladder rungs `rungs`, from
