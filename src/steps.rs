@@ -365,7 +365,7 @@ pub fn run_auto<E>(
     let (mut climbing, mut fallback, mut fallback_cycles) = (Vec::new(), Vec::new(), Vec::new());
     for (i, o) in first.into_iter().enumerate() {
         match o.summary.status {
-            Status::Ok => climbing.push(Climb::from(i, FIRST, o.summary.cycles, &o)),
+            Status::Ok => climbing.push(Climb::new(i, FIRST, o.summary.cycles, &o)),
             Status::Diverged => {
                 fallback.push(i);
                 fallback_cycles.push(o.summary.cycles);
@@ -394,7 +394,7 @@ pub fn run_auto<E>(
         for ((&i, o), before) in fallback.iter().zip(rerun).zip(fallback_cycles) {
             let cycles = before + o.summary.cycles;
             if o.summary.status == Status::Ok {
-                climbing.push(Climb::from(i, FALLBACK, cycles, &o));
+                climbing.push(Climb::new(i, FALLBACK, cycles, &o));
             } else {
                 let mut summary = with_estimate(o.summary, &[], LADDER[FALLBACK]);
                 summary.cycles = cycles;
@@ -547,9 +547,8 @@ fn judge(
 }
 
 /// A simulation on its way up the ladder: its index, and what the next
-/// rung needs of the runs so far (the record is moved
-/// at every round, so it holds the start state and the cycles, not the
-/// whole outcome).
+/// rung needs of the runs so far (the record is moved at every round, so
+/// it holds the start state and the cycles, not the whole last outcome).
 struct Climb {
     i: usize,
     /// Cycles integrated at every rung so far, this one's included.
@@ -565,7 +564,7 @@ struct Climb {
 
 impl Climb {
     /// Simulation `i`, ok at `rung` with outcome `o` after `cycles` in all.
-    fn from(i: usize, rung: usize, cycles: f64, o: &Outcome) -> Climb {
+    fn new(i: usize, rung: usize, cycles: f64, o: &Outcome) -> Climb {
         Climb {
             i,
             cycles,

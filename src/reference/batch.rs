@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 
 use super::rk4::{fixed_from, simulate_from, Outcome, Queue, Sims};
-use super::simd::{integrate_lanes, SimdLevel};
+use super::simd::{integrate_lanes, LaneWork, SimdLevel};
 pub use crate::arith::Precision;
 use crate::model::dynamics::State;
 use crate::model::sim_params::SimParams;
@@ -123,8 +123,13 @@ fn run_steps_from(
         .map(|_| {
             let mut got = Vec::new();
             for run in &runs {
-                let mut emit = |j: usize, o| got.push((run.index[j], o));
-                integrate_lanes(level, run, &run.queue, &run.warm, &at(run.n), &mut emit);
+                let work = LaneWork {
+                    sims: run,
+                    queue: &run.queue,
+                    init: &run.warm,
+                    num: &at(run.n),
+                };
+                integrate_lanes(level, &work, &mut |j, o| got.push((run.index[j], o)));
             }
             got
         })
