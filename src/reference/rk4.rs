@@ -827,9 +827,9 @@ impl<'q> Lanes<'q> {
 /// `init` is not empty, simulation i from the state `init[i]` at its cycle
 /// start: a warm start) until each has finished (settled and averaged,
 /// capped, or diverged) and hand its [`Outcome`] (summary, final state, the
-/// last cycle's half-phase state) to `emit(index, outcome)`, `L::LANES` at a
-/// time with refilling, at the fixed `num.steps` (auto is resolved above the kernel
-/// by [`crate::steps::run_auto`]; given auto, the ladder's top).
+/// last cycle's half-phase state) to `emit(index, outcome)`, `L::LANES` at
+/// a time with refilling, at the fixed `num.steps` (auto is resolved above
+/// the kernel by [`crate::steps::run_auto`]; given auto, the ladder's top).
 /// `observe` sees every sample of the first simulation's
 /// averaged cycles (pass `|_| {}` when no trace is wanted). Each pass of the
 /// loop is wing.wgsl `main`'s: [`cycle`], [`Track::boundary`], the
@@ -911,10 +911,10 @@ pub fn integrate<L: Lane, S: Sims + ?Sized>(
                 if !lanes.live[i] {
                     continue;
                 }
-                let sim = &sims.get(lanes.sim[i]);
-                p.set_lane(i, sim);
+                let sim = sims.get(lanes.sim[i]);
+                p.set_lane(i, &sim);
                 t.warm(i, init.get(lanes.sim[i]));
-                let one = SimParams::gather::<L::One>(std::slice::from_ref(sim));
+                let one = SimParams::gather::<L::One>(std::slice::from_ref(&sim));
                 let unit =
                     cosines[sim.n1 as usize].get_or_insert_with(|| drive_cosines(&one, steps));
                 for (g, c) in grid.iter_mut().zip(step_consts(&one, unit)) {
