@@ -21,10 +21,9 @@
 
 use std::time::Instant;
 
-use flapscape::backend::Outcome;
+use flapscape::backend::{Outcome, Start};
 use flapscape::compare::random_params;
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
-use flapscape::model::dynamics::State;
 use flapscape::params::{HingeKind, Numerics, Params, Steps, Transient};
 use flapscape::summary::Status;
 use serde_json::json;
@@ -102,7 +101,7 @@ fn mixed_rungs(g: &mut GpuBackend, n: usize, repeat: usize) -> serde_json::Value
 /// Auto steps over `g`, rungs warm-started (`warm`) or each from rest.
 fn auto(g: &mut GpuBackend, params: &[Params], num: &Numerics, warm: bool) -> (Vec<Outcome>, f64) {
     let mut steps = 0.0;
-    let out = flapscape::steps::run_auto(params, &[], num, |ps, ys: &[State<f64>], counts, n| {
+    let out = flapscape::steps::run_auto(params, &[], num, |ps, ys: &[Start], counts, n| {
         let init = if warm { ys } else { &[] };
         let o = g.run_steps_from(ps, init, counts, n)?;
         steps += steps_of(&o, counts);

@@ -130,14 +130,15 @@ struct SimState {
     since_mark: f32,
     // D of the last cycle's last sample (twin: Track::drag_end).
     drag_end: f32,
+    // The contraction per cycle: inherited by a warm start until the
+    // transient ends (0: none), measured then (twin: Track::contraction).
+    contraction: f32,
     // Largest and smallest cycle means in the window of (lift, drag_abs,
     // yaw, psi_abs, phi_pp).
     hi: array<f32, 5>,
     lo: array<f32, 5>,
     // 0 not started, 1 running, 2 finished (GPU only).
     status: u32,
-    // To a multiple of the vec4 alignment (host: `SimState::_pad`).
-    _pad: u32,
 }
 
 // The MODEL.md §6 record (host: `SimSummary`, in `Summary::FIELDS` order),
@@ -175,6 +176,8 @@ struct SimSummary {
     // (arrays, not vec4: no padding after `status`).
     y_end: array<f32, 4>,
     y_half: array<f32, 4>,
+    // The settling contraction per cycle (host: `Outcome::contraction`).
+    contraction: f32,
 }
 
 // Simulations of the chunk that have finished (host: `Control`).
@@ -478,9 +481,9 @@ fn acc_add(s: Acc, c: Acc) -> Acc {
 }
 
 // A simulation before its first cycle, from the cycle-start state `y0`
-// (0: rest; twin: Track::start, and Track::warm for its state, boundary 0
-// and window start).
-fn fresh_state(y0: vec4<f32>) -> SimState {
+// with the inherited contraction `q0` (0: rest, none; twin: Track::start,
+// and Track::warm for its state, boundary 0, window start and contraction).
+fn fresh_state(y0: vec4<f32>, q0: f32) -> SimState {
     var s: SimState;
     let none = vec4<f32>(NO_HISTORY);
     s.y = y0;
@@ -509,6 +512,7 @@ fn fresh_state(y0: vec4<f32>) -> SimState {
     s.mark_d = NO_HISTORY;
     s.since_mark = 0.0;
     s.drag_end = 0.0;
+    s.contraction = q0;
     for (var k = 0; k < 5; k++) {
         s.hi[k] = -UNSET;
         s.lo[k] = UNSET;
@@ -625,6 +629,11 @@ fn boundary(s: ptr<function, SimState>, acc: Acc, dead: bool, p: SimParams) -> B
         if (s.cnt == s.half) {
             s.y_mid = y;
         }
+        // The tail of a transient that ended on an inherited contraction,
+        // from the window's first cycle (twin: Track::boundary).
+        if (s.tail.x < 0.0) {
+            s.tail = abs(sig_now - s.sig[0]) * (s.contraction / (1.0 - s.contraction));
+        }
     }
     s.age += 1.0;
     let finish = (avg && s.cnt >= s.win) || dead;
@@ -635,7 +644,13 @@ fn boundary(s: ptr<function, SimState>, acc: Acc, dead: bool, p: SimParams) -> B
     for (var k = 0; k < 4; k++) {
         d[k] = select(distance(y, s.hist[k], inv_omega), NO_HISTORY, s.age < f32(k + 1));
     }
-    let back = vec4<f32>(s.dist[0].x, s.dist[1].y, s.dist[2].z, s.dist[3].w);
+    var back = vec4<f32>(s.dist[0].x, s.dist[1].y, s.dist[2].z, s.dist[3].w);
+    // A warm start's inherited contraction stands in for the first
+    // boundary's missing D_1 history (twin: Track::boundary).
+    let inherited = s.age == 1.0 && s.contraction > 0.0;
+    if (inherited) {
+        back.x = d.x / max(s.contraction, TINY);
+    }
     let c = settle_check(d, back, job.settle_tol);
     var start = false;
     var period = 1.0;
@@ -664,9 +679,13 @@ fn boundary(s: ptr<function, SimState>, acc: Acc, dead: bool, p: SimParams) -> B
         s.mode = 1.0;
         s.y_start = y;
         s.settle_distance = c.distance;
+        s.contraction = select(0.0, c.gain / (1.0 + c.gain), period == 1.0);
         // The change of each cycle mean over the detected period, as far
         // as the contraction says is still to come.
         s.tail = abs(sig_now - period_back(s.sig, c.period)) * c.gain;
+        if (inherited) {
+            s.tail = vec4<f32>(-1.0);
+        }
     }
     var b: Boundary;
     b.sig_now = sig_now;
@@ -702,7 +721,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     if (s.status != STARTED) {
-        s = fresh_state(s.y);
+        s = fresh_state(s.y, s.contraction);
     }
     let p = params[i];
     let e2 = stop_e2(p);
@@ -766,6 +785,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             var out = summarize(s, b.sig_now, y_half, dead, p);
             out.y_end = array<f32, 4>(y.x, y.y, y.z, y.w);
             out.y_half = array<f32, 4>(y_half.x, y_half.y, y_half.z, y_half.w);
+            out.contraction = s.contraction;
             summaries[i] = out;
             s.status = FINISHED;
             atomicAdd(&control.finished, 1u);

@@ -11,6 +11,7 @@
 pub use crate::arith::{Precision, SimdError};
 use crate::model::dynamics::State;
 use crate::params::{Numerics, ParamError, Params};
+pub use crate::reference::settle::INHERITED_MAX;
 use crate::summary::Summary;
 
 crate::named::named_enum! {
@@ -200,6 +201,11 @@ pub struct Outcome {
     /// The state at the last cycle's half phase θ = π (at κ = 0.5, its
     /// negation is the cycle-start state of the mirror-image orbit).
     pub half: State<f64>,
+    /// The settling test's contraction per cycle q = D₁(n)/D₁(n − 1) when
+    /// the transient ended with period 1 (0 for any other period, a fixed
+    /// transient that ended still expanding, or a lane that never settled):
+    /// what a warm start from `state` inherits ([`Start`]).
+    pub contraction: f64,
 }
 
 impl Outcome {
@@ -209,6 +215,42 @@ impl Outcome {
             summary: Summary::diverged(),
             state: [f64::NAN; 4],
             half: [f64::NAN; 4],
+            contraction: 0.0,
+        }
+    }
+
+    /// A warm start from where this outcome ended, inheriting its
+    /// contraction where that is at most [`INHERITED_MAX`] (else none).
+    pub fn start(&self) -> Start {
+        let q = self.contraction;
+        Start {
+            y: self.state,
+            contraction: if q <= INHERITED_MAX { q } else { 0.0 },
+        }
+    }
+}
+
+/// Where a warm-started simulation begins: its cycle-start state and the
+/// contraction per cycle of the run it continues (0: none known). The
+/// settling test needs two distances for a contraction, so a start from a
+/// bare state cannot end its transient before its second cycle; one that
+/// inherits a contraction uses it at the first boundary in place of the
+/// distance it does not have yet (`settle` module docs), the orbit it
+/// settles onto being its previous run's at another step count.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Start {
+    /// (φ, ψ, φ̇, ψ̇) at the cycle start.
+    pub y: State<f64>,
+    /// q per cycle, in [0, 1); 0: none.
+    pub contraction: f64,
+}
+
+impl From<State<f64>> for Start {
+    /// A start from a bare state (a user's, a branch's): no contraction.
+    fn from(y: State<f64>) -> Start {
+        Start {
+            y,
+            contraction: 0.0,
         }
     }
 }

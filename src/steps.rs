@@ -65,7 +65,7 @@
 //! the CPU (f64, f32, SIMD lanes refilling independently, grouped by step
 //! count) and the GPU share it.
 
-use crate::backend::Outcome;
+use crate::backend::{Outcome, Start};
 use crate::compare::Scale;
 use crate::model::dynamics::State;
 use crate::params::{Numerics, Params, Steps};
@@ -339,8 +339,9 @@ pub fn ladder_exhausted(s: &Summary, num: &Numerics) -> bool {
 /// fixed count is one call of `run`, exactly as before (`steps` set); auto
 /// walks the ladder (module docs), its first rung and fallback from `init`.
 /// `run(params, init, steps, num)` runs simulation i of `params` at
-/// `steps[i]` steps per cycle (one call may mix rungs) from the cycle-start
-/// state `init[i]` (`init` empty: every one from rest), with the other
+/// `steps[i]` steps per cycle (one call may mix rungs) from the [`Start`]
+/// `init[i]` (`init` empty: every one from rest; a warm rung's inherits
+/// the contraction of the rung before it), with the other
 /// numerics of `num` (whose `steps` is the largest of `steps`, fixed), and
 /// returns each one's [`Outcome`] in order; so does `run_auto` (the states
 /// of the run reported).
@@ -348,9 +349,11 @@ pub fn run_auto<E>(
     params: &[Params],
     init: &[State<f64>],
     num: &Numerics,
-    mut run: impl FnMut(&[Params], &[State<f64>], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
+    mut run: impl FnMut(&[Params], &[Start], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
 ) -> Result<Vec<Outcome>, E> {
     assert!(init.is_empty() || init.len() == params.len());
+    let init: Vec<Start> = init.iter().map(|&y| y.into()).collect();
+    let init = &init[..];
     if num.steps != Steps::Auto {
         let n = num.steps.most();
         let mut out = run(params, init, &vec![n; params.len()], num)?;
@@ -383,7 +386,7 @@ pub fn run_auto<E>(
     }
     climb(params, climbing, PROBE, true, num, &mut run, &mut out)?;
     if !fallback.is_empty() {
-        let ys: Vec<State<f64>> = fallback
+        let ys: Vec<Start> = fallback
             .iter()
             .filter_map(|&i| init.get(i))
             .copied()
@@ -426,14 +429,14 @@ fn climb<E>(
     first: usize,
     mut probing: bool,
     num: &Numerics,
-    run: &mut impl FnMut(&[Params], &[State<f64>], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
+    run: &mut impl FnMut(&[Params], &[Start], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
     out: &mut [Outcome],
 ) -> Result<(), E> {
     let mut next: Vec<usize> = vec![first; climbing.len()];
     while !climbing.is_empty() {
         let order = longest_first(&climbing);
         let idx: Vec<usize> = order.iter().map(|&j| climbing[j].i).collect();
-        let starts: Vec<State<f64>> = order.iter().map(|&j| climbing[j].start).collect();
+        let starts: Vec<Start> = order.iter().map(|&j| climbing[j].start).collect();
         let rungs: Vec<usize> = order.iter().map(|&j| next[j]).collect();
         let round_num = Numerics {
             average: if probing {
@@ -540,7 +543,7 @@ fn judge(
     c.history.push((nf, f.summary));
     let c = Climb {
         last_cycles: f.summary.cycles,
-        start: f.state,
+        start: f.start(),
         ..c
     };
     Judged::Climb(c, next)
@@ -555,8 +558,9 @@ struct Climb {
     cycles: f64,
     /// Cycles the last rung took (the order of the next round, [`longest_first`]).
     last_cycles: f64,
-    /// The state the last rung ended in: the next one's start.
-    start: State<f64>,
+    /// The state the last rung ended in and its contraction: the next
+    /// one's start.
+    start: Start,
     /// Every rung's count and summary so far, the last one's included
     /// ([`estimate`] takes the largest over them).
     history: Vec<(u32, Summary)>,
@@ -569,21 +573,21 @@ impl Climb {
             i,
             cycles,
             last_cycles: o.summary.cycles,
-            start: o.state,
+            start: o.start(),
             history: vec![(LADDER[rung], o.summary)],
         }
     }
 }
 
 /// Run the simulations `idx` of `params` at the ladder rungs `rungs`, from
-/// `init` (empty: from rest; else one state per simulation of `idx`).
+/// `init` (empty: from rest; else one start per simulation of `idx`).
 fn run_round<E>(
     params: &[Params],
     idx: &[usize],
-    init: &[State<f64>],
+    init: &[Start],
     rungs: &[usize],
     num: &Numerics,
-    run: &mut impl FnMut(&[Params], &[State<f64>], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
+    run: &mut impl FnMut(&[Params], &[Start], &[u32], &Numerics) -> Result<Vec<Outcome>, E>,
 ) -> Result<Vec<Outcome>, E> {
     let ps: Vec<Params> = idx.iter().map(|&i| params[i]).collect();
     let steps: Vec<u32> = rungs.iter().map(|&r| LADDER[r]).collect();

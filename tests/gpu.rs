@@ -10,7 +10,7 @@
 
 mod common;
 
-use flapscape::backend::Outcome;
+use flapscape::backend::{Outcome, Start};
 use flapscape::branches::{branches, BRANCH_VARS};
 use flapscape::compare::{random_params, Comparison, Tolerances};
 use flapscape::engine::{open_backend, Backend, BackendChoice, CpuBackend};
@@ -403,6 +403,71 @@ fn gpu_warm_start_matches_the_f32_twin() {
     );
 }
 
+/// A warm start on the GPU that inherits its previous run's contraction
+/// (`Outcome::start`) ends its transient at the first boundary, as the
+/// CPU's does (`rk4::tests::inherited_contraction_…`): continued from the
+/// orbit at 128 steps at 192, it averages after 1 cycle where most bare
+/// starts need 2, within both bars of the bare start's results.
+#[test]
+fn gpu_inherited_contraction_ends_a_warm_transient_at_once() {
+    let mut g = gpu_or_skip!(GpuOptions::default());
+    let num = Numerics::default();
+    let params = random_params(96, 5);
+    let n = params.len();
+    let rest = g
+        .run_steps_from(&params, &[], &vec![128; n], &num)
+        .expect("from rest");
+    let inherited: Vec<Start> = rest.iter().map(Outcome::start).collect();
+    let bare: Vec<Start> = rest.iter().map(|o| o.state.into()).collect();
+    let warm = g
+        .run_steps_from(&params, &inherited, &vec![192; n], &num)
+        .expect("inherited");
+    let cold = g
+        .run_steps_from(&params, &bare, &vec![192; n], &num)
+        .expect("bare");
+    let window = num.average as f64;
+    let (mut eligible, mut at_once, mut bare_at_once) = (0, 0, 0);
+    for i in 0..n {
+        let r = &rest[i].summary;
+        if r.status != Status::Ok || inherited[i].contraction == 0.0 {
+            continue;
+        }
+        assert!(inherited[i].contraction <= flapscape::backend::INHERITED_MAX);
+        eligible += 1;
+        let (w, c) = (&warm[i].summary, &cold[i].summary);
+        at_once += (w.cycles == 1.0 + window) as usize;
+        bare_at_once += (c.cycles == 1.0 + window) as usize;
+        assert_eq!(w.status, Status::Ok, "{i}");
+        for (x, ex, y, ey, name) in [
+            (w.lift, w.lift_err, c.lift, c.lift_err, "lift"),
+            (
+                w.drag_abs,
+                w.drag_abs_err,
+                c.drag_abs,
+                c.drag_abs_err,
+                "drag_abs",
+            ),
+            (w.yaw, w.yaw_err, c.yaw, c.yaw_err, "yaw"),
+            (w.phi_pp, w.phi_pp_err, c.phi_pp, c.phi_pp_err, "phi_pp"),
+        ] {
+            assert!(ex.is_finite() && ex > 0.0, "{i}: {name}_err {ex}");
+            assert!(
+                (x - y).abs() <= ex + ey,
+                "{i}: {name} {x} ± {ex} vs bare {y} ± {ey}"
+            );
+        }
+    }
+    assert!(eligible >= 40, "{eligible} eligible of {n}");
+    assert!(
+        at_once * 10 >= eligible * 9,
+        "{at_once} of {eligible} at once"
+    );
+    assert!(
+        bare_at_once < at_once,
+        "{bare_at_once} bare of {eligible} at once"
+    );
+}
+
 /// One dispatch mixing step counts gives every simulation the bits it
 /// gets in a dispatch of its count alone (from rest and warm-started), its
 /// own `steps`, and the caller's order back.
@@ -426,13 +491,13 @@ fn gpu_mixed_step_counts_equal_each_count_alone() {
     let starts = g
         .run_steps_from(&params, &[], &vec![32; params.len()], &num)
         .expect("start states");
-    let warm: Vec<State<f64>> = starts
+    let warm: Vec<Start> = starts
         .iter()
         .map(|o| {
             if o.state.iter().all(|x| x.is_finite()) {
-                o.state
+                o.start()
             } else {
-                [0.0; 4]
+                [0.0; 4].into()
             }
         })
         .collect();
@@ -443,7 +508,7 @@ fn gpu_mixed_step_counts_equal_each_count_alone() {
         for &n in &counts {
             let idx: Vec<usize> = (0..params.len()).filter(|&i| steps[i] == n).collect();
             let ps: Vec<Params> = idx.iter().map(|&i| params[i]).collect();
-            let ys: Vec<State<f64>> = idx.iter().filter_map(|&i| init.get(i)).copied().collect();
+            let ys: Vec<Start> = idx.iter().filter_map(|&i| init.get(i)).copied().collect();
             let alone = g
                 .run_steps_from(&ps, &ys, &vec![n; ps.len()], &num)
                 .expect("alone");

@@ -74,16 +74,16 @@ const _: () = assert!(size_of::<Acc>() == 44);
 /// What survives between dispatches: the Rust kernel's per-lane
 /// [`Track`] in f32, then the GPU's own run status; the host writes it at
 /// chunk start (status 0 = not started, `track.y` the start: zero for
-/// rest, else a warm start), then only the GPU reads and writes it.
-/// Mirrors WGSL `SimState` (storage, read_write, binding 2).
+/// rest, else a warm start, with `track.contraction` the one it
+/// inherits), then only the GPU reads and writes it. Its size is a multiple
+/// of the vec4 alignment without padding. Mirrors WGSL `SimState`
+/// (storage, read_write, binding 2).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct SimState {
     pub track: Track<f32>,
     /// 0 not started, 1 running, 2 finished.
     pub status: u32,
-    /// To the WGSL struct's size, a multiple of its vec4 alignment.
-    pub _pad: u32,
 }
 const _: () = assert!(size_of::<SimState>() == 432);
 
@@ -101,8 +101,10 @@ pub struct SimSummary {
     pub y_end: [f32; 4],
     /// The state at the last cycle's half phase θ = π.
     pub y_half: [f32; 4],
+    /// The settling contraction per cycle ([`Outcome::contraction`]).
+    pub contraction: f32,
 }
-const _: () = assert!(size_of::<SimSummary>() == 4 * Summary::COUNT + 4 + 32);
+const _: () = assert!(size_of::<SimSummary>() == 4 * Summary::COUNT + 4 + 32 + 4);
 
 /// The chunk's count of finished simulations. Mirrors WGSL `Control`
 /// (storage, read_write, binding 4; an atomic there).
@@ -131,6 +133,7 @@ impl SimSummary {
             summary: self.to_summary()?,
             state: self.y_end.map(f64::from),
             half: self.y_half.map(f64::from),
+            contraction: self.contraction.into(),
         })
     }
 }
@@ -345,7 +348,6 @@ mod tests {
     fn sim_state_matches_wgsl() {
         let mut members = Track::<f32>::offsets();
         members.push(("status", offset_of!(SimState, status)));
-        members.push(("_pad", offset_of!(SimState, _pad)));
         check("SimState", size_of::<SimState>(), &members);
         check("Acc", size_of::<Acc>(), &Acc::offsets());
         layout!(Control { finished });
@@ -357,6 +359,7 @@ mod tests {
         members.push(("status", offset_of!(SimSummary, status)));
         members.push(("y_end", offset_of!(SimSummary, y_end)));
         members.push(("y_half", offset_of!(SimSummary, y_half)));
+        members.push(("contraction", offset_of!(SimSummary, contraction)));
         check("SimSummary", size_of::<SimSummary>(), &members);
     }
 
@@ -420,6 +423,7 @@ mod tests {
             status: 1,
             y_end: [0.5, -0.25, 2.0, 3.0],
             y_half: [-1.0; 4],
+            contraction: 0.25,
         };
         let raw: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(&s));
         let h = s.to_summary().unwrap();
@@ -438,11 +442,13 @@ mod tests {
             (cycles_word.expect("cycles") as f64 + 1.0, 0.0)
         );
         assert!(SimSummary { status: 7, ..s }.to_summary().is_none());
-        // The end states follow the status word.
+        // The end states follow the status word, then the contraction.
         let o = s.to_outcome().unwrap();
         assert_eq!((o.state, o.half), ([0.5, -0.25, 2.0, 3.0], [-1.0; 4]));
+        assert_eq!(o.contraction, 0.25);
         let n = Summary::COUNT;
         assert_eq!((raw[n + 1], raw[n + 4], raw[n + 5]), (0.5, 3.0, -1.0));
+        assert_eq!(raw[n + 9], 0.25);
     }
 
     /// SimParams carries exactly the f32 numbers of the CPU twin.

@@ -27,7 +27,7 @@
 
 use bytemuck::Zeroable;
 
-use crate::backend::{Backend, EngineError, GpuError, Outcome};
+use crate::backend::{Backend, EngineError, GpuError, Outcome, Start};
 use crate::model::dynamics::State;
 use crate::params::{kernel_class_order, Numerics, ParamError, Params, Steps};
 use crate::summary::Summary;
@@ -369,7 +369,7 @@ impl Backend for GpuBackend {
 /// `steps[i]` steps per cycle from `init[i]` (`init` empty: from rest).
 struct Batch<'a> {
     params: &'a [Params],
-    init: &'a [State<f64>],
+    init: &'a [Start],
     steps: &'a [u32],
     num: &'a Numerics,
 }
@@ -389,7 +389,8 @@ impl Batch<'_> {
                 .iter()
                 .map(|&i| {
                     let mut s = SimState::zeroed();
-                    s.track.y = self.init[i].map(|c| c as f32);
+                    s.track.y = self.init[i].y.map(|c| c as f32);
+                    s.track.contraction = self.init[i].contraction as f32;
                     s
                 })
                 .collect()
@@ -425,15 +426,15 @@ impl GpuBackend {
     }
 
     /// Simulation i of `params` at `steps[i]` RK4 steps per cycle (one
-    /// dispatch may mix counts) from the cycle-start state `init[i]`
-    /// (`init` empty: every one from rest), with `num`'s settling and
+    /// dispatch may mix counts) from the [`Start`] `init[i]` (`init` empty:
+    /// every one from rest), with `num`'s settling and
     /// window (`num.steps` is not read); each one's [`Outcome`] in
     /// `params`' order. A simulation's numbers do not depend on its
     /// neighbours or their counts.
     pub fn run_steps_from(
         &mut self,
         params: &[Params],
-        init: &[State<f64>],
+        init: &[Start],
         steps: &[u32],
         num: &Numerics,
     ) -> Result<Vec<Outcome>, EngineError> {

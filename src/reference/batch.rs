@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use super::rk4::{fixed_from, simulate_from, Outcome, Queue, Sims};
+use super::rk4::{fixed_from, simulate_from, Outcome, Queue, Sims, Start};
 use super::simd::{integrate_lanes, LaneWork, SimdLevel};
 pub use crate::arith::Precision;
 use crate::model::dynamics::State;
@@ -52,11 +52,11 @@ pub fn run_batch_at(
 /// One simulation at the fixed count of `num` from `init` (None: from rest).
 fn run_scalar_fixed(
     p: &Params,
-    init: Option<State<f64>>,
+    init: Option<Start>,
     num: &Numerics,
     precision: Precision,
 ) -> Outcome {
-    let init: Vec<State<f64>> = init.into_iter().collect();
+    let init: Vec<Start> = init.into_iter().collect();
     match precision {
         Precision::F64 => fixed_from::<f64>(p, &init, num),
         Precision::F32 | Precision::F32Simd => fixed_from::<f32>(p, &init, num),
@@ -89,7 +89,7 @@ pub fn run_batch_from(
 /// lanes share one step grid and mostly one branch of the kernel.
 fn run_steps_from(
     params: &[Params],
-    init: &[State<f64>],
+    init: &[Start],
     steps: &[u32],
     num: &Numerics,
     precision: Precision,
@@ -149,13 +149,13 @@ struct StepRun<'a> {
     params: &'a [Params],
     /// Their indices in the batch.
     index: &'a [usize],
-    /// Their start states (empty: from rest).
-    warm: Vec<State<f64>>,
+    /// Their starts (empty: from rest).
+    warm: Vec<Start>,
     queue: Queue,
 }
 
 impl<'a> StepRun<'a> {
-    fn new(index: &'a [usize], params: &'a [Params], init: &[State<f64>], n: u32) -> StepRun<'a> {
+    fn new(index: &'a [usize], params: &'a [Params], init: &[Start], n: u32) -> StepRun<'a> {
         StepRun {
             n,
             params,

@@ -376,6 +376,12 @@ lane_state! {
     /// D of the last cycle's last sample (mN; 0 before the first cycle),
     /// for the kink of the step that ends the cycle ([`kink`]).
     drag_end: L,
+    /// The contraction per cycle q (`backend::Outcome::contraction`): in
+    /// the transient, the one a warm start inherited (0: none), which the
+    /// first boundary's settling test takes for the D₁ it has no earlier
+    /// distance to divide by; from the transient's end, the one measured
+    /// then (period 1; 0 otherwise).
+    contraction: L,
     /// Largest and smallest cycle means in the window of (lift, drag_abs,
     /// yaw, psi_abs, phi_pp).
     hi: [L; 5],
@@ -419,6 +425,7 @@ impl<L: Lane> Track<L> {
             mark_d: big,
             since_mark: zero,
             drag_end: zero,
+            contraction: zero,
             hi: [L::c(-settle::UNSET); 5],
             lo: [L::c(settle::UNSET); 5],
         }
@@ -437,11 +444,16 @@ impl<L: Lane> Track<L> {
 }
 
 impl<L: Lane> Track<L> {
-    /// Lane `i`, fresh, starts from `y` instead of rest (a warm start): its
-    /// state, boundary 0 and window start are `y`.
+    /// Lane `i`, fresh, starts from `start` instead of rest (a warm
+    /// start): its state, boundary 0 and window start are `start.y`, and it
+    /// inherits `start.contraction`.
     #[inline(always)]
-    fn warm(&mut self, i: usize, y: Option<&State<f64>>) {
-        let Some(y) = y else { return };
+    fn warm(&mut self, i: usize, start: Option<&Start>) {
+        let Some(&Start { y, contraction }) = start else {
+            return;
+        };
+        self.contraction
+            .set_lane(i, <L::One as Lane>::c(contraction));
         for (c, &v) in y.iter().enumerate() {
             let v = <L::One as Lane>::c(v);
             self.y[c].set_lane(i, v);
@@ -546,6 +558,14 @@ impl<L: Lane> Track<L> {
         spread(4, sig_now[3]);
         t.cnt += L::select(avg, one, zero);
         t.y_mid = select4(avg & t.cnt.eq(t.half), y, t.y_mid);
+        // A transient that ended at the first boundary on an inherited
+        // contraction had no earlier cycle to take the change of its means
+        // from (its tail is −1, pending): the window's first cycle gives it,
+        // against the cycle before, as the test would have at boundary 2.
+        let pending = avg & t.tail[0].lt(zero);
+        let g = t.contraction / (one - t.contraction);
+        let late: [L; 4] = four(|f| (sig_now[f] - t.sig[0][f]).abs() * g);
+        t.tail = select4(pending, late, t.tail);
         t.age += one;
         let finish = (avg & !t.cnt.lt(t.win)) | dead;
 
@@ -555,7 +575,17 @@ impl<L: Lane> Track<L> {
             let dk = settle::distance(&y, &t.hist[k], inv_omega);
             L::select(t.age.lt(L::c((k + 1) as f64)), big, dk)
         });
+        // At the first boundary D₁ has no earlier distance; a warm start's
+        // inherited contraction q stands in for it (D₁/q: the test then
+        // sees q). Only period 1: Dₖ for k > 1 starts at boundary k.
+        let inherited = t.age.eq(one) & zero.lt(t.contraction);
         let back: [L; MAX_PERIOD] = four(|k| t.dist[k][k]);
+        let back0 = L::select(
+            inherited,
+            d[0] / t.contraction.max(L::c(settle::TINY)),
+            back[0],
+        );
+        let back = [back0, back[1], back[2], back[3]];
         let c = settle::check(d, back, r.tol);
         let (start, period) = match r.fixed {
             None => {
@@ -581,10 +611,14 @@ impl<L: Lane> Track<L> {
         t.mode = L::select(start, one, t.mode);
         t.y_start = select4(start, y, t.y_start);
         t.settle_distance = L::select(start, c.distance, t.settle_distance);
+        // q = g/(1 + g) from the gain g = q/(1 − q); 0 where not contracting.
+        let q = L::select(period.eq(one), c.gain / (one + c.gain), zero);
+        t.contraction = L::select(start, q, t.contraction);
         // The change of each cycle mean over the settled period, as far as
         // the contraction says is still to come.
         let sig_back = t.period_back(c.period);
         let tail: [L; 4] = four(|f| (sig_now[f] - sig_back[f]).abs() * c.gain);
+        let tail = select4(inherited, [-one; 4], tail);
         t.tail = select4(start, tail, t.tail);
         Boundary { sig_now, finish, d }
     }
@@ -839,7 +873,7 @@ pub fn integrate<L: Lane, S: Sims + ?Sized>(
     sims: &S,
     queue: &Queue,
     num: &Numerics,
-    init: &[State<f64>],
+    init: &[Start],
     mut emit: impl FnMut(usize, Outcome),
     mut observe: impl FnMut(&Sample<L>),
 ) {
@@ -886,6 +920,7 @@ pub fn integrate<L: Lane, S: Sims + ?Sized>(
                         summary: out(i),
                         state: t.y.map(|c| c.lane(i)),
                         half: y_half.map(|c| c.lane(i)),
+                        contraction: t.contraction.lane(i),
                     };
                     emit(lanes.sim[i], outcome);
                     refill |= lanes.refill(i);
@@ -1029,7 +1064,7 @@ fn summarize<'a, L: Lane>(
 }
 
 /// One simulation's outcome: its summary and final states (φ, ψ, φ̇, ψ̇).
-pub use crate::backend::Outcome;
+pub use crate::backend::{Outcome, Start};
 
 /// Integrate one validated parameter set in scalar precision `T` (f64 or
 /// f32), with `num.steps` fixed or auto ([`crate::steps::run_auto`]; the
@@ -1063,7 +1098,7 @@ pub fn simulate_from<T: Lane<Mask = bool>>(
 /// from `init[0]`.
 pub(crate) fn fixed_from<T: Lane<Mask = bool>>(
     p: &Params,
-    init: &[State<f64>],
+    init: &[Start],
     num: &Numerics,
 ) -> Outcome {
     let sims = [SimParams::new(p, num.steps.most())];
@@ -1148,10 +1183,12 @@ pub fn trace(
 
 #[cfg(test)]
 mod tests {
-    use super::{integrate, kink, Queue};
-    use crate::lane::Pack;
+    use super::{integrate, kink, Outcome, Queue, Start};
+    use crate::backend::INHERITED_MAX;
+    use crate::lane::{Lane, Pack};
     use crate::model::sim_params::SimParams;
     use crate::params::{Numerics, Steps};
+    use crate::summary::Status;
     use std::f64::consts::PI;
 
     /// Lane kernels on several threads sharing one [`Queue`] run every
@@ -1202,6 +1239,106 @@ mod tests {
         }
         assert!(seen.iter().all(|&n| n == 1), "{seen:?}");
         assert!(alone.iter().all(Option::is_some));
+    }
+
+    /// Every simulation of `sims` from `init` (empty: rest) on lane type `L`.
+    fn run_all<L: Lane>(sims: &[SimParams<f64>], init: &[Start], num: &Numerics) -> Vec<Outcome> {
+        let mut out = vec![Outcome::none(); sims.len()];
+        let queue = Queue::new(sims.len());
+        integrate::<L, _>(sims, &queue, num, init, |i, o| out[i] = o, |_| {});
+        out
+    }
+
+    /// A warm start that inherits its previous run's contraction (q ≤
+    /// `INHERITED_MAX`) may end its transient at the first boundary: from
+    /// the orbit at 128 steps, continued at 192 (a rung of `steps: "auto"`),
+    /// it averages after 1 cycle where a bare start needs 2, and its
+    /// results stay within both bars of the bare start's, its bars finite
+    /// (the tail taken at the window's first cycle). A slower q is not
+    /// inherited.
+    fn inherited_contraction_ends_a_warm_transient_at_once<L: Lane>(what: &str) {
+        let at = |n: u32| Numerics {
+            steps: Steps::Fixed(n),
+            ..Numerics::default()
+        };
+        let params = crate::compare::random_params(96, 5);
+        let sims = |n: u32| -> Vec<SimParams<f64>> {
+            params.iter().map(|p| SimParams::new(p, n)).collect()
+        };
+        let rest = run_all::<L>(&sims(128), &[], &at(128));
+        let inherited: Vec<Start> = rest.iter().map(Outcome::start).collect();
+        let bare: Vec<Start> = rest.iter().map(|o| o.state.into()).collect();
+        let warm = run_all::<L>(&sims(192), &inherited, &at(192));
+        let cold = run_all::<L>(&sims(192), &bare, &at(192));
+        let num = at(192);
+        let window = num.average as f64;
+        let (mut eligible, mut at_once, mut bare_at_once) = (0, 0, 0);
+        for (i, r) in rest.iter().enumerate() {
+            let q = r.contraction;
+            assert!((0.0..1.0).contains(&q), "{what} {i}: q {q}");
+            let ok = r.summary.status == Status::Ok && r.summary.period == 1.0;
+            if !ok || q == 0.0 || q > INHERITED_MAX {
+                assert_eq!(inherited[i].contraction, 0.0, "{what} {i}: q {q} inherited");
+                continue;
+            }
+            eligible += 1;
+            let (w, c) = (&warm[i].summary, &cold[i].summary);
+            // A bare start ends at once only where D₁ is at round-off.
+            bare_at_once += (c.cycles == 1.0 + window) as usize;
+            assert!(
+                w.cycles <= c.cycles,
+                "{what} {i}: {} > {}",
+                w.cycles,
+                c.cycles
+            );
+            at_once += (w.cycles == 1.0 + window) as usize;
+            assert_eq!(w.status, Status::Ok, "{what} {i}");
+            // Against the bare warm start, which averages a cycle later.
+            for (x, ex, y, ey, name) in [
+                (w.lift, w.lift_err, c.lift, c.lift_err, "lift"),
+                (
+                    w.drag_abs,
+                    w.drag_abs_err,
+                    c.drag_abs,
+                    c.drag_abs_err,
+                    "drag_abs",
+                ),
+                (w.yaw, w.yaw_err, c.yaw, c.yaw_err, "yaw"),
+                (w.phi_pp, w.phi_pp_err, c.phi_pp, c.phi_pp_err, "phi_pp"),
+            ] {
+                assert!(ex.is_finite() && ex > 0.0, "{what} {i}: {name}_err {ex}");
+                assert!(
+                    (x - y).abs() <= ex + ey,
+                    "{what} {i}: {name} {x} ± {ex} vs bare {y} ± {ey}"
+                );
+            }
+        }
+        assert!(
+            eligible >= 40,
+            "{what}: {eligible} eligible of {}",
+            rest.len()
+        );
+        assert!(
+            at_once * 10 >= eligible * 9,
+            "{what}: {at_once} of {eligible} at once"
+        );
+        // (In f32 most bare starts end at once too: the orbits of 128 and
+        // 192 steps are within the 64 ulp of round-off the test accepts.)
+        assert!(
+            bare_at_once < at_once,
+            "{what}: {bare_at_once} bare of {eligible} at once"
+        );
+        if L::EPS < 1e-10 {
+            assert_eq!(bare_at_once, 0, "{what}: bare starts at once");
+        }
+    }
+
+    #[test]
+    fn inherited_contraction_ends_a_warm_transient_at_once_on_every_lane_type() {
+        inherited_contraction_ends_a_warm_transient_at_once::<f64>("f64");
+        inherited_contraction_ends_a_warm_transient_at_once::<f32>("f32");
+        inherited_contraction_ends_a_warm_transient_at_once::<Pack<8, false>>("8 lanes");
+        inherited_contraction_ends_a_warm_transient_at_once::<Pack<16, true>>("16 fused lanes");
     }
 
     /// ∫₀^2π |sin θ + c| dθ, |c| < 1: D < 0 between π + asin c and 2π − asin c.

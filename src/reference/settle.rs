@@ -21,6 +21,22 @@
 //! repeats to the last bits, nothing is left to estimate); a period k > 1
 //! also needs its points apart ([`PERIOD_SPLIT`]).
 //!
+//! **A warm start.** A simulation continued from where another run of it
+//! ended (the next rung of `steps: "auto"`, the same orbit at another step
+//! count) has no D₁ before its first boundary, so the test above cannot end
+//! its transient before boundary 2. Where it inherits the contraction q
+//! its previous run measured when that run's transient ended
+//! (`backend::Start`), the first boundary's test takes D₁(0) = D₁(1)/q,
+//! that is q itself, and may end there; the tail of the cycle means
+//! (below) is then taken at the window's first cycle, from its change
+//! against the cycle before, as boundary 2 would have. Only a fast
+//! contraction is inherited (q ≤ [`INHERITED_MAX`]): there the window's
+//! spread of cycle means bounds what a geometric decay leaves of its mean,
+//! and a slow one's measured q is the least steady (measured on the design
+//! map every 97th cell, f64 and f32: inheriting every q added 10 cells
+//! beyond `step_tol` of a 4096-step run, inheriting q ≤ ½ added 4, all
+//! slow settlers within their own bars; the work saved was the same).
+//!
 //! **Giving up.** Every [`MARK`] cycles a lane still in its transient
 //! compares its distance with the one a mark earlier: from cycle
 //! [`GIVE_UP_FROM`] on, if even at that
@@ -45,6 +61,11 @@
 
 use crate::lane::Lane;
 use crate::model::dynamics::State;
+
+/// The largest contraction per cycle a warm start inherits (module docs):
+/// at q ≤ ½ a window of cycle means m* + c·qⁿ (n ≥ 1) spreads by more than
+/// its mean is off (4 cycles: c·q(1 − q³) against c·q(1 − q⁴)/(4(1 − q))).
+pub const INHERITED_MAX: f64 = 0.5;
 
 /// The longest period detected (cycles).
 pub const MAX_PERIOD: usize = 4;

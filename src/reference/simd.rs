@@ -13,20 +13,19 @@
 use crate::lane::Pack;
 use crate::params::Numerics;
 
-use super::rk4::Outcome;
-use crate::model::dynamics::State;
+use super::rk4::{Outcome, Start};
 
 pub use crate::arith::SimdLevel;
 
 use super::rk4::{integrate, Queue, Sims};
 
 /// What a lane kernel runs: the simulations, the queue its lanes take
-/// them from (shared by the threads that run it), their start states
+/// them from (shared by the threads that run it), their starts
 /// (empty: from rest) and the numerics.
 pub struct LaneWork<'a> {
     pub sims: &'a dyn Sims,
     pub queue: &'a Queue,
-    pub init: &'a [State<f64>],
+    pub init: &'a [Start],
     pub num: &'a Numerics,
 }
 
