@@ -21,7 +21,7 @@
 
 use std::time::Instant;
 
-use flapscape::backend::{Outcome, Start};
+use flapscape::backend::{Backend, Outcome, Start};
 use flapscape::compare::random_params;
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
 use flapscape::params::{HingeKind, Numerics, Params, Steps, Transient};

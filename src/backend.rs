@@ -10,7 +10,7 @@
 
 pub use crate::arith::{Precision, SimdError};
 use crate::model::dynamics::State;
-use crate::params::{Numerics, ParamError, Params};
+use crate::params::{Numerics, ParamError, Params, Steps};
 pub use crate::reference::settle::INHERITED_MAX;
 use crate::summary::Summary;
 
@@ -293,6 +293,73 @@ pub trait Backend {
             backend: self.arithmetic(),
         })
     }
+    /// One call of the runs `steps: "auto"` makes (`crate::steps::run_auto`):
+    /// simulation i of `params` at `steps[i]` RK4 steps per cycle (one call
+    /// may mix counts) from the [`Start`] `init[i]` (empty: every one from
+    /// rest), with `num`'s settling and window (`num.steps` is not read);
+    /// each one's [`Outcome`] in `params`' order. A backend that cannot
+    /// (the default) refuses with [`EngineError::Unsupported`].
+    fn run_steps_from(
+        &mut self,
+        params: &[Params],
+        init: &[Start],
+        steps: &[u32],
+        num: &Numerics,
+    ) -> Result<Vec<Outcome>, EngineError> {
+        let _ = (params, init, steps, num);
+        Err(EngineError::Unsupported {
+            what: "per-simulation step counts from given starts".into(),
+            backend: self.arithmetic(),
+        })
+    }
+}
+
+/// `init` (0 or one per simulation) and `steps` (one per simulation) fit
+/// `n` simulations.
+pub(crate) fn check_lengths(
+    n: usize,
+    init: usize,
+    steps: Option<usize>,
+) -> Result<(), EngineError> {
+    if init != 0 && init != n {
+        return Err(ParamError {
+            field: "init",
+            value: init.to_string(),
+            allowed: format!("0 or one start state per simulation ({n})"),
+        }
+        .into());
+    }
+    match steps {
+        Some(k) if k != n => Err(ParamError {
+            field: "steps",
+            value: format!("{k} counts"),
+            allowed: format!("one count per simulation ({n})"),
+        }
+        .into()),
+        _ => Ok(()),
+    }
+}
+
+/// The checks of a [`Backend::run_steps_from`] call: the lengths, and
+/// `num` valid at every count of `steps` (the range and the
+/// steps-per-simulation bound are monotone in N, so the smallest and the
+/// largest decide).
+pub(crate) fn check_steps_call(
+    n: usize,
+    init: usize,
+    steps: &[u32],
+    num: &Numerics,
+) -> Result<(), EngineError> {
+    check_lengths(n, init, Some(steps.len()))?;
+    let (lo, hi) = (steps.iter().min(), steps.iter().max());
+    for &k in lo.into_iter().chain(hi) {
+        Numerics {
+            steps: Steps::Fixed(k),
+            ..*num
+        }
+        .validate()?;
+    }
+    Ok(())
 }
 
 /// A backend that runs `inner` in slices and asks `stop` before each one:

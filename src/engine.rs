@@ -5,13 +5,14 @@
 //! (`tests/layering.rs`).
 
 use crate::arith::{Precision, SimdLevel};
+use crate::backend::{check_steps_call, Start};
 pub use crate::backend::{
     AdapterSelector, Backend, BackendChoice, BackendOptions, EngineError, GpuError, Outcome,
 };
 use crate::gpu::{self, GpuBackend, GpuContext, GpuOptions};
 use crate::model::dynamics::State;
 use crate::params::{Numerics, Params};
-use crate::reference::{run_batch_at, run_batch_from};
+use crate::reference::{run_batch_at, run_batch_from, run_steps_from};
 use crate::summary::Summary;
 
 /// Open the backend the options ask for.
@@ -206,6 +207,24 @@ impl Backend for CpuBackend {
         Ok(run_batch_from(
             params,
             init,
+            num,
+            self.precision,
+            self.level(),
+        ))
+    }
+
+    fn run_steps_from(
+        &mut self,
+        params: &[Params],
+        init: &[Start],
+        steps: &[u32],
+        num: &Numerics,
+    ) -> Result<Vec<Outcome>, EngineError> {
+        check_steps_call(params.len(), init.len(), steps, num)?;
+        Ok(run_steps_from(
+            params,
+            init,
+            steps,
             num,
             self.precision,
             self.level(),

@@ -12,15 +12,18 @@
 //!   power_aero = 0), tolerance 1e-3 of the field's scale;
 //! * κ = 0.5 gives no yaw and τ(1 − κ) = −τ(κ), tolerance 1e-4 of drag_abs·R;
 //! * blow-ups and overflowing arithmetic are `diverged` with NaN fields,
-//!   never `ok` (issue 10), and do not leak into neighbours.
+//!   never `ok` (issue 10), and do not leak into neighbours;
+//! * a warm start that inherits its contraction (`Backend::run_steps_from`,
+//!   one rung of `steps: "auto"`) ends its transient at the first boundary.
 
 use std::sync::OnceLock;
 
+use flapscape::backend::{Outcome, Start, INHERITED_MAX};
 use flapscape::compare::{random_params, Comparison, Tolerances};
 use flapscape::engine::{Backend, CpuBackend, EngineError};
 use flapscape::gpu::{GpuBackend, GpuContext, GpuOptions};
 use flapscape::params::{HingeKind, Numerics, Params, Steps, Transient};
-use flapscape::reference::{run_batch, run_batch_at, Precision, SimdLevel};
+use flapscape::reference::{run_batch, run_batch_at, run_steps_from, Precision, SimdLevel};
 use flapscape::summary::{Status, Summary};
 
 /// The SIMD lanes at one forced level.
@@ -40,6 +43,22 @@ impl Backend for Simd {
         _: &mut dyn FnMut(u64),
     ) -> Result<Vec<Summary>, EngineError> {
         Ok(run_batch_at(params, num, Precision::F32Simd, self.0))
+    }
+    fn run_steps_from(
+        &mut self,
+        params: &[Params],
+        init: &[Start],
+        steps: &[u32],
+        num: &Numerics,
+    ) -> Result<Vec<Outcome>, EngineError> {
+        Ok(run_steps_from(
+            params,
+            init,
+            steps,
+            num,
+            Precision::F32Simd,
+            self.0,
+        ))
     }
 }
 
@@ -293,6 +312,82 @@ fn reports_divergence(mut b: Box<dyn Backend>, name: &str) {
     );
 }
 
+/// A warm start that inherits its previous run's contraction (q ≤
+/// `INHERITED_MAX`, `Outcome::start`) may end its transient at the first
+/// boundary: continued from the orbit at 128 steps at 192 (a rung of
+/// `steps: "auto"`), at least 90 % of such wings average after 1 cycle,
+/// where a bare start needs 2 unless its D₁ is at round-off (in f32 most
+/// bare starts end at once too: the two orbits are within the 64 ulp the
+/// test accepts; in f64 none does), and their results are within both
+/// bars of the bare start's, their bars finite (the tail of the means
+/// taken at the window's first cycle). A slower q is not inherited.
+fn inherited_contraction(mut b: Box<dyn Backend>, name: &str) {
+    let num = Numerics::default();
+    let params = random_params(96, 5);
+    let n = params.len();
+    let mut at = |init: &[Start], steps: u32| {
+        b.run_steps_from(&params, init, &vec![steps; n], &num)
+            .unwrap_or_else(|e| panic!("{name}: {e:#}"))
+    };
+    let rest = at(&[], 128);
+    let inherited: Vec<Start> = rest.iter().map(Outcome::start).collect();
+    let bare: Vec<Start> = rest.iter().map(|o| o.state.into()).collect();
+    let (warm, cold) = (at(&inherited, 192), at(&bare, 192));
+    let once = 1.0 + num.average as f64;
+    let (mut eligible, mut at_once, mut bare_at_once) = (0, 0, 0);
+    for (i, r) in rest.iter().enumerate() {
+        let q = r.contraction;
+        assert!((0.0..1.0).contains(&q), "{name} {i}: q {q}");
+        let s = &r.summary;
+        if s.status != Status::Ok || s.period != 1.0 || q == 0.0 || q > INHERITED_MAX {
+            assert_eq!(inherited[i].contraction, 0.0, "{name} {i}: q {q} inherited");
+            continue;
+        }
+        assert_eq!(inherited[i].contraction, q, "{name} {i}");
+        eligible += 1;
+        let (w, c) = (&warm[i].summary, &cold[i].summary);
+        assert_eq!(w.status, Status::Ok, "{name} {i}");
+        assert!(
+            w.cycles <= c.cycles,
+            "{name} {i}: {} > {}",
+            w.cycles,
+            c.cycles
+        );
+        at_once += (w.cycles == once) as usize;
+        bare_at_once += (c.cycles == once) as usize;
+        for (x, ex, y, ey, field) in [
+            (w.lift, w.lift_err, c.lift, c.lift_err, "lift"),
+            (
+                w.drag_abs,
+                w.drag_abs_err,
+                c.drag_abs,
+                c.drag_abs_err,
+                "drag_abs",
+            ),
+            (w.yaw, w.yaw_err, c.yaw, c.yaw_err, "yaw"),
+            (w.phi_pp, w.phi_pp_err, c.phi_pp, c.phi_pp_err, "phi_pp"),
+        ] {
+            assert!(ex.is_finite() && ex > 0.0, "{name} {i}: {field}_err {ex}");
+            assert!(
+                (x - y).abs() <= ex + ey,
+                "{name} {i}: {field} {x} ± {ex} vs bare {y} ± {ey}"
+            );
+        }
+    }
+    assert!(eligible >= 40, "{name}: {eligible} eligible of {n}");
+    assert!(
+        at_once * 10 >= eligible * 9,
+        "{name}: {at_once} of {eligible} at once"
+    );
+    assert!(
+        bare_at_once < at_once,
+        "{name}: {bare_at_once} bare of {eligible} at once"
+    );
+    if name == "cpu_f64" {
+        assert_eq!(bare_at_once, 0, "{name}: bare starts at once");
+    }
+}
+
 /// A long fixed-transient f64 run (1000 cycles, then 12 = lcm(1…4)
 /// averaged) at 2048 steps per cycle: the independent truth for the
 /// settling tests, whose default (auto) steps must land within their
@@ -412,6 +507,13 @@ macro_rules! backend_tests {
             fn yaw_is_antisymmetric_in_kappa() {
                 if let Some(b) = backend() {
                     super::yaw_antisymmetric(b, stringify!($module));
+                }
+            }
+
+            #[test]
+            fn inherited_contraction_ends_a_warm_transient_at_once() {
+                if let Some(b) = backend() {
+                    super::inherited_contraction(b, stringify!($module));
                 }
             }
 

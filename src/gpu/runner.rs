@@ -27,9 +27,11 @@
 
 use bytemuck::Zeroable;
 
-use crate::backend::{Backend, EngineError, GpuError, Outcome, Start};
+use crate::backend::{
+    check_lengths, check_steps_call, Backend, EngineError, GpuError, Outcome, Start,
+};
 use crate::model::dynamics::State;
-use crate::params::{kernel_class_order, Numerics, ParamError, Params, Steps};
+use crate::params::{kernel_class_order, Numerics, Params};
 use crate::summary::Summary;
 
 use super::context::GpuContext;
@@ -363,6 +365,23 @@ impl Backend for GpuBackend {
     ) -> Result<Vec<Outcome>, EngineError> {
         self.run_auto_from(params, init, num, &mut |_| {})
     }
+
+    fn run_steps_from(
+        &mut self,
+        params: &[Params],
+        init: &[Start],
+        steps: &[u32],
+        num: &Numerics,
+    ) -> Result<Vec<Outcome>, EngineError> {
+        check_steps_call(params.len(), init.len(), steps, num)?;
+        let batch = Batch {
+            params,
+            init,
+            steps,
+            num,
+        };
+        self.run_steps(&batch, &mut |_| {})
+    }
 }
 
 /// One batch as the kernel runs it: simulation i is `params[i]` at
@@ -425,40 +444,9 @@ impl GpuBackend {
         })
     }
 
-    /// Simulation i of `params` at `steps[i]` RK4 steps per cycle (one
-    /// dispatch may mix counts) from the [`Start`] `init[i]` (`init` empty:
-    /// every one from rest), with `num`'s settling and
-    /// window (`num.steps` is not read); each one's [`Outcome`] in
-    /// `params`' order. A simulation's numbers do not depend on its
-    /// neighbours or their counts.
-    pub fn run_steps_from(
-        &mut self,
-        params: &[Params],
-        init: &[Start],
-        steps: &[u32],
-        num: &Numerics,
-    ) -> Result<Vec<Outcome>, EngineError> {
-        check_lengths(params.len(), init.len(), Some(steps.len()))?;
-        // The range and the steps-per-simulation bound are monotone in N:
-        // the smallest and largest counts decide.
-        let (lo, hi) = (steps.iter().min(), steps.iter().max());
-        for &n in lo.into_iter().chain(hi) {
-            Numerics {
-                steps: Steps::Fixed(n),
-                ..*num
-            }
-            .validate()?;
-        }
-        let batch = Batch {
-            params,
-            init,
-            steps,
-            num,
-        };
-        self.run_steps(&batch, &mut |_| {})
-    }
-
-    /// [`GpuBackend::run_steps_from`] after its checks, in chunks.
+    /// [`Backend::run_steps_from`] after its checks, in chunks (one
+    /// dispatch may mix counts; a simulation's numbers do not depend on its
+    /// neighbours or their counts).
     fn run_steps(
         &mut self,
         batch: &Batch,
@@ -475,28 +463,6 @@ impl GpuBackend {
             done += chunk.len() as u64;
         }
         Ok(out)
-    }
-}
-
-/// `init` (0 or one per simulation) and `steps` (one per simulation) fit
-/// `n` simulations.
-fn check_lengths(n: usize, init: usize, steps: Option<usize>) -> Result<(), EngineError> {
-    if init != 0 && init != n {
-        return Err(ParamError {
-            field: "init",
-            value: init.to_string(),
-            allowed: format!("0 or one start state per simulation ({n})"),
-        }
-        .into());
-    }
-    match steps {
-        Some(k) if k != n => Err(ParamError {
-            field: "steps",
-            value: format!("{k} counts"),
-            allowed: format!("one count per simulation ({n})"),
-        }
-        .into()),
-        _ => Ok(()),
     }
 }
 

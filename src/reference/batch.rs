@@ -84,10 +84,12 @@ pub fn run_batch_from(
 }
 
 /// Simulation i of `params` at `steps[i]` steps per cycle (the other
-/// numerics from `num`), from `init[i]` (empty: from rest), on all cores.
+/// numerics from `num`), from `init[i]` (empty: from rest), on all cores
+/// (`CpuBackend::run_steps_from` after its checks; `init` empty or one per
+/// simulation, and one count each).
 /// The SIMD path packs simulations in [`kernel_class_order`]: a vector's
 /// lanes share one step grid and mostly one branch of the kernel.
-fn run_steps_from(
+pub fn run_steps_from(
     params: &[Params],
     init: &[Start],
     steps: &[u32],

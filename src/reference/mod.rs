@@ -10,6 +10,6 @@ pub mod rk4;
 pub mod settle;
 pub mod simd;
 
-pub use batch::{run_batch, run_batch_at, run_batch_from, Precision};
+pub use batch::{run_batch, run_batch_at, run_batch_from, run_steps_from, Precision};
 pub use rk4::{integrate, simulate, trace, Outcome, Sample, TraceSample};
 pub use simd::SimdLevel;

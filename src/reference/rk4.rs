@@ -1183,12 +1183,10 @@ pub fn trace(
 
 #[cfg(test)]
 mod tests {
-    use super::{integrate, kink, Outcome, Queue, Start};
-    use crate::backend::INHERITED_MAX;
-    use crate::lane::{Lane, Pack};
+    use super::{integrate, kink, Queue};
+    use crate::lane::Pack;
     use crate::model::sim_params::SimParams;
     use crate::params::{Numerics, Steps};
-    use crate::summary::Status;
     use std::f64::consts::PI;
 
     /// Lane kernels on several threads sharing one [`Queue`] run every
@@ -1239,106 +1237,6 @@ mod tests {
         }
         assert!(seen.iter().all(|&n| n == 1), "{seen:?}");
         assert!(alone.iter().all(Option::is_some));
-    }
-
-    /// Every simulation of `sims` from `init` (empty: rest) on lane type `L`.
-    fn run_all<L: Lane>(sims: &[SimParams<f64>], init: &[Start], num: &Numerics) -> Vec<Outcome> {
-        let mut out = vec![Outcome::none(); sims.len()];
-        let queue = Queue::new(sims.len());
-        integrate::<L, _>(sims, &queue, num, init, |i, o| out[i] = o, |_| {});
-        out
-    }
-
-    /// A warm start that inherits its previous run's contraction (q ≤
-    /// `INHERITED_MAX`) may end its transient at the first boundary: from
-    /// the orbit at 128 steps, continued at 192 (a rung of `steps: "auto"`),
-    /// it averages after 1 cycle where a bare start needs 2, and its
-    /// results stay within both bars of the bare start's, its bars finite
-    /// (the tail taken at the window's first cycle). A slower q is not
-    /// inherited.
-    fn inherited_contraction_ends_a_warm_transient_at_once<L: Lane>(what: &str) {
-        let at = |n: u32| Numerics {
-            steps: Steps::Fixed(n),
-            ..Numerics::default()
-        };
-        let params = crate::compare::random_params(96, 5);
-        let sims = |n: u32| -> Vec<SimParams<f64>> {
-            params.iter().map(|p| SimParams::new(p, n)).collect()
-        };
-        let rest = run_all::<L>(&sims(128), &[], &at(128));
-        let inherited: Vec<Start> = rest.iter().map(Outcome::start).collect();
-        let bare: Vec<Start> = rest.iter().map(|o| o.state.into()).collect();
-        let warm = run_all::<L>(&sims(192), &inherited, &at(192));
-        let cold = run_all::<L>(&sims(192), &bare, &at(192));
-        let num = at(192);
-        let window = num.average as f64;
-        let (mut eligible, mut at_once, mut bare_at_once) = (0, 0, 0);
-        for (i, r) in rest.iter().enumerate() {
-            let q = r.contraction;
-            assert!((0.0..1.0).contains(&q), "{what} {i}: q {q}");
-            let ok = r.summary.status == Status::Ok && r.summary.period == 1.0;
-            if !ok || q == 0.0 || q > INHERITED_MAX {
-                assert_eq!(inherited[i].contraction, 0.0, "{what} {i}: q {q} inherited");
-                continue;
-            }
-            eligible += 1;
-            let (w, c) = (&warm[i].summary, &cold[i].summary);
-            // A bare start ends at once only where D₁ is at round-off.
-            bare_at_once += (c.cycles == 1.0 + window) as usize;
-            assert!(
-                w.cycles <= c.cycles,
-                "{what} {i}: {} > {}",
-                w.cycles,
-                c.cycles
-            );
-            at_once += (w.cycles == 1.0 + window) as usize;
-            assert_eq!(w.status, Status::Ok, "{what} {i}");
-            // Against the bare warm start, which averages a cycle later.
-            for (x, ex, y, ey, name) in [
-                (w.lift, w.lift_err, c.lift, c.lift_err, "lift"),
-                (
-                    w.drag_abs,
-                    w.drag_abs_err,
-                    c.drag_abs,
-                    c.drag_abs_err,
-                    "drag_abs",
-                ),
-                (w.yaw, w.yaw_err, c.yaw, c.yaw_err, "yaw"),
-                (w.phi_pp, w.phi_pp_err, c.phi_pp, c.phi_pp_err, "phi_pp"),
-            ] {
-                assert!(ex.is_finite() && ex > 0.0, "{what} {i}: {name}_err {ex}");
-                assert!(
-                    (x - y).abs() <= ex + ey,
-                    "{what} {i}: {name} {x} ± {ex} vs bare {y} ± {ey}"
-                );
-            }
-        }
-        assert!(
-            eligible >= 40,
-            "{what}: {eligible} eligible of {}",
-            rest.len()
-        );
-        assert!(
-            at_once * 10 >= eligible * 9,
-            "{what}: {at_once} of {eligible} at once"
-        );
-        // (In f32 most bare starts end at once too: the orbits of 128 and
-        // 192 steps are within the 64 ulp of round-off the test accepts.)
-        assert!(
-            bare_at_once < at_once,
-            "{what}: {bare_at_once} bare of {eligible} at once"
-        );
-        if L::EPS < 1e-10 {
-            assert_eq!(bare_at_once, 0, "{what}: bare starts at once");
-        }
-    }
-
-    #[test]
-    fn inherited_contraction_ends_a_warm_transient_at_once_on_every_lane_type() {
-        inherited_contraction_ends_a_warm_transient_at_once::<f64>("f64");
-        inherited_contraction_ends_a_warm_transient_at_once::<f32>("f32");
-        inherited_contraction_ends_a_warm_transient_at_once::<Pack<8, false>>("8 lanes");
-        inherited_contraction_ends_a_warm_transient_at_once::<Pack<16, true>>("16 fused lanes");
     }
 
     /// ∫₀^2π |sin θ + c| dθ, |c| < 1: D < 0 between π + asin c and 2π − asin c.
