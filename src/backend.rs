@@ -11,7 +11,6 @@
 pub use crate::arith::{Precision, SimdError};
 use crate::model::dynamics::State;
 use crate::params::{Numerics, ParamError, Params, Steps};
-pub use crate::reference::settle::INHERITED_MAX;
 use crate::summary::Summary;
 
 crate::named::named_enum! {
@@ -229,6 +228,13 @@ impl Outcome {
         }
     }
 }
+
+/// The largest contraction per cycle a warm start inherits
+/// (`reference::settle`'s module docs): at q ≤ ½ a window of cycle means
+/// m* + c·qⁿ (n ≥ 1) spreads by more than its mean is off (4 cycles:
+/// c·q(1 − q³) against c·q(1 − q⁴)/(4(1 − q))), and a slow transient's
+/// measured q is the least steady.
+pub const INHERITED_MAX: f64 = 0.5;
 
 /// Where a warm-started simulation begins: its cycle-start state and the
 /// contraction per cycle of the run it continues (0: none known). The

@@ -30,7 +30,7 @@
 //! that is q itself, and may end there; the tail of the cycle means
 //! (below) is then taken at the window's first cycle, from its change
 //! against the cycle before, as boundary 2 would have. Only a fast
-//! contraction is inherited (q ≤ [`INHERITED_MAX`]): there the window's
+//! contraction is inherited (q ≤ `backend::INHERITED_MAX`): there the window's
 //! spread of cycle means bounds what a geometric decay leaves of its mean,
 //! and a slow one's measured q is the least steady (measured on the design
 //! map every 97th cell, f64 and f32: inheriting every q added 10 cells
@@ -61,11 +61,6 @@
 
 use crate::lane::Lane;
 use crate::model::dynamics::State;
-
-/// The largest contraction per cycle a warm start inherits (module docs):
-/// at q ≤ ½ a window of cycle means m* + c·qⁿ (n ≥ 1) spreads by more than
-/// its mean is off (4 cycles: c·q(1 − q³) against c·q(1 − q⁴)/(4(1 − q))).
-pub const INHERITED_MAX: f64 = 0.5;
 
 /// The longest period detected (cycles).
 pub const MAX_PERIOD: usize = 4;
