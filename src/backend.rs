@@ -202,8 +202,9 @@ pub struct Outcome {
     pub half: State<f64>,
     /// The settling test's contraction per cycle q = D₁(n)/D₁(n − 1) when
     /// the transient ended with period 1 (0 for any other period, a fixed
-    /// transient that ended still expanding, or a lane that never settled):
-    /// what a warm start from `state` inherits ([`Start`]).
+    /// transient that ended still expanding, or one that ended at the cap
+    /// unsettled; a run that diverged in its transient keeps what it
+    /// inherited): what a warm start from `state` inherits ([`Start`]).
     pub contraction: f64,
 }
 
